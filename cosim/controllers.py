@@ -1,0 +1,37 @@
+"""Who drives a vehicle: SUMO's car-following model, or the simulation through accelerations.
+
+A controller adopts some of the departing vehicles; the kernel turns SUMO's safety
+checks off for those and, every step, applies the accelerations the controller returns
+as a commanded speed v + a * step (never below 0) through `vehicle.setSpeed`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from cosim.kinematics import Kinematics
+
+
+class Controller(Protocol):
+    """Drives the vehicles it adopts by accelerations."""
+
+    def adopt(self, vehicle_ids: Sequence[str]) -> Sequence[str]:
+        """Of the vehicles departing now, the ones this controller drives."""
+        ...
+
+    def accelerations(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of `kin` to drive this step and their accelerations (m/s^2)."""
+        ...
+
+
+class SumoDriven:
+    """The default: SUMO's Krauss model drives every vehicle with its safety checks on."""
+
+    def adopt(self, vehicle_ids: Sequence[str]) -> Sequence[str]:
+        return ()
+
+    def accelerations(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        return np.empty(0, dtype=np.intp), np.empty(0)

@@ -1,0 +1,126 @@
+"""The co-simulation kernel: a SimPy clock in integer nanoseconds that steps SUMO.
+
+One mobility process steps SUMO every `step_ns`; after each step it publishes the
+vehicles' kinematics and calls the lifecycle hooks in a fixed order (departed, collided,
+arrived, stepped), then applies the controller's accelerations for the next step. Radio
+events happen between steps as other SimPy processes on the same environment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import simpy
+
+from cosim.controllers import Controller, SumoDriven
+from cosim.kinematics import Kinematics
+from cosim.sumo_bridge import UNCHECKED_SPEED_MODE, CollisionEvent, StepResult, SumoBridge
+from radios.config import check_positive
+from radios.units import s_to_ns
+
+
+@dataclass(frozen=True)
+class KernelConfig:
+    """Clock and SUMO settings of a run."""
+
+    step_s: float = 0.1
+    sim_time_s: float = 300.0
+    leader_lookahead_m: float = 200.0
+
+    def __post_init__(self) -> None:
+        check_positive("step_s", self.step_s)
+        check_positive("sim_time_s", self.sim_time_s)
+        check_positive("leader_lookahead_m", self.leader_lookahead_m)
+
+    @property
+    def step_ns(self) -> int:
+        return s_to_ns(self.step_s)
+
+    @property
+    def n_steps(self) -> int:
+        """Whole SUMO steps in the run (sim_time_s rounded down to a step)."""
+        return s_to_ns(self.sim_time_s) // self.step_ns
+
+
+@dataclass
+class Hooks:
+    """Lifecycle callbacks, called in this order after every SUMO step."""
+
+    departed: list[Callable[[Sequence[str], Kinematics], None]] = field(default_factory=list)
+    collided: list[Callable[[Sequence[CollisionEvent]], None]] = field(default_factory=list)
+    arrived: list[Callable[[Sequence[str], int], None]] = field(default_factory=list)
+    stepped: list[Callable[[Kinematics], None]] = field(default_factory=list)
+
+
+class Kernel:
+    """SimPy environment + SUMO stepping process + hooks + controller."""
+
+    def __init__(self, bridge: SumoBridge, config: KernelConfig, controller: Controller | None = None) -> None:
+        self.bridge = bridge
+        self.config = config
+        self.controller: Controller = controller or SumoDriven()
+        self.env = simpy.Environment(initial_time=0)
+        self.hooks = Hooks()
+        self.loaded: list[str] = []
+        self.departed: list[str] = []
+        self.arrived: list[str] = []
+        self.collisions: list[CollisionEvent] = []
+        self.kinematics: Kinematics | None = None
+        self._driven: set[str] = set()
+
+    @property
+    def now_ns(self) -> int:
+        return self.env.now
+
+    def run(self) -> None:
+        """Start SUMO, run all steps (and every radio event between them), close SUMO."""
+        self.bridge.start()
+        try:
+            self.env.run(until=self.env.process(self._mobility()))
+        finally:
+            self.bridge.close()
+
+    def _mobility(self):
+        step_ns = self.config.step_ns
+        for _ in range(self.config.n_steps):
+            yield self.env.timeout(step_ns)
+            self._publish(self.bridge.step(self.env.now))
+
+    def _publish(self, step: StepResult) -> None:
+        kin = step.kinematics
+        self.kinematics = kin
+        self.loaded.extend(step.loaded)
+        if step.departed:
+            self.departed.extend(step.departed)
+            self._adopt(step.departed)
+            for hook in self.hooks.departed:
+                hook(step.departed, kin)
+        if step.collisions:
+            self.collisions.extend(step.collisions)
+            self._driven.difference_update(v for c in step.collisions for v in (c.collider, c.victim))
+            for hook in self.hooks.collided:
+                hook(step.collisions)
+        if step.arrived:
+            self.arrived.extend(step.arrived)
+            self._driven.difference_update(step.arrived)
+            for hook in self.hooks.arrived:
+                hook(step.arrived, kin.time_ns)
+        for hook in self.hooks.stepped:
+            hook(kin)
+        if self._driven:
+            self._drive(kin)
+
+    def _adopt(self, departed: Sequence[str]) -> None:
+        adopted = self.controller.adopt(departed)
+        if adopted:
+            self.bridge.set_speed_mode(adopted, UNCHECKED_SPEED_MODE)
+            self._driven.update(adopted)
+
+    def _drive(self, kin: Kinematics) -> None:
+        rows, accel = self.controller.accelerations(kin)
+        if len(rows) == 0:
+            return
+        speeds = np.maximum(kin.speed_m_s[rows] + np.asarray(accel) * self.config.step_s, 0.0)
+        self.bridge.set_speeds([kin.ids[i] for i in rows], speeds.tolist())

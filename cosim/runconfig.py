@@ -1,0 +1,28 @@
+"""The full configuration of one run, serialisable to JSON and stored with its results."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from cosim.kernel import KernelConfig
+from radios.config import check_choice, check_int
+from scenarios.merge import MergeConfig
+from scenarios.registry import DEFAULT_SCENARIO, SCENARIOS
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Scenario, traffic, kernel and seed of one run."""
+
+    scenario: str = DEFAULT_SCENARIO
+    traffic: MergeConfig = field(default_factory=MergeConfig)
+    kernel: KernelConfig = field(default_factory=KernelConfig)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_int("seed", self.seed, 0)
+        check_choice("scenario", self.scenario, SCENARIOS)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)

@@ -1,0 +1,179 @@
+"""The paper's highway merge (Table II), generated with SUMO's own netconvert.
+
+A highway of `highway_left_m` before the merge point and `highway_right_m` after it; an
+on-ramp of `ramp_m` joining at the merge point at `merge_angle_deg` (the Flow project's
+merge network shape). Edge lengths are pinned with netconvert's `length` attribute so
+they equal Table II exactly, whatever the junction geometry cuts from the drawn shape.
+Departures are Poisson (`period="exp(rate)"`, SUMO's random departures), seeded by the
+run's `--seed`; the generated files do not depend on the seed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import sumo
+
+from radios.config import ConfigError, check_int, check_non_negative, check_positive, check_range
+
+SUMO_VERSION = "1.28.0"
+HIGHWAY_LEFT = "highway_left"
+HIGHWAY_RIGHT = "highway_right"
+RAMP = "ramp"
+MERGE_JUNCTION = "merge"
+HIGHWAY_FLOW = "highway"
+RAMP_FLOW = "ramp"
+VEHICLE_TYPE = "car"
+#: Flows are open-ended; a run ends at its own sim_time.
+FLOW_END_S = 86_400
+
+
+@dataclass(frozen=True)
+class MergeConfig:
+    """Road and traffic of the merge scenario; defaults are the paper's Table II."""
+
+    highway_left_m: float = 600.0
+    highway_right_m: float = 200.0
+    ramp_m: float = 300.0
+    merge_angle_deg: float = 45.0
+    highway_lanes: int = 1
+    ramp_lanes: int = 1
+    speed_limit_m_s: float = 30.0
+    highway_flow_veh_h: float = 2250.0
+    highway_departure_speed_m_s: float = 15.0
+    flow_rate_veh_h: float = 1400.0
+    departure_speed_m_s: float = 7.5
+    max_accel_m_s2: float = 1.5
+    max_decel_m_s2: float = 1.5
+    max_speed_m_s: float = 20.0
+    vehicle_length_m: float = 5.0
+    min_gap_m: float = 2.5
+
+    def __post_init__(self) -> None:
+        for name in ("highway_left_m", "highway_right_m", "ramp_m", "speed_limit_m_s", "max_accel_m_s2",
+                     "max_decel_m_s2", "max_speed_m_s", "vehicle_length_m"):
+            check_positive(name, getattr(self, name))
+        check_range("merge_angle_deg", self.merge_angle_deg, 5.0, 85.0)
+        check_int("highway_lanes", self.highway_lanes, 1)
+        check_int("ramp_lanes", self.ramp_lanes, 1)
+        for name in ("highway_flow_veh_h", "flow_rate_veh_h", "min_gap_m"):
+            check_non_negative(name, getattr(self, name))
+        for name in ("highway_departure_speed_m_s", "departure_speed_m_s"):
+            value = getattr(self, name)
+            check_non_negative(name, value)
+            if value > self.max_speed_m_s:
+                raise ConfigError(name, value, f"a speed in [0, {self.max_speed_m_s:g}] m/s (the vehicles' max speed)")
+
+    def cache_key(self) -> str:
+        """A short digest of everything the generated files depend on."""
+        text = json.dumps({"sumo": SUMO_VERSION, "generator": 1, **asdict(self)}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class MergeFiles:
+    """The generated SUMO inputs of one MergeConfig."""
+
+    net_file: Path
+    route_file: Path
+
+
+def default_cache_dir() -> Path:
+    """Where generated scenario files go: $COSIM_CACHE, else ~/.cache/cosim-v2x."""
+    return Path(os.environ.get("COSIM_CACHE", Path.home() / ".cache" / "cosim-v2x"))
+
+
+def _nodes_xml(cfg: MergeConfig) -> str:
+    angle = math.radians(cfg.merge_angle_deg)
+    ramp_x = cfg.highway_left_m - cfg.ramp_m * math.cos(angle)
+    ramp_y = -cfg.ramp_m * math.sin(angle)
+    return (
+        "<nodes>\n"
+        '  <node id="highway_start" x="0" y="0" type="priority"/>\n'
+        f'  <node id="{MERGE_JUNCTION}" x="{cfg.highway_left_m:.3f}" y="0" type="priority"/>\n'
+        f'  <node id="highway_end" x="{cfg.highway_left_m + cfg.highway_right_m:.3f}" y="0" type="priority"/>\n'
+        f'  <node id="ramp_start" x="{ramp_x:.3f}" y="{ramp_y:.3f}" type="priority"/>\n'
+        "</nodes>\n"
+    )
+
+
+def _edges_xml(cfg: MergeConfig) -> str:
+    def edge(eid: str, src: str, dst: str, length: float, lanes: int, priority: int) -> str:
+        return (f'  <edge id="{eid}" from="{src}" to="{dst}" length="{length:.3f}" numLanes="{lanes}" '
+                f'speed="{cfg.speed_limit_m_s:g}" priority="{priority}"/>\n')
+
+    return (
+        "<edges>\n"
+        + edge(HIGHWAY_LEFT, "highway_start", MERGE_JUNCTION, cfg.highway_left_m, cfg.highway_lanes, 2)
+        + edge(HIGHWAY_RIGHT, MERGE_JUNCTION, "highway_end", cfg.highway_right_m, cfg.highway_lanes, 2)
+        + edge(RAMP, "ramp_start", MERGE_JUNCTION, cfg.ramp_m, cfg.ramp_lanes, 1)
+        + "</edges>\n"
+    )
+
+
+def _flow_xml(fid: str, route: str, rate_veh_h: float, speed_m_s: float) -> str:
+    if rate_veh_h == 0:
+        return ""
+    return (f'  <flow id="{fid}" type="{VEHICLE_TYPE}" route="{route}" begin="0" end="{FLOW_END_S}" '
+            f'period="exp({rate_veh_h / 3600.0:.9g})" departLane="free" departSpeed="{speed_m_s:g}"/>\n')
+
+
+def _routes_xml(cfg: MergeConfig) -> str:
+    return (
+        "<routes>\n"
+        f'  <vType id="{VEHICLE_TYPE}" accel="{cfg.max_accel_m_s2:g}" decel="{cfg.max_decel_m_s2:g}" '
+        f'maxSpeed="{cfg.max_speed_m_s:g}" length="{cfg.vehicle_length_m:g}" minGap="{cfg.min_gap_m:g}" '
+        'carFollowModel="Krauss"/>\n'
+        f'  <route id="{HIGHWAY_FLOW}" edges="{HIGHWAY_LEFT} {HIGHWAY_RIGHT}"/>\n'
+        f'  <route id="{RAMP_FLOW}" edges="{RAMP} {HIGHWAY_RIGHT}"/>\n'
+        + _flow_xml(HIGHWAY_FLOW, HIGHWAY_FLOW, cfg.highway_flow_veh_h, cfg.highway_departure_speed_m_s)
+        + _flow_xml(RAMP_FLOW, RAMP_FLOW, cfg.flow_rate_veh_h, cfg.departure_speed_m_s)
+        + "</routes>\n"
+    )
+
+
+def netconvert_path() -> str:
+    """The netconvert binary shipped by the eclipse-sumo wheel."""
+    return os.path.join(sumo.SUMO_HOME, "bin", "netconvert")
+
+
+def build_merge(cfg: MergeConfig, cache_dir: Path | None = None) -> MergeFiles:
+    """Generate (or reuse from the cache) the network and routes of `cfg`.
+
+    Files go to `<cache>/merge-<key>/`; the folder is built in a temporary sibling and
+    renamed into place, so parallel runs never see a half-written network.
+    """
+    root = cache_dir or default_cache_dir()
+    target = root / f"merge-{cfg.cache_key()}"
+    files = MergeFiles(target / "merge.net.xml", target / "merge.rou.xml")
+    if files.net_file.is_file() and files.route_file.is_file():
+        return files
+    root.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=".merge-", dir=root))
+    try:
+        (work / "merge.nod.xml").write_text(_nodes_xml(cfg))
+        (work / "merge.edg.xml").write_text(_edges_xml(cfg))
+        (work / "merge.rou.xml").write_text(_routes_xml(cfg))
+        (work / "config.json").write_text(json.dumps(asdict(cfg), indent=1, sort_keys=True))
+        cmd = [netconvert_path(), "--node-files", "merge.nod.xml", "--edge-files", "merge.edg.xml",
+               "--output-file", "merge.net.xml", "--no-turnarounds", "true", "--no-warnings", "true"]
+        done = subprocess.run(cmd, cwd=work, capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            raise RuntimeError(f"netconvert failed building the merge network: {done.stderr.strip()}")
+        try:
+            work.rename(target)
+        except OSError:  # another process won the race; its files are identical
+            if not files.net_file.is_file():
+                raise
+    finally:
+        if work.exists():
+            shutil.rmtree(work, ignore_errors=True)
+    return files

@@ -1,0 +1,171 @@
+"""The kernel against real SUMO: rates, clock, determinism, lifecycle hooks and collisions."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import libsumo
+import numpy as np
+import pytest
+
+from cosim.kernel import KernelConfig
+from cosim.kinematics import Kinematics
+from cosim.runconfig import RunConfig
+from cosim.simulation import make_kernel, run
+from cosim.sumo_bridge import SumoBridge, SumoError
+from radios.config import ConfigError
+from radios.units import NS_PER_S, s_to_ns
+from scenarios.merge import MergeConfig
+
+
+def _config(sim_time_s: float = 60.0, seed: int = 0, **traffic) -> RunConfig:
+    return RunConfig(traffic=MergeConfig(**traffic), kernel=KernelConfig(sim_time_s=sim_time_s), seed=seed)
+
+
+def _trace_digest(kernel) -> list[str]:
+    """A digest of every step's kinematics, for bit-for-bit comparisons."""
+    digests: list[str] = []
+
+    def record(kin: Kinematics) -> None:
+        h = hashlib.sha256(repr(kin.ids).encode())
+        for arr in (kin.x_m, kin.y_m, kin.speed_m_s, kin.accel_m_s2, kin.leader_gap_m):
+            h.update(arr.tobytes())
+        digests.append(h.hexdigest())
+
+    kernel.hooks.stepped.append(record)
+    return digests
+
+
+def test_demand_follows_the_configured_rates(scenario_cache):
+    """Loaded (generated) vehicles per flow match the Poisson rates within 4 sigma, summed over seeds."""
+    sim_time_s, seeds = 60.0, range(4)
+    counts = {"highway": 0, "ramp": 0}
+    departed = 0
+    for seed in seeds:
+        kernel = make_kernel(_config(sim_time_s, seed, flow_rate_veh_h=1400), cache_dir=scenario_cache)
+        kernel.run()
+        for vid in kernel.loaded:
+            counts[vid.split(".")[0]] += 1
+        departed += len(kernel.departed)
+        assert set(kernel.departed) <= set(kernel.loaded)
+    for flow, rate_veh_h in (("highway", 2250.0), ("ramp", 1400.0)):
+        expected = rate_veh_h / 3600.0 * sim_time_s * len(seeds)
+        assert abs(counts[flow] - expected) <= 4 * math.sqrt(expected), (flow, counts[flow], expected)
+    assert departed >= 0.7 * sum(counts.values())  # insertion may lag in congestion, not by much
+
+
+def test_kernel_clock_equals_sumo_time_at_every_step(scenario_cache):
+    kernel = make_kernel(_config(20.0), cache_dir=scenario_cache)
+    pairs: list[tuple[int, int, int]] = []
+    kernel.hooks.stepped.append(
+        lambda kin: pairs.append((kernel.now_ns, kin.time_ns, s_to_ns(libsumo.simulation.getTime()))))
+    kernel.run()
+    assert len(pairs) == 200
+    assert all(isinstance(now, int) for now, _, _ in pairs)
+    assert all(now == t == sumo for now, t, sumo in pairs)
+    assert [now for now, _, _ in pairs] == [k * NS_PER_S // 10 for k in range(1, 201)]
+
+
+def test_kinematics_are_consistent(scenario_cache):
+    kernel = make_kernel(_config(40.0), cache_dir=scenario_cache)
+    seen: list[Kinematics] = []
+    kernel.hooks.stepped.append(seen.append)
+    kernel.run()
+    kin = seen[-1]
+    assert len(kin) > 5
+    assert kin.xy_m.shape == (len(kin), 2)
+    assert np.all(kin.speed_m_s >= 0) and np.all(kin.speed_m_s <= 20.0 + 1e-9)
+    assert set(kin.edge) <= {"highway_left", "highway_right", "ramp", ":merge_0", ":merge_1"}
+    for i, lead in enumerate(kin.leader):
+        if lead:
+            j = kin.row[lead]
+            assert kin.leader_gap_m[i] >= 0
+            assert math.dist(kin.xy_m[i], kin.xy_m[j]) == pytest.approx(kin.leader_gap_m[i] + 5.0, abs=5.0)
+        else:
+            assert kin.leader_gap_m[i] == math.inf
+
+
+def test_same_seed_same_run_different_seed_differs(scenario_cache):
+    traces = []
+    for seed in (7, 7, 8):
+        kernel = make_kernel(_config(30.0, seed), cache_dir=scenario_cache)
+        digest = _trace_digest(kernel)
+        kernel.run()
+        traces.append((tuple(kernel.loaded), tuple(kernel.departed), tuple(digest)))
+    assert traces[0] == traces[1]
+    assert traces[0] != traces[2]
+
+
+def test_lifecycle_hooks_see_every_vehicle_once(scenario_cache):
+    kernel = make_kernel(_config(120.0), cache_dir=scenario_cache)
+    departed, arrived, alive = [], [], set()
+
+    def on_departed(ids, kin):
+        assert set(ids) <= set(kin.ids)
+        departed.extend(ids)
+        alive.update(ids)
+
+    def on_arrived(ids, time_ns):
+        assert time_ns == kernel.now_ns
+        arrived.extend(ids)
+        alive.difference_update(ids)
+
+    kernel.hooks.departed.append(on_departed)
+    kernel.hooks.arrived.append(on_arrived)
+    kernel.hooks.stepped.append(lambda kin: alive == set(kin.ids) or pytest.fail("alive set mismatch"))
+    kernel.run()
+    assert len(departed) == len(set(departed)) == len(kernel.departed)
+    assert len(arrived) == len(set(arrived)) > 0
+    assert set(arrived) <= set(departed)
+
+
+class Ram:
+    """Drives every vehicle: the leaderless one keeps its speed, every follower accelerates into its leader."""
+
+    def adopt(self, ids):
+        return list(ids)
+
+    def accelerations(self, kin):
+        return np.arange(len(kin)), np.where(np.isinf(kin.leader_gap_m), 0.0, 1.5)
+
+
+def test_a_follower_driven_into_its_leader_collides_once(scenario_cache):
+    kernel = make_kernel(_config(60.0), Ram(), cache_dir=scenario_cache)
+    before: dict[str, str] = {}
+    hooked = []
+    kernel.hooks.stepped.append(lambda kin: before.update(zip(kin.ids, kin.leader, strict=True)))
+    kernel.hooks.collided.append(hooked.extend)
+    gone_after: list[tuple[set[str], set[str]]] = []
+    kernel.hooks.collided.append(lambda events: gone_after.append(
+        ({v for e in events for v in (e.collider, e.victim)}, set(libsumo.vehicle.getIDList()))))
+    kernel.run()
+    assert len(kernel.collisions) > 0
+    assert hooked == kernel.collisions
+    pairs = [frozenset((c.collider, c.victim)) for c in kernel.collisions]
+    assert len(pairs) == len(set(pairs))
+    for c in kernel.collisions:
+        assert before[c.collider] == c.victim  # the follower ran into the vehicle it followed
+        assert math.isfinite(c.x_m) and math.isfinite(c.y_m)
+    for crashed, present in gone_after:
+        assert not crashed & present  # removed from the road (--collision.action remove)
+    assert not {v for c in kernel.collisions for v in (c.collider, c.victim)} & set(kernel.arrived)
+
+
+def test_sumo_driven_default_is_safe(scenario_cache):
+    result = run(_config(60.0), cache_dir=scenario_cache)
+    assert result.accidents == 0 and result.departed > 30
+
+
+def test_sumo_start_failure_names_sumo_reason(tmp_path):
+    bridge = SumoBridge(tmp_path / "missing.net.xml", tmp_path / "missing.rou.xml", step_ns=100_000_000, seed=1,
+                        min_gap_m=2.5, leader_lookahead_m=100.0)
+    with pytest.raises(SumoError, match=r"SUMO refused to start: .*missing\.net\.xml.*not accessible"):
+        bridge.start()
+    assert SumoBridge._active is None  # a later simulation can still start
+
+
+@pytest.mark.parametrize(("field", "value"), [("step_s", 0.0), ("sim_time_s", -1.0), ("step_s", "0.1")])
+def test_kernel_config_rejects_bad_values(field, value):
+    with pytest.raises(ConfigError, match=field):
+        KernelConfig(**{field: value})

@@ -1,0 +1,60 @@
+"""`python -m experiments.run` end to end: a real short run, and bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "experiments.run", *args], cwd=cwd, capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=300, check=False)
+
+
+def test_a_short_run_prints_a_summary_and_writes_its_record(tmp_path):
+    out = tmp_path / "rec.json"
+    done = _run("--flow-rate", "1000", "--departure-speed", "10", "--sim-time", "30", "--seed", "3",
+                "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    line = done.stdout.strip()
+    assert line.count("\n") == 0
+    for word in ("departed=", "arrived=", "accidents=", "wall=", "real_time_factor="):
+        assert word in line
+    record = json.loads(out.read_text())
+    assert record["config"]["traffic"]["flow_rate_veh_h"] == 1000
+    assert record["config"]["traffic"]["departure_speed_m_s"] == 10
+    assert record["config"]["seed"] == 3
+    assert record["sim_time_s"] == 30
+    assert record["departed"] == int(line.split("departed=")[1].split()[0])
+    assert record["accidents"] == len(record["collisions"])
+
+
+def test_default_record_goes_under_results(tmp_path):
+    done = _run("--sim-time", "5", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    records = list((tmp_path / "results").rglob("*.json"))
+    assert len(records) == 1 and "seed0" in records[0].name
+
+
+@pytest.mark.parametrize(("args", "names"), [
+    (["--flow-rate", "-5"], "--flow-rate"),
+    (["--flow-rate", "many"], "--flow-rate"),
+    (["--departure-speed", "25"], "--departure-speed"),
+    (["--sim-time", "0"], "--sim-time"),
+    (["--sim-time", "nan"], "--sim-time"),
+    (["--seed", "-1"], "--seed"),
+    (["--colour", "red"], "--colour"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, names):
+    done = _run(*args, cwd=tmp_path)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0] and "Traceback" not in done.stderr
+    assert not (tmp_path / "results").exists()
