@@ -1,0 +1,98 @@
+"""What each vehicle knows of the others: the latest message it received from every sender.
+
+A dense receiver x sender table over learner slots (a fleet on this merge holds about a
+hundred vehicles, so a few 100 x 100 arrays beat any dict). A delivery writes one cell per
+(receiver, sender) and only if its timestamp is newer than what the receiver already holds,
+so stale or duplicate copies (the same message over 802.11p and through a relay) never
+overwrite fresher knowledge. Everything a vehicle uses about another vehicle comes from here.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+#: The float fields of a message kept per (receiver, sender), in this order.
+FIELDS = ("x_m", "y_m", "speed_m_s", "reward", "learning_rate", "discount_factor")
+X, Y, SPEED, REWARD, LEARNING_RATE, DISCOUNT = range(len(FIELDS))
+NEVER = -1
+
+
+class Path(IntEnum):
+    """How a message reached its receiver."""
+
+    DIRECT_80211P = 0
+    CELLULAR = 1
+    RELAYED = 2
+    ORACLE = 3
+
+
+class Knowledge:
+    """Latest received message per (receiver slot, sender slot)."""
+
+    def __init__(self, capacity: int = 16) -> None:
+        self.timestamp_ns = np.full((capacity, capacity), NEVER, dtype=np.int64)
+        self.arrival_ns = np.full((capacity, capacity), NEVER, dtype=np.int64)
+        self.road = np.zeros((capacity, capacity), dtype=np.int8)
+        self.path = np.zeros((capacity, capacity), dtype=np.int8)
+        self.values = np.zeros((len(FIELDS), capacity, capacity))
+
+    @property
+    def capacity(self) -> int:
+        return self.timestamp_ns.shape[0]
+
+    def ensure(self, capacity: int) -> None:
+        """Grow the table to hold `capacity` slots (existing knowledge kept)."""
+        old = self.capacity
+        if capacity <= old:
+            return
+        pad = ((0, capacity - old), (0, capacity - old))
+        self.timestamp_ns = np.pad(self.timestamp_ns, pad, constant_values=NEVER)
+        self.arrival_ns = np.pad(self.arrival_ns, pad, constant_values=NEVER)
+        self.road = np.pad(self.road, pad)
+        self.path = np.pad(self.path, pad)
+        self.values = np.pad(self.values, ((0, 0), *pad))
+
+    def forget(self, slots: np.ndarray) -> None:
+        """A slot changes hands: nothing known by it, nothing known about it."""
+        for table in (self.timestamp_ns, self.arrival_ns):
+            table[slots, :] = NEVER
+            table[:, slots] = NEVER
+
+    def store(self, receivers: np.ndarray, senders: np.ndarray, timestamp_ns: np.ndarray, arrival_ns: np.ndarray,
+              road: np.ndarray, path: np.ndarray, values: np.ndarray) -> None:
+        """Record deliveries: row j says receiver[j] got sender[j]'s message of timestamp_ns[j].
+
+        `values` is (len(FIELDS), m). Per cell the newest timestamp wins, whatever the order given.
+        """
+        receivers = np.asarray(receivers, dtype=np.intp)
+        senders = np.asarray(senders, dtype=np.intp)
+        timestamp_ns = np.asarray(timestamp_ns, dtype=np.int64)
+        newer = timestamp_ns > self.timestamp_ns[receivers, senders]
+        if not newer.all():
+            keep = np.flatnonzero(newer)
+            receivers, senders, timestamp_ns = receivers[keep], senders[keep], timestamp_ns[keep]
+            arrival_ns, road, path, values = (np.asarray(arrival_ns)[keep], np.asarray(road)[keep],
+                                              np.asarray(path)[keep], np.asarray(values)[:, keep])
+        if receivers.size == 0:
+            return
+        order = np.argsort(timestamp_ns, kind="stable")
+        cell = receivers[order] * self.capacity + senders[order]
+        _, last = np.unique(cell[::-1], return_index=True)  # per cell, the newest of this batch
+        order = order[cell.size - 1 - last]
+        r, s = receivers[order], senders[order]
+        self.timestamp_ns[r, s] = timestamp_ns[order]
+        self.arrival_ns[r, s] = np.asarray(arrival_ns)[order]
+        self.road[r, s] = np.asarray(road)[order]
+        self.path[r, s] = np.asarray(path)[order]
+        self.values[:, r, s] = np.asarray(values)[:, order]
+
+    def fresh(self, rows: np.ndarray, now_ns: int, freshness_ns: int) -> np.ndarray:
+        """(len(rows), capacity) mask: known, and generated at most `freshness_ns` ago."""
+        ts = self.timestamp_ns[rows]
+        return (ts != NEVER) & (now_ns - ts <= freshness_ns)
+
+    def received_since(self, rows: np.ndarray, since_ns: np.ndarray) -> np.ndarray:
+        """(len(rows), capacity) mask: the latest message arrived after `since_ns[row]`."""
+        return self.arrival_ns[rows] > np.asarray(since_ns)[:, None]

@@ -1,0 +1,51 @@
+"""On-board units and the paper's Table I radio scenarios.
+
+Type 1 has IEEE 802.11p only, type 2 cellular (LTE) only, type 3 both and relays between the
+two. A named scenario fixes the shares of the three types; `mixed` takes configurable shares
+(default one third each, the paper's "V2X FL").
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+import numpy as np
+
+from radios.config import ConfigError, check_choice
+
+
+class Obu(IntEnum):
+    """Which radios a vehicle carries."""
+
+    DSRC = 1  # IEEE 802.11p only
+    CELLULAR = 2  # LTE only
+    DUAL = 3  # both, and relays between them
+
+
+#: Table I scenarios: shares of (type 1, type 2, type 3).
+RADIO_SCENARIOS: dict[str, tuple[float, float, float]] = {
+    "scenario1": (0.0, 1.0, 0.0),  # all cellular: the paper's "V2I FL"
+    "scenario2": (1.0, 0.0, 0.0),  # all 802.11p
+    "scenario3": (1 / 3, 1 / 3, 1 / 3),  # Table I's A (802.11p), C (cellular), B (both)
+    "scenario4": (0.0, 0.0, 1.0),  # all both
+    "mixed": (1 / 3, 1 / 3, 1 / 3),  # configurable: the paper's "V2X FL"
+}
+
+
+def obu_shares(scenario: str, shares: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
+    """The (type 1, type 2, type 3) shares of `scenario`; `shares` only for `mixed`."""
+    check_choice("scenario", scenario, RADIO_SCENARIOS)
+    if shares is None:
+        return RADIO_SCENARIOS[scenario]
+    if scenario != "mixed":
+        raise ConfigError("shares", shares, "no shares unless scenario is 'mixed'")
+    if (len(shares) != 3 or any(not isinstance(s, int | float) or not 0 <= s <= 1 for s in shares)
+            or not math.isclose(sum(shares), 1.0, abs_tol=1e-9)):
+        raise ConfigError("shares", shares, "three shares in [0, 1] (types 1, 2, 3) that sum to 1")
+    return tuple(float(s) for s in shares)  # type: ignore[return-value]
+
+
+def draw_obus(n: int, shares: tuple[float, float, float], rng: np.random.Generator) -> np.ndarray:
+    """An OBU type for each of `n` vehicles, drawn independently with the given shares."""
+    return rng.choice(np.array([Obu.DSRC, Obu.CELLULAR, Obu.DUAL], dtype=np.int8), size=n, p=np.asarray(shares))
