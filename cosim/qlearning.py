@@ -1,0 +1,322 @@
+"""Tabular Q-learning for a whole fleet at once: one row of arrays per vehicle "slot".
+
+A vehicle takes a free slot on departure (`add`) and gives it back on arrival or collision
+(`remove`); capacity doubles when full. Acting and learning for all vehicles of a t_u step are a
+few fancy-indexed numpy operations. Agents are heterogeneous: each draws its own initial learning
+rate and discount factor; its learning rate decays with its own update count, alpha_k =
+alpha0 / (1 + k / alpha_decay_updates), and so does its exploration, epsilon_k =
+max(epsilon_end, epsilon_start * epsilon_decay**k).
+
+A removed agent's experience is folded into a fleet archive, so `merged_table` can export what the
+whole run learnt (visit-weighted) as the prior of a later run ("train 30 min, then freeze").
+
+The arrays (`q`, `visits`, ...) are reallocated when the fleet grows: index them afresh after `add`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from radios.config import ConfigError, check_int, check_range
+
+TABLE_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class QLearningConfig:
+    """Hyper-parameters of every agent; ranges are (low, high) of a uniform draw per agent."""
+
+    n_actions: int = 3  # 0 decelerate, 1 keep speed, 2 accelerate
+    alpha_range: tuple[float, float] = (0.1, 0.5)
+    gamma_range: tuple[float, float] = (0.8, 0.99)
+    alpha_decay_updates: float = 2000.0  # alpha halves after this many updates; inf = constant
+    epsilon_start: float = 0.5
+    epsilon_end: float = 0.05
+    epsilon_decay: float = 0.999  # multiplicative, per update of the agent
+    frozen: bool = False  # greedy actions, no learning (evaluation of a trained prior)
+    prior_path: str | None = None  # .npz from `save_q_table`: the Q-table fresh agents start from
+
+    def __post_init__(self) -> None:
+        check_int("n_actions", self.n_actions, low=2)
+        _check_pair("alpha_range", self.alpha_range, 0.0, 1.0, low_open=True)
+        _check_pair("gamma_range", self.gamma_range, 0.0, 1.0)
+        d = self.alpha_decay_updates
+        if isinstance(d, bool) or not isinstance(d, int | float) or not d > 0:
+            raise ConfigError("alpha_decay_updates", d, "a number > 0 (inf for no decay)")
+        check_range("epsilon_start", self.epsilon_start, 0.0, 1.0)
+        check_range("epsilon_end", self.epsilon_end, 0.0, float(self.epsilon_start))
+        check_range("epsilon_decay", self.epsilon_decay, 0.0, 1.0)
+        if self.epsilon_decay == 0.0:
+            raise ConfigError("epsilon_decay", self.epsilon_decay, "a number in (0, 1]")
+        if not isinstance(self.frozen, bool):
+            raise ConfigError("frozen", self.frozen, "True or False")
+        if self.prior_path is not None and (not isinstance(self.prior_path, str) or not self.prior_path):
+            raise ConfigError("prior_path", self.prior_path, "None or a path to a .npz Q-table")
+
+
+def _check_pair(field: str, pair: object, low: float, high: float, *, low_open: bool = False) -> None:
+    accepted = f"(low, high) with {low:g} {'<' if low_open else '<='} low <= high <= {high:g}"
+    if not isinstance(pair, tuple | list) or len(pair) != 2:
+        raise ConfigError(field, pair, accepted)
+    lo, hi = pair
+    for v in (lo, hi):
+        if isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v):
+            raise ConfigError(field, pair, accepted)
+    if not (lo > low if low_open else lo >= low) or not lo <= hi <= high:
+        raise ConfigError(field, pair, accepted)
+
+
+@dataclass(frozen=True)
+class QEntries:
+    """Flat sparse Q-table entries of several agents: entry j belongs to `slot[j]`."""
+
+    slot: np.ndarray  # int64
+    index: np.ndarray  # int64, flat state * n_actions + action
+    value: np.ndarray  # float64
+    visits: np.ndarray  # int64
+
+
+class FleetQLearner:
+    """Q-tables, visit counts, learning rates and discount factors of all vehicles, by slot."""
+
+    def __init__(self, config: QLearningConfig, n_states: int, *, prior: np.ndarray | None = None,
+                 capacity: int = 16) -> None:
+        check_int("n_states", n_states, low=1)
+        check_int("capacity", capacity, low=1)
+        self.config = config
+        self.n_states = n_states
+        self.n_actions = config.n_actions
+        if prior is None and config.prior_path is not None:
+            prior = _load_prior(config.prior_path, n_states, config.n_actions)
+        if prior is not None:
+            prior = np.asarray(prior, dtype=np.float64)
+            if prior.shape != (n_states, self.n_actions) or not np.isfinite(prior).all():
+                raise ConfigError("prior", prior.shape, f"a finite ({n_states}, {self.n_actions}) Q-table")
+            prior = prior.copy()
+            prior.flags.writeable = False
+        self.prior = prior
+        self.q = np.zeros((capacity, n_states, self.n_actions))
+        self.visits = np.zeros((capacity, n_states, self.n_actions), dtype=np.int32)
+        self.alpha0 = np.zeros(capacity)
+        self.gamma = np.zeros(capacity)
+        self.updates = np.zeros(capacity, dtype=np.int64)
+        self.active = np.zeros(capacity, dtype=bool)
+        self._archived_weighted_q = np.zeros((n_states, self.n_actions))
+        self._archived_visits = np.zeros((n_states, self.n_actions), dtype=np.int64)
+
+    @property
+    def capacity(self) -> int:
+        """Number of slots currently allocated."""
+        return self.active.size
+
+    def active_slots(self) -> np.ndarray:
+        """Slots held by a vehicle, ascending."""
+        return np.flatnonzero(self.active)
+
+    # --- fleet membership -------------------------------------------------------------------------
+
+    def add(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Give `n` fresh agents the lowest free slots; each draws its own alpha0 and gamma."""
+        check_int("n", n)
+        free = np.flatnonzero(~self.active)
+        if free.size < n:
+            self._grow(self.active.sum() + n)
+            free = np.flatnonzero(~self.active)
+        slots = free[:n]
+        cfg = self.config
+        self.alpha0[slots] = rng.uniform(cfg.alpha_range[0], cfg.alpha_range[1], n)
+        self.gamma[slots] = rng.uniform(cfg.gamma_range[0], cfg.gamma_range[1], n)
+        self.q[slots] = 0.0 if self.prior is None else self.prior
+        self.visits[slots] = 0
+        self.updates[slots] = 0
+        self.active[slots] = True
+        return slots
+
+    def remove(self, slots: np.ndarray) -> None:
+        """Free the slots; their experience goes to the fleet archive used by `merged_table`."""
+        slots = self._slots(slots)
+        if np.unique(slots).size != slots.size:
+            raise ValueError("remove: slots must be distinct")
+        v = self.visits[slots]
+        self._archived_weighted_q += np.einsum("nsa,nsa->sa", v, self.q[slots])
+        self._archived_visits += v.sum(axis=0, dtype=np.int64)
+        self.active[slots] = False
+
+    def _grow(self, needed: int) -> None:
+        new = self.capacity
+        while new < needed:
+            new *= 2
+        extra = new - self.capacity
+        self.q = np.concatenate([self.q, np.zeros((extra, *self.q.shape[1:]))])
+        self.visits = np.concatenate([self.visits, np.zeros((extra, *self.visits.shape[1:]), np.int32)])
+        self.alpha0 = np.concatenate([self.alpha0, np.zeros(extra)])
+        self.gamma = np.concatenate([self.gamma, np.zeros(extra)])
+        self.updates = np.concatenate([self.updates, np.zeros(extra, np.int64)])
+        self.active = np.concatenate([self.active, np.zeros(extra, bool)])
+
+    # --- per-agent parameters ---------------------------------------------------------------------
+
+    def learning_rates(self, slots: np.ndarray) -> np.ndarray:
+        """Current (decayed) learning rate of each agent: alpha0 / (1 + k / alpha_decay_updates)."""
+        slots = self._slots(slots)
+        return self.alpha0[slots] / (1.0 + self.updates[slots] / self.config.alpha_decay_updates)
+
+    def discount_factors(self, slots: np.ndarray) -> np.ndarray:
+        """Each agent's own discount factor."""
+        return self.gamma[self._slots(slots)]
+
+    def epsilons(self, slots: np.ndarray) -> np.ndarray:
+        """Current exploration probability of each agent (0 when frozen)."""
+        slots = self._slots(slots)
+        cfg = self.config
+        if cfg.frozen:
+            return np.zeros(slots.size)
+        return np.maximum(cfg.epsilon_end, cfg.epsilon_start * cfg.epsilon_decay ** self.updates[slots])
+
+    # --- acting and learning ----------------------------------------------------------------------
+
+    def act(self, slots: np.ndarray, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Epsilon-greedy action per agent; ties between best actions broken uniformly from `rng`."""
+        slots = self._slots(slots)
+        states = self._states("states", states, slots.size)
+        qs = self.q[slots, states]
+        best = qs == qs.max(axis=1, keepdims=True)
+        greedy = np.argmax(np.where(best, rng.random(qs.shape), -1.0), axis=1)
+        if self.config.frozen:
+            return greedy
+        explore = rng.random(slots.size) < self.epsilons(slots)
+        return np.where(explore, rng.integers(0, self.n_actions, slots.size), greedy)
+
+    def update(self, slots: np.ndarray, states: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
+               next_states: np.ndarray, terminal: np.ndarray, alpha: np.ndarray | None = None,
+               gamma: np.ndarray | None = None) -> None:
+        """One Q-learning step per agent: Q(s,a) += alpha (r + gamma max_a' Q(s',a') - Q(s,a)).
+
+        `alpha`/`gamma` (one per slot) override the agents' own, e.g. with Algorithm 2's averages.
+        Terminal transitions (collision, arrival) bootstrap nothing; their `next_states` are ignored.
+        Slots must be distinct. A frozen learner does nothing.
+        """
+        if self.config.frozen:
+            return
+        slots = self._slots(slots)
+        if np.unique(slots).size != slots.size:
+            raise ValueError("update: slots must be distinct (one transition per agent)")
+        n = slots.size
+        states = self._states("states", states, n)
+        actions = np.asarray(actions, dtype=np.int64).reshape(n)
+        if ((actions < 0) | (actions >= self.n_actions)).any():
+            raise ValueError(f"actions must be in [0, {self.n_actions})")
+        terminal = np.broadcast_to(np.asarray(terminal, dtype=bool), (n,))
+        next_states = np.where(terminal, 0, np.broadcast_to(np.asarray(next_states, dtype=np.int64), (n,)))
+        next_states = self._states("next_states", next_states, n)
+        rewards = self._per_agent("rewards", rewards, n)
+        a = self.learning_rates(slots) if alpha is None else self._per_agent("alpha", alpha, n)
+        g = self.gamma[slots] if gamma is None else self._per_agent("gamma", gamma, n)
+        bootstrap = np.where(terminal, 0.0, self.q[slots, next_states].max(axis=1))
+        current = self.q[slots, states, actions]
+        self.q[slots, states, actions] = current + a * (rewards + g * bootstrap - current)
+        self.visits[slots, states, actions] += 1
+        self.updates[slots] += 1
+
+    # --- export -----------------------------------------------------------------------------------
+
+    def q_table_snapshot(self, slots: np.ndarray | None = None) -> np.ndarray:
+        """A copy of the Q-tables of the given (default: all active) slots, (n, n_states, n_actions)."""
+        slots = self.active_slots() if slots is None else self._slots(slots)
+        return self.q[slots].copy()
+
+    def merged_table(self, slots: np.ndarray | None = None, *,
+                     include_removed: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Visit-weighted average Q-table (and summed visits) of the slots (default: all active).
+
+        With `include_removed`, removed agents' experience counts too. Entries nobody visited take the
+        prior's value (zero without a prior).
+        """
+        slots = self.active_slots() if slots is None else self._slots(slots)
+        v = self.visits[slots]
+        weighted = np.einsum("nsa,nsa->sa", v, self.q[slots])
+        total = v.sum(axis=0, dtype=np.int64)
+        if include_removed:
+            weighted = weighted + self._archived_weighted_q
+            total = total + self._archived_visits
+        fallback = np.zeros_like(weighted) if self.prior is None else self.prior
+        merged = np.where(total > 0, weighted / np.maximum(total, 1), fallback)
+        return merged, total
+
+    def sparse_entries(self, slots: np.ndarray, max_entries: int | None = None) -> QEntries:
+        """Visited entries of each slot's Q-table, for awareness messages (`qtable` federation).
+
+        Ordered by the given slots, then by flat index. With `max_entries`, each agent keeps only its
+        most visited entries (ties: lower index first).
+        """
+        slots = self._slots(slots)
+        flat_visits = self.visits.reshape(self.capacity, -1)[slots]
+        rows, index = np.nonzero(flat_visits)
+        counts = flat_visits[rows, index]
+        if max_entries is not None:
+            check_int("max_entries", max_entries)
+            order = np.lexsort((index, -counts.astype(np.int64), rows))
+            sorted_rows = rows[order]
+            rank = np.arange(order.size) - np.searchsorted(sorted_rows, sorted_rows, side="left")
+            keep = np.sort(order[rank < max_entries])
+            rows, index, counts = rows[keep], index[keep], counts[keep]
+        owner = slots[rows]
+        values = self.q.reshape(self.capacity, -1)[owner, index]
+        return QEntries(owner.astype(np.int64), index.astype(np.int64), values, counts.astype(np.int64))
+
+    def save(self, path: str | Path, slots: np.ndarray | None = None) -> None:
+        """Save `merged_table(slots)` (incl. removed agents) as a prior for a later run."""
+        q, visits = self.merged_table(slots)
+        save_q_table(path, q, visits)
+
+    # --- validation -------------------------------------------------------------------------------
+
+    def _slots(self, slots: np.ndarray) -> np.ndarray:
+        slots = np.asarray(slots, dtype=np.int64).reshape(-1)
+        if ((slots < 0) | (slots >= self.capacity)).any() or not self.active[slots].all():
+            raise ValueError("slots must be active slots of this learner")
+        return slots
+
+    def _states(self, name: str, states: np.ndarray, n: int) -> np.ndarray:
+        states = np.broadcast_to(np.asarray(states, dtype=np.int64), (n,))
+        if ((states < 0) | (states >= self.n_states)).any():
+            raise ValueError(f"{name} must be in [0, {self.n_states})")
+        return states
+
+    @staticmethod
+    def _per_agent(name: str, values: np.ndarray, n: int) -> np.ndarray:
+        values = np.broadcast_to(np.asarray(values, dtype=np.float64), (n,))
+        if not np.isfinite(values).all():
+            raise ValueError(f"{name} must be finite")
+        return values
+
+
+def save_q_table(path: str | Path, q: np.ndarray, visits: np.ndarray) -> None:
+    """Write a Q-table and its visit counts to an .npz file."""
+    q = np.asarray(q, dtype=np.float64)
+    visits = np.asarray(visits, dtype=np.int64)
+    if q.ndim != 2 or visits.shape != q.shape:
+        raise ValueError("save_q_table: q and visits must be equal (n_states, n_actions) arrays")
+    np.savez(path, q=q, visits=visits, format_version=np.int64(TABLE_FORMAT_VERSION))
+
+
+def load_q_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a Q-table and its visit counts written by `save_q_table`."""
+    with np.load(path, allow_pickle=False) as data:
+        if "format_version" not in data or int(data["format_version"]) != TABLE_FORMAT_VERSION:
+            raise ValueError(f"{path}: not a Q-table file of format version {TABLE_FORMAT_VERSION}")
+        return data["q"].astype(np.float64), data["visits"].astype(np.int64)
+
+
+def _load_prior(path: str, n_states: int, n_actions: int) -> np.ndarray:
+    try:
+        q, _ = load_q_table(path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise ConfigError("prior_path", path, f"a readable Q-table .npz ({exc})") from None
+    if q.shape != (n_states, n_actions):
+        raise ConfigError("prior_path", path, f"a ({n_states}, {n_actions}) Q-table, not {q.shape}")
+    return q
