@@ -11,6 +11,9 @@ A removed agent's experience is folded into a fleet archive, so `merged_table` c
 whole run learnt (visit-weighted) as the prior of a later run ("train 30 min, then freeze").
 
 The arrays (`q`, `visits`, ...) are reallocated when the fleet grows: index them afresh after `add`.
+`q` is writeable (federated averaging writes into it; a frozen learner's table should not be
+federated); `visits` is a read-only view, because the learner keeps a sorted index of every visited
+(slot, entry) so that `sparse_entries` costs O(visited entries), not a scan of all tables.
 """
 
 from __future__ import annotations
@@ -100,13 +103,26 @@ class FleetQLearner:
             prior.flags.writeable = False
         self.prior = prior
         self.q = np.zeros((capacity, n_states, self.n_actions))
-        self.visits = np.zeros((capacity, n_states, self.n_actions), dtype=np.int32)
+        self._visits = np.zeros((capacity, n_states, self.n_actions), dtype=np.int32)
+        self._visited = np.zeros(0, dtype=np.int64)  # sorted keys slot * n_entries + entry with visits
         self.alpha0 = np.zeros(capacity)
         self.gamma = np.zeros(capacity)
         self.updates = np.zeros(capacity, dtype=np.int64)
         self.active = np.zeros(capacity, dtype=bool)
         self._archived_weighted_q = np.zeros((n_states, self.n_actions))
         self._archived_visits = np.zeros((n_states, self.n_actions), dtype=np.int64)
+
+    @property
+    def visits(self) -> np.ndarray:
+        """Visit counts (slots, n_states, n_actions), read-only: only `update` counts visits."""
+        view = self._visits.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def n_entries(self) -> int:
+        """Entries of one Q-table: n_states * n_actions."""
+        return self.n_states * self.n_actions
 
     @property
     def capacity(self) -> int:
@@ -131,7 +147,7 @@ class FleetQLearner:
         self.alpha0[slots] = rng.uniform(cfg.alpha_range[0], cfg.alpha_range[1], n)
         self.gamma[slots] = rng.uniform(cfg.gamma_range[0], cfg.gamma_range[1], n)
         self.q[slots] = 0.0 if self.prior is None else self.prior
-        self.visits[slots] = 0
+        self._visits[slots] = 0
         self.updates[slots] = 0
         self.active[slots] = True
         return slots
@@ -141,10 +157,11 @@ class FleetQLearner:
         slots = self._slots(slots)
         if np.unique(slots).size != slots.size:
             raise ValueError("remove: slots must be distinct")
-        v = self.visits[slots]
+        v = self._visits[slots]
         self._archived_weighted_q += np.einsum("nsa,nsa->sa", v, self.q[slots])
         self._archived_visits += v.sum(axis=0, dtype=np.int64)
         self.active[slots] = False
+        self._visited = self._visited[~np.isin(self._visited // self.n_entries, slots)]
 
     def _grow(self, needed: int) -> None:
         new = self.capacity
@@ -152,7 +169,7 @@ class FleetQLearner:
             new *= 2
         extra = new - self.capacity
         self.q = np.concatenate([self.q, np.zeros((extra, *self.q.shape[1:]))])
-        self.visits = np.concatenate([self.visits, np.zeros((extra, *self.visits.shape[1:]), np.int32)])
+        self._visits = np.concatenate([self._visits, np.zeros((extra, *self._visits.shape[1:]), np.int32)])
         self.alpha0 = np.concatenate([self.alpha0, np.zeros(extra)])
         self.gamma = np.concatenate([self.gamma, np.zeros(extra)])
         self.updates = np.concatenate([self.updates, np.zeros(extra, np.int64)])
@@ -219,7 +236,11 @@ class FleetQLearner:
         bootstrap = np.where(terminal, 0.0, self.q[slots, next_states].max(axis=1))
         current = self.q[slots, states, actions]
         self.q[slots, states, actions] = current + a * (rewards + g * bootstrap - current)
-        self.visits[slots, states, actions] += 1
+        self._visits[slots, states, actions] += 1
+        first = self._visits[slots, states, actions] == 1
+        if first.any():
+            new = np.sort(slots[first] * self.n_entries + states[first] * self.n_actions + actions[first])
+            self._visited = np.insert(self._visited, np.searchsorted(self._visited, new), new)
         self.updates[slots] += 1
 
     # --- export -----------------------------------------------------------------------------------
@@ -237,7 +258,7 @@ class FleetQLearner:
         prior's value (zero without a prior).
         """
         slots = self.active_slots() if slots is None else self._slots(slots)
-        v = self.visits[slots]
+        v = self._visits[slots]
         weighted = np.einsum("nsa,nsa->sa", v, self.q[slots])
         total = v.sum(axis=0, dtype=np.int64)
         if include_removed:
@@ -254,19 +275,25 @@ class FleetQLearner:
         most visited entries (ties: lower index first).
         """
         slots = self._slots(slots)
-        flat_visits = self.visits.reshape(self.capacity, -1)[slots]
-        rows, index = np.nonzero(flat_visits)
-        counts = flat_visits[rows, index]
+        e = self.n_entries
+        starts = np.searchsorted(self._visited, slots * e)
+        lengths = np.searchsorted(self._visited, (slots + 1) * e) - starts
         if max_entries is not None:
             check_int("max_entries", max_entries)
-            order = np.lexsort((index, -counts.astype(np.int64), rows))
+        rows = np.repeat(np.arange(slots.size), lengths)
+        at = np.repeat(starts - np.cumsum(lengths) + lengths, lengths) + np.arange(rows.size)
+        keys = self._visited[at]
+        owner, index = np.divmod(keys, e)
+        counts = self._visits.reshape(self.capacity, e)[owner, index].astype(np.int64)
+        if max_entries is not None and (lengths > max_entries).any():
+            top = int(counts.max()) + 1  # stable sort by (row, descending visits); ties keep index order
+            order = np.argsort(rows * top + (top - 1 - counts), kind="stable")
             sorted_rows = rows[order]
             rank = np.arange(order.size) - np.searchsorted(sorted_rows, sorted_rows, side="left")
             keep = np.sort(order[rank < max_entries])
-            rows, index, counts = rows[keep], index[keep], counts[keep]
-        owner = slots[rows]
-        values = self.q.reshape(self.capacity, -1)[owner, index]
-        return QEntries(owner.astype(np.int64), index.astype(np.int64), values, counts.astype(np.int64))
+            owner, index, counts = owner[keep], index[keep], counts[keep]
+        values = self.q.reshape(self.capacity, e)[owner, index]
+        return QEntries(owner, index, values, counts)
 
     def save(self, path: str | Path, slots: np.ndarray | None = None) -> None:
         """Save `merged_table(slots)` (incl. removed agents) as a prior for a later run."""

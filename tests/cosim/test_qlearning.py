@@ -33,6 +33,15 @@ def chain_q_star(gamma: float) -> np.ndarray:
     return q
 
 
+def visit(learner: FleetQLearner, slot: int, visits: np.ndarray) -> None:
+    """Give `slot` exactly these visit counts (n_states, n_actions) through terminal updates."""
+    visits = np.asarray(visits)
+    for _ in range(int(visits.max())):
+        for s, a in zip(*np.nonzero(visits), strict=True):
+            if learner.visits[slot, s, a] < visits[s, a]:
+                learner.update([slot], [s], [a], [0.0], [0], [True])
+
+
 def train_chain(learner: FleetQLearner, n_agents: int, steps: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     slots = learner.add(n_agents, rng)
@@ -129,8 +138,8 @@ def test_slots_are_reused_and_capacity_doubles() -> None:
     rng = np.random.default_rng(0)
     first = learner.add(2, rng)
     np.testing.assert_array_equal(first, [0, 1])
+    visit(learner, first[0], np.ones((3, 3)))
     learner.q[first] = 7.0
-    learner.visits[first] = 1
     more = learner.add(3, rng)
     assert learner.capacity == 8
     np.testing.assert_array_equal(more, [2, 3, 4])
@@ -171,8 +180,9 @@ def test_inactive_or_duplicate_slots_rejected() -> None:
 def test_merged_table_is_visit_weighted_and_includes_removed_agents() -> None:
     learner = FleetQLearner(QLearningConfig(n_actions=2), 2)
     slots = learner.add(3, np.random.default_rng(0))
+    visit(learner, slots[0], [[3, 0], [0, 0]])
+    visit(learner, slots[1], [[1, 0], [0, 0]])
     learner.q[slots, 0, 0] = [1.0, 4.0, 10.0]
-    learner.visits[slots, 0, 0] = [3, 1, 0]
     learner.q[slots, 1, 1] = [5.0, 5.0, 5.0]  # never visited: not part of the average
     learner.remove(slots[1:2])
     merged, visits = learner.merged_table()
@@ -186,8 +196,8 @@ def test_merged_table_is_visit_weighted_and_includes_removed_agents() -> None:
 def test_save_and_load_round_trip(tmp_path: Path) -> None:
     learner = FleetQLearner(QLearningConfig(n_actions=2), 2)
     slots = learner.add(1, np.random.default_rng(0))
+    visit(learner, slots[0], [[1, 2], [3, 0]])
     learner.q[slots[0]] = [[0.5, -1.0], [2.0, 3.0]]
-    learner.visits[slots[0]] = [[1, 2], [3, 0]]
     path = tmp_path / "prior.npz"
     learner.save(path)
     q, visits = load_q_table(path)
@@ -208,8 +218,8 @@ def test_save_and_load_round_trip(tmp_path: Path) -> None:
 def test_sparse_entries_cover_visited_entries_and_cap_by_visits() -> None:
     learner = FleetQLearner(QLearningConfig(n_actions=2), 3)
     slots = learner.add(2, np.random.default_rng(0))
-    learner.visits[slots[0]] = [[0, 5], [2, 0], [9, 2]]
-    learner.visits[slots[1], 1, 1] = 4
+    visit(learner, slots[0], [[0, 5], [2, 0], [9, 2]])
+    visit(learner, slots[1], [[0, 0], [0, 4], [0, 0]])
     learner.q[slots[0]] = [[0, 1], [2, 3], [4, 5]]
     learner.q[slots[1], 1, 1] = -1.5
     e = learner.sparse_entries(slots[::-1])
@@ -220,6 +230,28 @@ def test_sparse_entries_cover_visited_entries_and_cap_by_visits() -> None:
     capped = learner.sparse_entries(slots, max_entries=2)
     np.testing.assert_array_equal(capped.slot, [slots[0], slots[0], slots[1]])
     np.testing.assert_array_equal(capped.index, [1, 4, 3])  # the 9 and 5 visits, flat order kept
+    np.testing.assert_array_equal(capped.visits, [5, 9, 4])
+    with pytest.raises(ValueError):
+        learner.visits[slots[0], 0, 0] = 1  # only update() counts visits
+
+
+def test_sparse_entries_equal_a_scan_of_the_visit_counts_through_adds_and_removes() -> None:
+    learner = FleetQLearner(QLearningConfig(), 7, capacity=2)
+    rng = np.random.default_rng(5)
+    slots = learner.add(3, rng)
+    for step in range(300):
+        if step % 50 == 49:  # vehicles leave, others arrive and reuse their slots
+            learner.remove(slots[:1])
+            slots = np.concatenate([slots[1:], learner.add(2, rng)])
+        learner.update(slots, rng.integers(0, 7, slots.size), rng.integers(0, 3, slots.size),
+                       0.0, rng.integers(0, 7, slots.size), False)
+        if step % 37 == 0:
+            e = learner.sparse_entries(slots)
+            flat = learner.visits.reshape(learner.capacity, -1)
+            rows, index = np.nonzero(flat[slots])
+            np.testing.assert_array_equal(e.slot, slots[rows])
+            np.testing.assert_array_equal(e.index, index)
+            np.testing.assert_array_equal(e.visits, flat[slots[rows], index])
 
 
 def test_ties_broken_randomly_and_exploration_rate() -> None:
