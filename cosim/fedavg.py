@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.message_batch import MessageBatch
 from radios.config import check_choice
 
 FEDAVG_MODES = ("none", "scalars", "qtable")
@@ -66,6 +67,27 @@ class Received:
     def has_q_tables(self) -> bool:
         """Whether the messages carry sparse Q-tables."""
         return self.q_message is not None
+
+    @classmethod
+    def from_batch(cls, batch: MessageBatch, receiver: np.ndarray,
+                   keep: np.ndarray | None = None) -> Received:
+        """Rows of a decoded batch, row i received by `receiver[i]` (e.g. receiver_of_frame[batch.frame]).
+
+        `keep` (bool per row) drops rows first, e.g. stale ones (older than the freshness limit) or
+        duplicates heard over a second path.
+        """
+        receiver = np.asarray(receiver)
+        keep = np.ones(batch.n_rows, bool) if keep is None else np.asarray(keep, dtype=bool)
+        if receiver.shape != (batch.n_rows,) or keep.shape != (batch.n_rows,):
+            raise ValueError("Received.from_batch: receiver and keep need one value per batch row")
+        rows = np.flatnonzero(keep)
+        position = np.full(batch.n_rows, -1, np.int64)
+        position[rows] = np.arange(rows.size)
+        entries = keep[batch.q_row]
+        return cls(receiver[rows], batch.reward[rows], batch.learning_rate[rows], batch.discount_factor[rows],
+                   q_message=position[batch.q_row[entries]], q_index=batch.q_index[entries].astype(np.int64),
+                   q_value=batch.q_value[entries].astype(np.float64),
+                   q_visits=batch.q_visits[entries].astype(np.int64))
 
     @classmethod
     def empty(cls) -> Received:

@@ -75,8 +75,12 @@ def _check_pair(field: str, pair: object, low: float, high: float, *, low_open: 
 
 @dataclass(frozen=True)
 class QEntries:
-    """Flat sparse Q-table entries of several agents: entry j belongs to `slot[j]`."""
+    """Flat sparse Q-table entries of several agents: entry j belongs to `slot[j]`.
 
+    `row[j]` is the position of that slot in the slots asked for (the message row it goes into).
+    """
+
+    row: np.ndarray  # int64
     slot: np.ndarray  # int64
     index: np.ndarray  # int64, flat state * n_actions + action
     value: np.ndarray  # float64
@@ -291,9 +295,9 @@ class FleetQLearner:
             sorted_rows = rows[order]
             rank = np.arange(order.size) - np.searchsorted(sorted_rows, sorted_rows, side="left")
             keep = np.sort(order[rank < max_entries])
-            owner, index, counts = owner[keep], index[keep], counts[keep]
+            rows, owner, index, counts = rows[keep], owner[keep], index[keep], counts[keep]
         values = self.q.reshape(self.capacity, e)[owner, index]
-        return QEntries(owner, index, values, counts)
+        return QEntries(rows, owner, index, values, counts)
 
     def save(self, path: str | Path, slots: np.ndarray | None = None) -> None:
         """Save `merged_table(slots)` (incl. removed agents) as a prior for a later run."""

@@ -8,6 +8,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cosim.fedavg import Received, average_q_tables, average_scalars, federate
+from cosim.message_batch import MessageBatch, decode_many, encode_many
+from cosim.messages import AwarenessMessage, RoadCode, SparseQTable, encode
+from cosim.qlearning import FleetQLearner, QLearningConfig
+from cosim.reward import headway_reward
+from cosim.state import StateSpace
 from radios.config import ConfigError
 
 OWN_R = np.array([1.0, 0.0, 0.5])
@@ -173,3 +178,87 @@ def test_grouped_equals_naive_loop(fleet: tuple) -> None:
     np.testing.assert_allclose(out.learning_rate, expected_scalars[1], rtol=1e-12)
     np.testing.assert_allclose(out.discount_factor, expected_scalars[2], rtol=1e-12)
     np.testing.assert_allclose(q, expected_q, rtol=1e-12, atol=1e-12)
+
+
+# --- from decoded messages, and one whole t_u step ------------------------------------------------
+
+def _msg(sender: int, reward: float, lr: float, gamma: float, q: SparseQTable | None = None,
+         piggyback: tuple[AwarenessMessage, ...] = ()) -> AwarenessMessage:
+    return AwarenessMessage(sender, 0, 0.0, 0.0, 20.0, 0.0, 90.0, 3.0, reward, lr, gamma,
+                            road=RoadCode.HIGHWAY_BEFORE_MERGE, q_table=q, piggyback=piggyback)
+
+
+def test_received_from_decoded_frames_with_relayed_rows_and_a_stale_row_dropped() -> None:
+    relayed = _msg(9, 0.25, 0.5, 0.75, q=SparseQTable(np.array([2]), np.array([8.0]), np.array([2])))
+    frames = [encode(_msg(1, 1.0, 0.25, 0.5, piggyback=(relayed,))), encode(_msg(2, 0.5, 0.5, 0.5))]
+    batch = decode_many(frames)
+    receiver_of_frame = np.array([0, 1])
+    keep = np.array([True, True, False])  # the second frame is stale
+    received = Received.from_batch(batch, receiver_of_frame[batch.frame], keep)
+    q = np.zeros((2, 2, 2))
+    visits = np.zeros((2, 2, 2), dtype=np.int32)
+    visits[0, 1, 0] = 2
+    q[0, 1, 0] = 4.0
+    out = federate("qtable", np.array([0.0, 0.0]), np.array([0.25, 0.25]), np.array([1.0, 1.0]), received,
+                   q=q, visits=visits)
+    # Receiver 0 heard sender 1 and, relayed, sender 9; receiver 1 only a stale frame: its own values.
+    np.testing.assert_allclose(out.reward, [(0.0 + 1.0 + 0.25) / 3, 0.0])
+    np.testing.assert_allclose(out.learning_rate, [(0.25 + 0.25 + 0.5) / 3, 0.25])
+    np.testing.assert_allclose(out.discount_factor, [(1.0 + 0.5 + 0.75) / 3, 1.0])
+    assert q[0, 1, 0] == pytest.approx((2 * 4.0 + 2 * 8.0) / 4)  # flat entry 2 = state 1, action 0
+    assert (q[1] == 0.0).all()
+
+
+def _fleet_run(seed: int, steps: int = 30) -> tuple[np.ndarray, np.ndarray, list[bytes]]:
+    """A miniature Algorithm 1 loop over all modules, with random 'sensing' and a random radio."""
+    root = np.random.SeedSequence(seed)
+    world_rng, agent_rng, radio_rng = (np.random.default_rng(s) for s in root.spawn(3))
+    space = StateSpace()
+    learner = FleetQLearner(QLearningConfig(), space.n_states, capacity=4)
+    slots = learner.add(6, agent_rng)
+
+    def observe() -> tuple[np.ndarray, np.ndarray]:
+        h = np.where(world_rng.random(6) < 0.2, np.inf, world_rng.uniform(0, 8, 6))
+        s = space.index(h, world_rng.uniform(0, 20, 6), world_rng.normal(0, 2, 6),
+                        world_rng.uniform(0, 8, 6), world_rng.random(6) < 0.5, world_rng.random(6) < 0.5)
+        return s, h
+
+    states, headway = observe()
+    actions_log = []
+    sent: list[bytes] = []
+    for k in range(steps):
+        actions = learner.act(slots, states, agent_rng)
+        actions_log.append(actions)
+        next_states, headway = observe()
+        reward = headway_reward(headway)
+        entries = learner.sparse_entries(slots, max_entries=50)
+        frames = encode_many(MessageBatch.from_columns(
+            sender_id=slots, timestamp_ns=k * 100_000_000, x_m=0.0, y_m=0.0, speed_m_s=20.0, accel_m_s2=0.0,
+            heading_deg=0.0, headway_s=headway, reward=reward, learning_rate=learner.learning_rates(slots),
+            discount_factor=learner.discount_factors(slots), road=0,
+            q_row=entries.row, q_index=entries.index, q_value=entries.value,
+            q_visits=entries.visits))
+        sent += frames
+        heard = radio_rng.random((6, 6)) < 0.5  # heard[i, j]: receiver i got sender j's frame
+        np.fill_diagonal(heard, False)
+        receiver, sender = np.nonzero(heard)
+        batch = decode_many([frames[j] for j in sender])
+        received = Received.from_batch(batch, slots[receiver][batch.frame])
+        own = np.zeros((3, learner.capacity))
+        own[:, slots] = reward, learner.learning_rates(slots), learner.discount_factors(slots)
+        fed = federate("qtable", *own, received, q=learner.q, visits=learner.visits)
+        learner.update(slots, states, actions, fed.reward[slots], next_states, False,
+                       alpha=fed.learning_rate[slots], gamma=fed.discount_factor[slots])
+        states = next_states
+    return np.array(actions_log), learner.q.copy(), sent
+
+
+def test_same_seed_gives_identical_fleet_steps_and_bytes() -> None:
+    a1, q1, b1 = _fleet_run(11)
+    a2, q2, b2 = _fleet_run(11)
+    _, q3, _ = _fleet_run(12)
+    np.testing.assert_array_equal(a1, a2)
+    np.testing.assert_array_equal(q1, q2)
+    assert b1 == b2
+    assert not np.array_equal(q1, q3)
+    assert np.count_nonzero(q1) > 0

@@ -224,6 +224,7 @@ def test_sparse_entries_cover_visited_entries_and_cap_by_visits() -> None:
     learner.q[slots[1], 1, 1] = -1.5
     e = learner.sparse_entries(slots[::-1])
     np.testing.assert_array_equal(e.slot, [slots[1], slots[0], slots[0], slots[0], slots[0]])
+    np.testing.assert_array_equal(e.row, [0, 1, 1, 1, 1])
     np.testing.assert_array_equal(e.index, [3, 1, 2, 4, 5])
     np.testing.assert_array_equal(e.value, [-1.5, 1, 2, 4, 5])
     np.testing.assert_array_equal(e.visits, [4, 5, 2, 9, 2])
@@ -231,6 +232,7 @@ def test_sparse_entries_cover_visited_entries_and_cap_by_visits() -> None:
     np.testing.assert_array_equal(capped.slot, [slots[0], slots[0], slots[1]])
     np.testing.assert_array_equal(capped.index, [1, 4, 3])  # the 9 and 5 visits, flat order kept
     np.testing.assert_array_equal(capped.visits, [5, 9, 4])
+    np.testing.assert_array_equal(capped.row, [0, 0, 1])
     with pytest.raises(ValueError):
         learner.visits[slots[0], 0, 0] = 1  # only update() counts visits
 
@@ -250,6 +252,7 @@ def test_sparse_entries_equal_a_scan_of_the_visit_counts_through_adds_and_remove
             flat = learner.visits.reshape(learner.capacity, -1)
             rows, index = np.nonzero(flat[slots])
             np.testing.assert_array_equal(e.slot, slots[rows])
+            np.testing.assert_array_equal(e.row, rows)
             np.testing.assert_array_equal(e.index, index)
             np.testing.assert_array_equal(e.visits, flat[slots[rows], index])
 
