@@ -19,6 +19,7 @@ over two paths) count twice: drop them before calling.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -96,9 +97,8 @@ class Received:
         return cls(np.zeros(0, dtype=np.int64), z, z, z)
 
 
-@dataclass(frozen=True, eq=False)
-class Federated:
-    """What Algorithm 2 hands to the Q-update, per receiver id."""
+class Federated(NamedTuple):
+    """What Algorithm 2 hands to the Q-update, per receiver id: unpacks as (reward, alpha, gamma)."""
 
     reward: np.ndarray
     learning_rate: np.ndarray

@@ -271,3 +271,12 @@ def _decode_q_table(data: bytes, offset: int, flags: int) -> tuple[SparseQTable,
     if table.flags != flags & RECORD_FLAGS:
         raise ValueError("decode: q-table field widths are not the narrowest (non-canonical frame)")
     return table, offset + size
+
+
+def __getattr__(name: str) -> object:
+    """The batch path (`MessageBatch`, `encode_many`, `decode_many`) lives in cosim.message_batch."""
+    if name in ("MessageBatch", "encode_many", "decode_many"):
+        from cosim import message_batch
+
+        return getattr(message_batch, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

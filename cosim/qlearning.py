@@ -73,7 +73,7 @@ def _check_pair(field: str, pair: object, low: float, high: float, *, low_open: 
         raise ConfigError(field, pair, accepted)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class QEntries:
     """Flat sparse Q-table entries of several agents: entry j belongs to `slot[j]`.
 

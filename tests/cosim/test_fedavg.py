@@ -33,6 +33,8 @@ def test_scalars_are_the_exact_averages_of_received_and_own() -> None:
     np.testing.assert_allclose(out.learning_rate, [(0.2 + 0.5 + 0.2) / 3, (0.4 + 0.2) / 2, 0.1], rtol=1e-15)
     np.testing.assert_allclose(out.discount_factor, [(0.9 + 0.81 + 0.99) / 3, (0.8 + 0.9) / 2, 0.99],
                                rtol=1e-15)
+    reward, alpha, gamma = out  # also a (reward, alpha, gamma) tuple
+    assert reward is out.reward and alpha is out.learning_rate and gamma is out.discount_factor
 
 
 def test_vehicle_without_messages_keeps_its_own_values_bit_for_bit() -> None:

@@ -251,3 +251,12 @@ def test_invalid_message_fields_rejected() -> None:
         SparseQTable(np.array([1]), np.zeros(2), np.ones(1, int))
     with pytest.raises(ValueError, match="road"):
         AwarenessMessage(1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, road=5)  # type: ignore[arg-type]
+
+
+def test_batch_path_reachable_from_the_messages_module() -> None:
+    from cosim import messages
+
+    assert messages.encode_many is encode_many and messages.decode_many is decode_many
+    assert messages.MessageBatch is MessageBatch
+    with pytest.raises(AttributeError):
+        _ = messages.no_such_name
