@@ -12,8 +12,8 @@ group mean is an `np.bincount`, never a loop over vehicles. Modes:
   the own value. The receiver's visit counts stay its own experience (adding the received counts
   would count the same experience again at every exchange).
 
-A vehicle with no received message keeps its own values exactly. Duplicates (the same message
-over two paths) count twice: drop them before calling.
+A vehicle with no received message keeps its own values exactly. Every row given counts: drop
+stale rows and duplicates (the same sender over two paths) first, e.g. with `freshest_per_sender`.
 """
 
 from __future__ import annotations
@@ -103,6 +103,30 @@ class Federated(NamedTuple):
     reward: np.ndarray
     learning_rate: np.ndarray
     discount_factor: np.ndarray
+
+
+def freshest_per_sender(receiver: np.ndarray, sender_id: np.ndarray, timestamp_ns: np.ndarray, *,
+                        now_ns: int | None = None, max_age_ns: int | None = None) -> np.ndarray:
+    """Keep mask: per (receiver, sender) only the newest message, and none older than `max_age_ns`.
+
+    So a sender counts once in Algorithm 2 however many paths (direct, via the server, relayed) or
+    delayed copies brought it; among equal timestamps the first row wins.
+    """
+    receiver, sender, stamp = (np.asarray(a, dtype=np.int64) for a in (receiver, sender_id, timestamp_ns))
+    if not receiver.shape == sender.shape == stamp.shape or receiver.ndim != 1:
+        raise ValueError("freshest_per_sender: receiver, sender_id, timestamp_ns must be equal 1-D")
+    fresh = np.ones(receiver.size, dtype=bool)
+    if max_age_ns is not None:
+        if now_ns is None:
+            raise ValueError("freshest_per_sender: max_age_ns needs now_ns")
+        fresh = (now_ns - stamp) <= max_age_ns
+    rows = np.flatnonzero(fresh)
+    order = rows[np.lexsort((-stamp[rows], sender[rows], receiver[rows]))]
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = (receiver[order][1:] != receiver[order][:-1]) | (sender[order][1:] != sender[order][:-1])
+    keep = np.zeros(receiver.size, dtype=bool)
+    keep[order[first]] = True
+    return keep
 
 
 def group_mean_with_own(own: np.ndarray, receiver: np.ndarray, values: np.ndarray) -> np.ndarray:

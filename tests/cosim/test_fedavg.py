@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cosim.fedavg import Received, average_q_tables, average_scalars, federate
+from cosim.fedavg import Received, average_q_tables, average_scalars, federate, freshest_per_sender
 from cosim.message_batch import MessageBatch, decode_many, encode_many
 from cosim.messages import AwarenessMessage, RoadCode, SparseQTable, encode
 from cosim.qlearning import FleetQLearner, QLearningConfig
@@ -264,3 +264,30 @@ def test_same_seed_gives_identical_fleet_steps_and_bytes() -> None:
     assert b1 == b2
     assert not np.array_equal(q1, q3)
     assert np.count_nonzero(q1) > 0
+
+
+def test_freshest_per_sender_keeps_the_newest_fresh_copy_once() -> None:
+    receiver = np.array([0, 0, 0, 1, 1, 0, 1])
+    sender = np.array([5, 5, 6, 5, 5, 5, 7])
+    stamp = np.array([100, 300, 200, 300, 300, 50, 10])
+    keep = freshest_per_sender(receiver, sender, stamp)
+    # r0/s5: newest is row 1; r0/s6: row 2; r1/s5: rows 3 and 4 tie (two paths): first row; r1/s7: row 6.
+    np.testing.assert_array_equal(keep, [False, True, True, True, False, False, True])
+    keep = freshest_per_sender(receiver, sender, stamp, now_ns=400, max_age_ns=250)
+    np.testing.assert_array_equal(keep, [False, True, True, True, False, False, False])
+    with pytest.raises(ValueError, match="now_ns"):
+        freshest_per_sender(receiver, sender, stamp, max_age_ns=1)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3), st.integers(0, 5)), max_size=25))
+def test_freshest_per_sender_equals_naive(rows: list[tuple[int, int, int]]) -> None:
+    arr = np.array(rows, dtype=np.int64).reshape(-1, 3)
+    keep = freshest_per_sender(arr[:, 0], arr[:, 1], arr[:, 2], now_ns=5, max_age_ns=3)
+    expected = np.zeros(len(rows), dtype=bool)
+    best: dict[tuple[int, int], int] = {}
+    for i, (r, s, t) in enumerate(rows):
+        if 5 - t <= 3 and ((r, s) not in best or t > rows[best[(r, s)]][2]):
+            best[(r, s)] = i
+    expected[list(best.values())] = True
+    np.testing.assert_array_equal(keep, expected)
