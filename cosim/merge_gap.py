@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.knowledge import SPEED, X, Y, Knowledge
+from cosim.knowledge import SPEED, Knowledge, X, Y
 from cosim.messages import RoadCode
 from radios.units import NS_PER_S
 from scenarios.merge import HIGHWAY_LEFT, RAMP

@@ -10,7 +10,6 @@ Defaults are for the Table II merge: a 30 m/s road, vehicles of max speed 20 m/s
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -47,8 +46,6 @@ class StateSpace:
             if isinstance(edges, str) or not isinstance(edges, Sequence):
                 raise ConfigError(name, edges, "a non-empty strictly increasing sequence of finite numbers")
             check_increasing(name, edges)
-            if not all(math.isfinite(e) for e in edges):
-                raise ConfigError(name, tuple(edges), "finite bin edges (the outer bins are open)")
             object.__setattr__(self, name, tuple(float(e) for e in edges))
 
     @property

@@ -11,6 +11,8 @@ import itertools
 import math
 from collections.abc import Collection, Sequence
 
+import numpy as np
+
 
 class ConfigError(ValueError):
     """A configuration value is out of range: names the field, the value and what is accepted."""
@@ -23,7 +25,8 @@ class ConfigError(ValueError):
 
 
 def _number(field: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating) \
+            or math.isnan(value):
         raise ConfigError(field, value, "a number")
     return float(value)
 
@@ -70,5 +73,5 @@ def check_choice(field: str, value: object, choices: Collection[object]) -> None
 def check_increasing(field: str, values: Sequence[float]) -> None:
     """Require a non-empty, strictly increasing sequence of finite numbers."""
     nums = [_number(field, v) for v in values]
-    if not nums or any(b <= a for a, b in itertools.pairwise(nums)):
+    if not nums or not all(map(math.isfinite, nums)) or any(b <= a for a, b in itertools.pairwise(nums)):
         raise ConfigError(field, tuple(values), "a non-empty strictly increasing sequence")
