@@ -10,15 +10,17 @@ fresh message from the other road, the gap is unknown.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
+from os import PathLike
 
 import numpy as np
 
 from cosim.knowledge import SPEED, Knowledge, X, Y
 from cosim.messages import RoadCode
 from radios.units import NS_PER_S
-from scenarios.merge import HIGHWAY_LEFT, RAMP
+from scenarios.merge import HIGHWAY_LEFT, MERGE_JUNCTION, RAMP
 
 #: Below this speed the predicted arrival time is taken at this speed (a standing vehicle is "far").
 MIN_SPEED_M_S = 0.5
@@ -62,3 +64,11 @@ def merge_conflict_gap(geometry: MergeGeometry, knowledge: Knowledge, rows: np.n
     their_time = np.maximum(remaining, 0.0) / np.maximum(speed, MIN_SPEED_M_S)
     gap = np.where(other, np.abs(ego_time_s[:, None] - their_time), np.inf)
     return gap.min(axis=1), other.any(axis=1)
+
+
+def geometry_from_net(net_file: str | PathLike[str]) -> MergeGeometry:
+    """The merge point of a generated merge network: its merge junction's position."""
+    for junction in ET.parse(net_file).getroot().iter("junction"):
+        if junction.get("id") == MERGE_JUNCTION:
+            return MergeGeometry(float(junction.get("x")), float(junction.get("y")))
+    raise ValueError(f"{net_file}: no junction {MERGE_JUNCTION!r}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from cosim.appconfig import AppConfig, CommConfig
 from cosim.kernel import KernelConfig
 from radios.config import check_choice, check_int
 from scenarios.merge import MergeConfig
@@ -13,12 +14,17 @@ from scenarios.registry import DEFAULT_SCENARIO, SCENARIOS
 
 @dataclass(frozen=True)
 class RunConfig:
-    """Scenario, traffic, kernel and seed of one run."""
+    """Scenario, traffic, kernel, vehicles, communication and seed of one run.
+
+    With `app` None every vehicle is driven by SUMO (Krauss, safety checks on) and nothing is sent.
+    """
 
     scenario: str = DEFAULT_SCENARIO
     traffic: MergeConfig = field(default_factory=MergeConfig)
     kernel: KernelConfig = field(default_factory=KernelConfig)
     seed: int = 0
+    app: AppConfig | None = None
+    comm: CommConfig = field(default_factory=lambda: CommConfig(kind="none"))
 
     def __post_init__(self) -> None:
         check_int("seed", self.seed, 0)

@@ -1,16 +1,19 @@
-"""Assemble and run one co-simulation: scenario files, SUMO bridge, kernel; return its record."""
+"""Assemble and run one co-simulation: scenario files, SUMO bridge, kernel, vehicles, radios."""
 
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cosim.application import FleetApplication
+from cosim.channels import NoChannel, OracleChannel
 from cosim.controllers import Controller
 from cosim.kernel import Kernel
+from cosim.merge_gap import geometry_from_net
 from cosim.runconfig import RunConfig
-from cosim.seeding import sumo_seed
+from cosim.seeding import component_rng, sumo_seed
 from cosim.sumo_bridge import CollisionEvent, SumoBridge
 from radios.units import ns_to_s
 from scenarios.merge import build_merge
@@ -27,6 +30,7 @@ class RunResult:
     collisions: tuple[CollisionEvent, ...]
     sim_time_s: float
     wall_s: float
+    metrics: dict[str, Any] = field(default_factory=dict)
 
     @property
     def accidents(self) -> int:
@@ -38,11 +42,13 @@ class RunResult:
         return self.sim_time_s / self.wall_s if self.wall_s > 0 else float("inf")
 
     def summary(self) -> str:
-        return (f"departed={self.departed} arrived={self.arrived} accidents={self.accidents} "
+        reward = self.metrics.get("cumulative_reward")
+        reward_txt = "" if reward is None else f" cumulative_reward={reward:.1f}"
+        return (f"departed={self.departed} arrived={self.arrived} accidents={self.accidents}{reward_txt} "
                 f"wall={self.wall_s:.2f}s real_time_factor={self.real_time_factor:.0f}x")
 
     def to_record(self) -> dict[str, Any]:
-        """The JSON record: full config, counts, every accident, timings."""
+        """The JSON record: full config, counts, every accident, metrics, timings."""
         return {
             "config": self.config.to_dict(),
             "loaded": self.loaded,
@@ -50,6 +56,7 @@ class RunResult:
             "arrived": self.arrived,
             "accidents": self.accidents,
             "collisions": [asdict(c) for c in self.collisions],
+            "metrics": self.metrics,
             "sim_time_s": self.sim_time_s,
             "wall_s": self.wall_s,
             "real_time_factor": self.real_time_factor,
@@ -65,11 +72,40 @@ def make_kernel(config: RunConfig, controller: Controller | None = None, cache_d
     return Kernel(bridge, config.kernel, controller)
 
 
-def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None) -> RunResult:
-    """Run `config` to its end and return the result."""
+def make_channel(config: RunConfig, kernel: Kernel):
+    """The channel of `config.comm`: none, oracle, or the modelled radios on the kernel's clock."""
+    kind = config.comm.kind
+    if kind == "none":
+        return NoChannel()
+    if kind == "oracle":
+        return OracleChannel()
+    from cosim.radio_channel import RadioChannel
+
+    return RadioChannel(kernel.env, config.comm, config.seed)
+
+
+def make_application(config: RunConfig, kernel: Kernel) -> FleetApplication | None:
+    """The learners of `config.app` on `kernel` (None: SUMO drives everyone)."""
+    if config.app is None:
+        return None
+    return FleetApplication(kernel, config.app, geometry_from_net(kernel.bridge.net_file),
+                            make_channel(config, kernel), component_rng(config.seed, "agents"),
+                            max_accel_m_s2=config.traffic.max_accel_m_s2,
+                            max_decel_m_s2=config.traffic.max_decel_m_s2)
+
+
+def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None,
+        save_q_table: Path | None = None) -> RunResult:
+    """Run `config` to its end and return the result (optionally saving the fleet's merged Q-table)."""
     kernel = make_kernel(config, controller, cache_dir)
+    app = make_application(config, kernel)
     start = time.perf_counter()
     kernel.run()
     wall_s = time.perf_counter() - start
+    metrics: dict[str, Any] = {}
+    if app is not None:
+        metrics = app.metrics()
+        if save_q_table is not None:
+            app.learner.save(save_q_table)
     return RunResult(config, len(kernel.loaded), len(kernel.departed), len(kernel.arrived),
-                     tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s)
+                     tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s, metrics)

@@ -1,0 +1,78 @@
+"""Configuration of the vehicle application (Algorithm 1), the communication and the run modes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from cosim.fedavg import FEDAVG_MODES
+from cosim.obu import RADIO_SCENARIOS, obu_shares
+from cosim.qlearning import QLearningConfig
+from cosim.reward import REWARD_FORMS
+from cosim.state import StateSpace
+from radios.config import ConfigError, check_choice, check_finite, check_positive, check_range
+
+COMM_KINDS = ("none", "radio", "oracle")
+
+
+@dataclass(frozen=True)
+class CommConfig:
+    """How awareness messages travel: not at all, over the modelled radios, or ideally (oracle)."""
+
+    kind: str = "radio"
+    scenario: str = "mixed"  # Table I radio scenario (cosim.obu.RADIO_SCENARIOS)
+    shares: tuple[float, float, float] | None = None  # only for "mixed": types 1, 2, 3
+    relay: bool = True  # type-3 vehicles relay between 802.11p and the server
+
+    def __post_init__(self) -> None:
+        check_choice("comm", self.kind, COMM_KINDS)
+        check_choice("scenario", self.scenario, RADIO_SCENARIOS)
+        if self.shares is not None:
+            object.__setattr__(self, "shares", obu_shares(self.scenario, tuple(self.shares)))
+
+    @property
+    def obu_shares(self) -> tuple[float, float, float]:
+        return obu_shares(self.scenario, self.shares)
+
+
+@dataclass(frozen=True)
+class AppConfig:
+    """Algorithm 1 on every learning vehicle."""
+
+    t_u_s: float = 0.1
+    freshness_s: float = 1.0
+    fedavg: str = "scalars"
+    reward_form: str = "capped"
+    t_min_s: float = 2.0
+    collision_reward: float = -1.0
+    penetration: float = 1.0
+    qtable_max_entries: int = 256  # most-visited entries a `qtable` message carries
+    qlearning: QLearningConfig = field(default_factory=QLearningConfig)
+    states: StateSpace = field(default_factory=StateSpace)
+
+    def __post_init__(self) -> None:
+        check_positive("t_u_s", self.t_u_s)
+        check_positive("freshness_s", self.freshness_s)
+        check_choice("fedavg", self.fedavg, FEDAVG_MODES)
+        check_choice("reward_form", self.reward_form, REWARD_FORMS)
+        check_positive("t_min_s", self.t_min_s)
+        check_finite("collision_reward", self.collision_reward)
+        check_range("penetration", self.penetration, 0.0, 1.0)
+        if isinstance(self.qtable_max_entries, bool) or not isinstance(self.qtable_max_entries, int) \
+                or self.qtable_max_entries < 1:
+            raise ConfigError("qtable_max_entries", self.qtable_max_entries, "an integer >= 1")
+
+
+#: The paper's modes as presets: (communication, federation).
+MODES: dict[str, tuple[CommConfig, str]] = {
+    "none": (CommConfig(kind="none"), "none"),  # the paper's "without FL"
+    "v2n": (CommConfig(kind="radio", scenario="scenario1"), "scalars"),  # the paper's "V2I FL"
+    "v2x": (CommConfig(kind="radio", scenario="mixed"), "scalars"),  # the paper's "V2X FL"
+    "oracle": (CommConfig(kind="oracle"), "scalars"),  # ideal communication: the upper bound
+}
+
+
+def mode_preset(mode: str, app: AppConfig | None = None) -> tuple[CommConfig, AppConfig]:
+    """The communication and application configs of a named mode."""
+    check_choice("mode", mode, MODES)
+    comm, fedavg = MODES[mode]
+    return comm, replace(app or AppConfig(), fedavg=fedavg)

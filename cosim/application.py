@@ -1,0 +1,353 @@
+"""Algorithm 1 on every learning vehicle, vectorised over the fleet; also the kernel's controller.
+
+Every t_u each learner (1) observes its state and the reward of Eq. (1), (2) builds its
+awareness message, (3) hands it to the channel (802.11p and/or LTE by its OBU, or none, or
+the oracle), (4) updates its Q-table with the federated model (Algorithm 2) of what it
+received since its last update and is still fresh, and (5) chooses its next action, which
+the kernel applies every SUMO step with SUMO's safety checks off. A vehicle uses only what
+it sensed itself (its leader by on-board ranging) and what it received, when it arrived.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from cosim.appconfig import AppConfig
+from cosim.fedavg import Received, average_q_tables, federate
+from cosim.kernel import Kernel
+from cosim.kinematics import Kinematics
+from cosim.knowledge import DISCOUNT, LEARNING_RATE, REWARD, Knowledge
+from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
+from cosim.message_batch import MessageBatch
+from cosim.messages import RoadCode
+from cosim.qlearning import FleetQLearner
+from cosim.reward import headway_reward
+from cosim.sumo_bridge import CollisionEvent
+from radios.config import ConfigError
+from radios.units import s_to_ns
+
+#: Below this speed the time headway is infinite (a standing vehicle cannot reach its leader).
+STANDSTILL_M_S = 0.1
+
+
+class Channel(Protocol):
+    """Carries awareness messages between learners; deliveries come back through `app.receive`."""
+
+    ideal: bool
+
+    def bind(self, app: FleetApplication) -> None: ...
+
+    def attach(self, slots: np.ndarray, node_ids: np.ndarray) -> None: ...
+
+    def detach(self, slots: np.ndarray) -> None: ...
+
+    def move(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None: ...
+
+    def exchange(self, now_ns: int, slots: np.ndarray, batch: MessageBatch) -> None: ...
+
+    def metrics(self) -> dict[str, object]: ...
+
+
+@dataclass
+class AppTotals:
+    """Running totals of the learners, for the run's metrics."""
+
+    learners: int = 0
+    human_driven: int = 0
+    updates: int = 0
+    cumulative_reward: float = 0.0
+    collided_learners: int = 0
+    merge_gap_known: int = 0
+    merge_gap_asked: int = 0
+
+
+class FleetApplication:
+    """The learners of one run: slots in a FleetQLearner, knowledge of each other, current actions."""
+
+    def __init__(self, kernel: Kernel, config: AppConfig, geometry: MergeGeometry, channel: Channel,
+                 rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float,
+                 prior: np.ndarray | None = None) -> None:
+        step_ns = kernel.config.step_ns
+        self.t_u_ns = s_to_ns(config.t_u_s)
+        if self.t_u_ns % step_ns:
+            raise ConfigError("t_u_s", config.t_u_s, f"a multiple of the SUMO step ({kernel.config.step_s:g} s)")
+        self.steps_per_update = self.t_u_ns // step_ns
+        self.config = config
+        self.geometry = geometry
+        self.channel = channel
+        self.rng = rng
+        self.freshness_ns = s_to_ns(config.freshness_s)
+        self.action_accel = np.array([-max_decel_m_s2, 0.0, max_accel_m_s2])
+        self.learner = FleetQLearner(config.qlearning, config.states.n_states, prior=prior)
+        self.knowledge = Knowledge(self.learner.capacity)
+        self.totals = AppTotals()
+        self.slot_of: dict[str, int] = {}
+        self.node_of: dict[str, int] = {}
+        self._grow_slot_arrays(self.learner.capacity)
+        self._step = 0
+        self._rows_of: tuple[Kinematics, np.ndarray, np.ndarray] | None = None
+        self._q_inbox: list[tuple[np.ndarray, MessageBatch]] = []
+        self._slot_by_node: dict[int, int] = {}
+        channel.bind(self)
+        kernel.controller = self
+        kernel.hooks.collided.append(self._on_collided)
+        kernel.hooks.arrived.append(self._on_arrived)
+        kernel.hooks.stepped.append(self._on_step)
+        self.kernel = kernel
+
+    # --- slots ------------------------------------------------------------------------------------
+
+    def _grow_slot_arrays(self, capacity: int) -> None:
+        old = getattr(self, "prev_state", np.empty(0, dtype=np.int64)).size
+        if capacity <= old:
+            return
+        extra = capacity - old
+
+        def pad(name: str, fill: float | int, dtype: type) -> None:
+            current = getattr(self, name, np.empty(0, dtype=dtype))
+            setattr(self, name, np.concatenate([current, np.full(extra, fill, dtype=dtype)]))
+
+        pad("prev_state", -1, np.int64)
+        pad("prev_action", 1, np.int64)
+        pad("accel", 0.0, np.float64)
+        pad("last_update_ns", -1, np.int64)
+        pad("own_reward", 0.0, np.float64)
+        pad("slot_node", -1, np.int64)
+        self.knowledge.ensure(capacity)
+
+    # --- controller interface ---------------------------------------------------------------------
+
+    def adopt(self, vehicle_ids: Sequence[str]) -> Sequence[str]:
+        """Departing vehicles become learners with probability `penetration`; the others stay human."""
+        is_learner = self.rng.random(len(vehicle_ids)) < self.config.penetration
+        learners = [v for v, keep in zip(vehicle_ids, is_learner, strict=True) if keep]
+        self.totals.learners += len(learners)
+        self.totals.human_driven += len(vehicle_ids) - len(learners)
+        if not learners:
+            return ()
+        slots = self.learner.add(len(learners), self.rng)
+        self._grow_slot_arrays(self.learner.capacity)
+        nodes = np.array([self._node_id(v) for v in learners], dtype=np.int64)
+        self.knowledge.forget(slots)
+        self.prev_state[slots] = -1
+        self.accel[slots] = 0.0
+        self.last_update_ns[slots] = self.kernel.now_ns
+        self.own_reward[slots] = 0.0
+        self.slot_node[slots] = nodes
+        self.slot_of.update(zip(learners, slots.tolist(), strict=True))
+        self._slot_by_node.update(zip(nodes.tolist(), slots.tolist(), strict=True))
+        self.channel.attach(slots, nodes)
+        return learners
+
+    def _node_id(self, vehicle_id: str) -> int:
+        """A radio node id per vehicle: its order of departure among learners, never reused."""
+        return self.node_of.setdefault(vehicle_id, len(self.node_of))
+
+    def accelerations(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        rows, slots = self._rows(kin)
+        return rows, self.accel[slots]
+
+    def _rows(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of `kin` and slots of the learners present, in slot order (cached per step)."""
+        if self._rows_of is not None and self._rows_of[0] is kin:
+            return self._rows_of[1], self._rows_of[2]
+        row = kin.row
+        pairs = sorted((slot, row[v]) for v, slot in self.slot_of.items() if v in row)
+        slots = np.fromiter((p[0] for p in pairs), dtype=np.int64, count=len(pairs))
+        rows = np.fromiter((p[1] for p in pairs), dtype=np.intp, count=len(pairs))
+        self._rows_of = (kin, rows, slots)
+        return rows, slots
+
+    # --- lifecycle --------------------------------------------------------------------------------
+
+    def _leave(self, vehicle_ids: Sequence[str]) -> np.ndarray:
+        slots = np.array([self.slot_of.pop(v) for v in vehicle_ids if v in self.slot_of], dtype=np.int64)
+        if slots.size:
+            for node in self.slot_node[slots].tolist():
+                del self._slot_by_node[node]
+            self.channel.detach(slots)
+            self.learner.remove(slots)
+            self.slot_node[slots] = -1
+        return slots
+
+    def _on_collided(self, events: Sequence[CollisionEvent]) -> None:
+        crashed = list(dict.fromkeys(v for e in events for v in (e.collider, e.victim) if v in self.slot_of))
+        slots = np.array([self.slot_of[v] for v in crashed], dtype=np.int64)
+        if slots.size == 0:
+            return
+        learned = slots[self.prev_state[slots] >= 0]
+        penalty = self.config.collision_reward
+        if learned.size:
+            self.learner.update(learned, self.prev_state[learned], self.prev_action[learned],
+                                np.full(learned.size, penalty), self.prev_state[learned], terminal=True)
+        self.totals.cumulative_reward += penalty * slots.size
+        self.totals.collided_learners += slots.size
+        self._leave(crashed)
+
+    def _on_arrived(self, vehicle_ids: Sequence[str], time_ns: int) -> None:
+        self._leave(vehicle_ids)
+
+    # --- Algorithm 1 ------------------------------------------------------------------------------
+
+    def _on_step(self, kin: Kinematics) -> None:
+        rows, slots = self._rows(kin)
+        if slots.size:
+            self.channel.move(kin, rows, slots)
+        self._step += 1
+        if self._step % self.steps_per_update == 0 and slots.size:
+            self._update(kin, rows, slots)
+
+    def observe(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> dict[str, np.ndarray]:
+        """Step 1: what each learner senses and knows, its state index and its Eq. (1) reward."""
+        speed = kin.speed_m_s[rows]
+        gap = kin.leader_gap_m[rows]
+        moving = speed > STANDSTILL_M_S
+        headway = np.full(rows.size, np.inf)
+        np.divide(gap, speed, out=headway, where=moving & np.isfinite(gap))
+        row = kin.row
+        lead_rows = np.array([row.get(kin.leader[i], -1) for i in rows], dtype=np.intp)
+        dv = np.where(lead_rows >= 0, kin.speed_m_s[lead_rows] - speed, np.nan)
+        road = self.geometry.roads([kin.edge[i] for i in rows])
+        x, y = kin.x_m[rows], kin.y_m[rows]
+        ego_time = self.geometry.time_to_merge_s(x, y, speed)
+        approaching = before_merge(road)
+        merge_gap = np.full(rows.size, np.inf)
+        known = np.zeros(rows.size, dtype=bool)
+        if approaching.any():
+            sel = np.flatnonzero(approaching)
+            merge_gap[sel], known[sel] = merge_conflict_gap(self.geometry, self.knowledge, slots[sel], road[sel],
+                                                            ego_time[sel], kin.time_ns, self.freshness_ns)
+        self.totals.merge_gap_asked += int(approaching.sum())
+        self.totals.merge_gap_known += int(known.sum())
+        state = self.config.states.index(headway, speed, dv, merge_gap, known, approaching)
+        reward = headway_reward(headway, self.config.t_min_s, self.config.reward_form)
+        return {"speed": speed, "headway": headway, "road": road, "x": x, "y": y, "state": state,
+                "reward": reward, "accel": kin.accel_m_s2[rows], "heading": kin.heading_deg[rows]}
+
+    def _messages(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> MessageBatch:
+        """Step 2: every learner's awareness message, as one batch (one frame per learner)."""
+        q_kwargs = {}
+        if self.config.fedavg == "qtable":
+            entries = self.learner.sparse_entries(slots, self.config.qtable_max_entries)
+            q_kwargs = {"q_row": entries.row, "q_index": entries.index, "q_value": entries.value,
+                        "q_visits": entries.visits}
+        return MessageBatch.from_columns(
+            sender_id=self.slot_node[slots],
+            timestamp_ns=now_ns, x_m=obs["x"], y_m=obs["y"],
+            speed_m_s=obs["speed"], accel_m_s2=obs["accel"], heading_deg=obs["heading"],
+            headway_s=obs["headway"], reward=obs["reward"], learning_rate=self.learner.learning_rates(slots),
+            discount_factor=self.learner.discount_factors(slots), road=obs["road"].astype(np.int64), **q_kwargs)
+
+    def _update(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
+        now_ns = kin.time_ns
+        obs = self.observe(kin, rows, slots)
+        reward = obs["reward"]
+        self.own_reward[slots] = reward
+        self.channel.exchange(now_ns, slots, self._messages(now_ns, slots, obs))
+        fed_reward, fed_alpha, fed_gamma = self._federated(now_ns, slots)
+        learned = self.prev_state[slots] >= 0
+        if learned.any():
+            s = slots[learned]
+            self.learner.update(s, self.prev_state[s], self.prev_action[s], fed_reward[learned],
+                                obs["state"][learned], terminal=False, alpha=fed_alpha[learned],
+                                gamma=fed_gamma[learned])
+            self.totals.updates += int(learned.sum())
+        action = self.learner.act(slots, obs["state"], self.rng)
+        self.accel[slots] = self.action_accel[action]
+        self.prev_state[slots] = obs["state"]
+        self.prev_action[slots] = action
+        self.last_update_ns[slots] = now_ns
+        tick_reward = float(reward.sum())
+        self.totals.cumulative_reward += tick_reward
+
+    def _federated(self, now_ns: int, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Step 4: Algorithm 2 over the fresh messages received since each learner's last update."""
+        mode = self.config.fedavg
+        own_alpha = self.learner.learning_rates(slots)
+        own_gamma = self.learner.discount_factors(slots)
+        if mode == "none":
+            return self.own_reward[slots], own_alpha, own_gamma
+        k = self.knowledge
+        mask = k.fresh(slots, now_ns, self.freshness_ns) & k.received_since(slots, self.last_update_ns[slots])
+        mask[np.arange(slots.size), slots] = False
+        local, sender = np.nonzero(mask)
+        received = Received(local, k.values[REWARD][slots[local], sender],
+                            k.values[LEARNING_RATE][slots[local], sender], k.values[DISCOUNT][slots[local], sender])
+        fed = federate("scalars", self.own_reward[slots], own_alpha, own_gamma, received)
+        if mode == "qtable" and not self.config.qlearning.frozen:
+            self._average_q_tables(slots)
+        return fed.reward, fed.learning_rate, fed.discount_factor
+
+    def _average_q_tables(self, slots: np.ndarray) -> None:
+        """QAvg of the Q-tables received since the last update (ideal channel: everyone's, pooled)."""
+        inbox, self._q_inbox = self._q_inbox, []
+        if getattr(self.channel, "ideal", False):
+            merged, total = self.learner.merged_table(slots, include_removed=False)
+            self.learner.q[slots] = np.where(total > 0, merged, self.learner.q[slots])
+            return
+        parts: list[tuple[np.ndarray, ...]] = []
+        base = 0
+        for receiver_slots, batch in inbox:
+            live = receiver_slots[np.isin(receiver_slots, slots)]
+            m, n = live.size, batch.n_rows
+            if m == 0:
+                continue
+            row_receiver = np.repeat(live, n)
+            row_sender = np.tile(np.array([self._slot_by_node.get(int(v), -1) for v in batch.sender_id]), m)
+            message = (base + np.arange(m)[:, None] * n + batch.q_row[None, :]).ravel()
+            keep = row_sender[message - base] != row_receiver[message - base]  # not its own table echoed
+            parts.append((row_receiver, message[keep], np.tile(batch.q_index, m)[keep],
+                          np.tile(batch.q_value, m)[keep], np.tile(batch.q_visits, m)[keep]))
+            base += m * n
+        if not parts:
+            return
+        receiver, message, q_index, q_value, q_visits = (np.concatenate(c) for c in zip(*parts, strict=True))
+        zeros = np.zeros(receiver.size)
+        average_q_tables(self.learner.q, self.learner.visits,
+                         Received(receiver, zeros, zeros, zeros, message, q_index, q_value, q_visits))
+
+    # --- deliveries -------------------------------------------------------------------------------
+
+    def receive(self, receiver_nodes: np.ndarray, batch: MessageBatch, arrival_ns: np.ndarray,
+                path: np.ndarray) -> None:
+        """Every receiver in `receiver_nodes` got every row of `batch` (row j over `path[j]`).
+
+        `arrival_ns` is per receiver. Messages from or to vehicles no longer learning are not kept,
+        nor a vehicle's own message coming back to it.
+        """
+        slot_by_node = self._slot_by_node
+        receivers = np.array([slot_by_node.get(int(n), -1) for n in receiver_nodes], dtype=np.int64)
+        senders = np.array([slot_by_node.get(int(n), -1) for n in batch.sender_id], dtype=np.int64)
+        r_ok, s_ok = receivers >= 0, senders >= 0
+        if not r_ok.any() or not s_ok.any():
+            return
+        r_idx, s_idx = np.nonzero(r_ok[:, None] & s_ok[None, :] & (receivers[:, None] != senders[None, :]))
+        values = np.stack([batch.x_m, batch.y_m, batch.speed_m_s, batch.reward, batch.learning_rate,
+                           batch.discount_factor])
+        self.knowledge.store(receivers[r_idx], senders[s_idx], batch.timestamp_ns[s_idx],
+                             np.asarray(arrival_ns)[r_idx], batch.road[s_idx], np.asarray(path)[s_idx],
+                             values[:, s_idx])
+        if self.config.fedavg == "qtable" and batch.q_row.size and not getattr(self.channel, "ideal", False):
+            self._q_inbox.append((receivers[r_ok], batch))
+
+    # --- results ----------------------------------------------------------------------------------
+
+    def metrics(self) -> dict[str, object]:
+        """The learners' totals and the channel's own metrics, JSON-ready."""
+        t = self.totals
+        return {
+            "learners": t.learners,
+            "human_driven": t.human_driven,
+            "q_updates": t.updates,
+            "cumulative_reward": t.cumulative_reward,
+            "collided_learners": t.collided_learners,
+            "merge_gap_known_share": t.merge_gap_known / t.merge_gap_asked if t.merge_gap_asked else 0.0,
+            **self.channel.metrics(),
+        }
+
+
+__all__ = ["AppTotals", "Channel", "FleetApplication", "RoadCode"]
