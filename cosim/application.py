@@ -27,7 +27,6 @@ from cosim.messages import RoadCode
 from cosim.qlearning import FleetQLearner
 from cosim.reward import headway_reward
 from cosim.sumo_bridge import CollisionEvent
-from radios.config import ConfigError
 from radios.units import s_to_ns
 
 #: Below this speed the time headway is infinite (a standing vehicle cannot reach its leader).
@@ -71,11 +70,8 @@ class FleetApplication:
     def __init__(self, kernel: Kernel, config: AppConfig, geometry: MergeGeometry, channel: Channel,
                  rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float,
                  prior: np.ndarray | None = None) -> None:
-        step_ns = kernel.config.step_ns
         self.t_u_ns = s_to_ns(config.t_u_s)
-        if self.t_u_ns % step_ns:
-            raise ConfigError("t_u_s", config.t_u_s, f"a multiple of the SUMO step ({kernel.config.step_s:g} s)")
-        self.steps_per_update = self.t_u_ns // step_ns
+        self.steps_per_update = max(1, self.t_u_ns // kernel.config.step_ns)  # RunConfig checks the multiple
         self.config = config
         self.geometry = geometry
         self.channel = channel

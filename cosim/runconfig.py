@@ -7,7 +7,8 @@ from typing import Any
 
 from cosim.appconfig import AppConfig, CommConfig
 from cosim.kernel import KernelConfig
-from radios.config import check_choice, check_int
+from radios.config import ConfigError, check_choice, check_int
+from radios.units import s_to_ns
 from scenarios.merge import MergeConfig
 from scenarios.registry import DEFAULT_SCENARIO, SCENARIOS
 
@@ -29,6 +30,8 @@ class RunConfig:
     def __post_init__(self) -> None:
         check_int("seed", self.seed, 0)
         check_choice("scenario", self.scenario, SCENARIOS)
+        if self.app is not None and s_to_ns(self.app.t_u_s) % self.kernel.step_ns:
+            raise ConfigError("t_u_s", self.app.t_u_s, f"a multiple of the SUMO step ({self.kernel.step_s:g} s)")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

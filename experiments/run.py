@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
+from cosim.appconfig import COMM_KINDS, MODES, mode_preset
+from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
+from cosim.obu import RADIO_SCENARIOS
 from cosim.runconfig import RunConfig
 from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
@@ -22,27 +27,56 @@ def parser() -> ArgumentParser:
                    help="merge-lane departure speed, m/s (0 to 20, the vehicles' max speed)")
     p.add_argument("--sim-time", type=number(0, strict_low=True), default=300.0, help="simulated time, s (> 0)")
     p.add_argument("--seed", type=number(0, integer=True), default=0, help="run seed (integer >= 0)")
+    p.add_argument("--mode", default="v2x", help=f"preset: {', '.join(MODES)} (default v2x)")
+    p.add_argument("--comm", default=None, help=f"override the mode's communication: {', '.join(COMM_KINDS)}")
+    p.add_argument("--scenario", default=None,
+                   help=f"Table I radio scenario: {', '.join(RADIO_SCENARIOS)} (default: the mode's)")
+    p.add_argument("--shares", default=None, help="with --scenario mixed: shares of types 1,2,3, e.g. 0.5,0.25,0.25")
+    p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
+    p.add_argument("--penetration", type=number(0, 1), default=1.0, help="share of learning vehicles (0 to 1)")
+    p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
+                   help="update interval t_u, s (a multiple of the 0.1 s SUMO step)")
     p.add_argument("--out", type=Path, default=None,
                    help="JSON record path (default results/runs/single/<run>.json)")
     return p
 
 
-def default_out(cfg: RunConfig) -> Path:
+def default_out(cfg: RunConfig, mode: str) -> Path:
     t = cfg.traffic
-    name = (f"flow{t.flow_rate_veh_h:g}_speed{t.departure_speed_m_s:g}_t{cfg.kernel.sim_time_s:g}"
-            f"_seed{cfg.seed}.json")
+    fedavg = cfg.app.fedavg if cfg.app else "none"
+    name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_flow{t.flow_rate_veh_h:g}"
+            f"_speed{t.departure_speed_m_s:g}_t{cfg.kernel.sim_time_s:g}_seed{cfg.seed}.json")
     return Path("results") / "runs" / "single" / name
+
+
+def _shares(text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"argument --shares: {text!r} is not three comma-separated numbers") from None
+
+
+def config_from_args(args: argparse.Namespace) -> RunConfig:
+    """The RunConfig of the command line (ConfigError names any bad field)."""
+    traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed)
+    comm, app = mode_preset(args.mode)
+    comm = replace(comm, kind=args.comm or comm.kind, scenario=args.scenario or comm.scenario,
+                   shares=_shares(args.shares))
+    app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u)
+    return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.sim_time), seed=int(args.seed),
+                     app=app, comm=comm)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed)
-    cfg = RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.sim_time), seed=int(args.seed))
+    cfg = config_from_args(args)
     try:
         result = run(cfg)
     except SumoError as exc:
         raise UsageError(str(exc)) from exc
-    out = args.out or default_out(cfg)
+    out = args.out or default_out(cfg, args.mode)
     write_json_atomic(out, {**result.to_record(), **provenance()})
     print(f"{result.summary()} record={out}")
     return 0
