@@ -1,0 +1,213 @@
+"""One cell's link in one direction: per-UE buffers, TTI-by-TTI RB scheduling and HARQ.
+
+A packet (`Sdu`) is submitted with the first TTI it may be scheduled in (uplink: after SR, grant and
+n + 4; downlink: the TTI after it reaches the eNB). A TTI is simulated only when some UE has data:
+each TTI is one SimPy timeout that re-arms itself while the backlog is not empty, never an event per
+TTI per UE. In a TTI the scheduler orders the backlogged UEs, each gets the RBs its whole buffer needs
+(a BSR-exact grant) until the RBs left after HARQ retransmissions run out, and a transport block's
+HARQ fate is drawn at once: its retransmissions reserve the same RBs 8, 16, ... TTIs later
+(synchronous non-adaptive HARQ, TS 36.321 §5.4.2), and it is decoded at the end of its last attempt.
+When the last segment of a packet is scheduled its fate is known: the owner's `on_sent` receives it
+with `done_tti` (decoded at the start of that TTI), `retx` and `lost`.
+
+Drops: the PDCP discard timer (TS 36.323 §5.4) for a packet none of whose segments was sent, checked
+when its UE comes up in the scheduling order (recorded at the instant the timer expired); a base
+station outage drops the whole backlog; `drop_ue` drops a departing UE's packets.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Hashable
+
+import simpy
+
+from radios.lte.constants import HARQ_RTT_TTIS, TTI_NS
+from radios.lte.harq import HarqDraws
+from radios.lte.phy import rbs_needed, tb_payload_bytes
+from radios.lte.scheduler import ProportionalFair, RoundRobin
+from radios.outages import Outages
+from radios.outcomes import Outcome
+
+
+class Sdu:
+    """A packet on one link: its owner's record id, UE, cell, size on air and HARQ-resolved fate."""
+
+    __slots__ = ("cell", "created_ns", "data", "done_tti", "left", "lost", "rec", "retx", "size", "ue")
+
+    def __init__(self, rec: int, ue: Hashable, cell: int, size: int, created_ns: int, data: object) -> None:
+        self.rec = rec
+        self.ue = ue
+        self.cell = cell
+        self.size = size
+        self.left = size
+        self.created_ns = created_ns
+        self.data = data
+        self.done_tti = 0
+        self.retx = 0
+        self.lost = False
+
+
+class LinkEngine:
+    """The TTI loop of one cell and direction; UEs expose `bits_per_rb[direction]`."""
+
+    def __init__(self, env: simpy.Environment, direction: int, n_rb: int, harq: HarqDraws,
+                 scheduler: RoundRobin | ProportionalFair, outages: Outages, discard_ns: int | None,
+                 on_sent: Callable[[Sdu], None], on_dropped: Callable[[Sdu, int, Outcome], None]) -> None:
+        self._env = env
+        self._dir = direction
+        self._n_rb = n_rb
+        self._harq = harq
+        self._scheduler = scheduler
+        self._outages = outages
+        self._discard_ns = discard_ns
+        self._on_sent = on_sent
+        self._on_dropped = on_dropped
+        self._pending: dict[int, list[Sdu]] = {}
+        self._backlog: dict[Hashable, deque[Sdu]] = {}
+        self._ticks: set[int] = set()
+        self._last_tti = -1
+        ring = HARQ_RTT_TTIS * (harq.lost - 1) + 1
+        self._res_tti = [-1] * ring
+        self._res_rb = [0] * ring
+
+    def submit(self, sdu: Sdu, tti: int) -> None:
+        """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated)."""
+        if tti <= self._last_tti:
+            tti = self._last_tti + 1
+        waiting = self._pending.get(tti)
+        if waiting is None:
+            self._pending[tti] = [sdu]
+            self._arm(tti)
+        else:
+            waiting.append(sdu)
+
+    def drop_ue(self, ue: Hashable, t_ns: int) -> None:
+        """Drop every packet of a departing UE (reason: UE removed)."""
+        dropped = list(self._backlog.pop(ue, ()))
+        for tti, waiting in self._pending.items():
+            mine = [s for s in waiting if s.ue is ue]
+            if mine:
+                self._pending[tti] = [s for s in waiting if s.ue is not ue]
+                dropped.extend(mine)
+        for sdu in dropped:
+            self._on_dropped(sdu, t_ns, Outcome.UE_REMOVED)
+        self._scheduler.forget(ue)
+
+    def expire(self, now_ns: int) -> None:
+        """Apply the discard timer to every queued packet now (before the records are read)."""
+        if self._discard_ns is None:
+            return
+        for ue, queue in list(self._backlog.items()):
+            kept = deque(s for s in queue if s.left != s.size or s.created_ns + self._discard_ns > now_ns)
+            for sdu in queue:
+                if sdu.left == sdu.size and sdu.created_ns + self._discard_ns <= now_ns:
+                    self._on_dropped(sdu, sdu.created_ns + self._discard_ns, Outcome.DISCARDED)
+            if kept:
+                self._backlog[ue] = kept
+            else:
+                del self._backlog[ue]
+
+    def _arm(self, tti: int) -> None:
+        if tti not in self._ticks:
+            self._ticks.add(tti)
+            self._env.timeout(tti * TTI_NS - self._env.now).callbacks.append(self._tick)
+
+    def _tick(self, _event: simpy.Event) -> None:
+        n = self._env.now // TTI_NS
+        self._ticks.discard(n)
+        self._last_tti = n
+        backlog = self._backlog
+        arrivals = self._pending.pop(n, None)
+        if arrivals:
+            for sdu in arrivals:
+                queue = backlog.get(sdu.ue)
+                if queue is None:
+                    backlog[sdu.ue] = deque((sdu,))
+                else:
+                    queue.append(sdu)
+        if not backlog:
+            return
+        now = n * TTI_NS
+        if self._outages and self._outages.down_at(now):
+            for queue in backlog.values():
+                for sdu in queue:
+                    t_down = self._outages.first_down_in(sdu.created_ns, now)
+                    self._on_dropped(sdu, now if t_down is None else t_down, Outcome.BASE_STATION_DOWN)
+            backlog.clear()
+            return
+        slot = n % len(self._res_tti)
+        free = self._n_rb - (self._res_rb[slot] if self._res_tti[slot] == n else 0)
+        if free > 0:
+            self._serve(n, free)
+        if backlog:
+            self._arm(n + 1)
+
+    def _rate_of(self, ue: Hashable) -> int:
+        return ue.bits_per_rb[self._dir]  # type: ignore[attr-defined]
+
+    def _reserve(self, tti: int, rbs: int) -> None:
+        slot = tti % len(self._res_tti)
+        if self._res_tti[slot] != tti:
+            self._res_tti[slot] = tti
+            self._res_rb[slot] = 0
+        self._res_rb[slot] += rbs
+
+    def _serve(self, n: int, free: int) -> None:
+        """Hand out the `free` RBs of TTI n in scheduler order."""
+        now = n * TTI_NS
+        backlog = self._backlog
+        discard = self._discard_ns
+        harq = self._harq
+        lost_k = harq.lost
+        scheduler = self._scheduler
+        served: list[Hashable] = []
+        emptied: list[Hashable] = []
+        for ue in scheduler.order(backlog, self._rate_of, n):
+            queue = backlog[ue]
+            if discard is not None:
+                while queue and queue[0].left == queue[0].size and queue[0].created_ns + discard <= now:
+                    sdu = queue.popleft()
+                    self._on_dropped(sdu, sdu.created_ns + discard, Outcome.DISCARDED)
+                if not queue:
+                    emptied.append(ue)
+                    continue
+            bits = ue.bits_per_rb[self._dir]
+            need = rbs_needed(sum(s.left for s in queue), bits)
+            give = need if need < free else free
+            cap = tb_payload_bytes(give, bits)
+            if cap == 0:
+                continue
+            free -= give
+            k = harq.next()
+            lost = k == lost_k
+            retx = k - 1 if lost else k
+            for j in range(1, retx + 1):
+                self._reserve(n + HARQ_RTT_TTIS * j, give)
+            done = n + HARQ_RTT_TTIS * retx + 1
+            while queue:
+                sdu = queue[0]
+                take = sdu.left if sdu.left < cap else cap
+                sdu.left -= take
+                cap -= take
+                if done > sdu.done_tti:
+                    sdu.done_tti = done
+                if retx > sdu.retx:
+                    sdu.retx = retx
+                if lost:
+                    sdu.lost = True
+                if sdu.left:
+                    break
+                queue.popleft()
+                self._on_sent(sdu)
+                if not cap:
+                    break
+            scheduler.served(ue, give * bits, n)
+            (served if queue else emptied).append(ue)
+            if not free:
+                break
+        for ue in emptied:
+            del backlog[ue]
+        if scheduler.rotates:
+            for ue in served:
+                backlog[ue] = backlog.pop(ue)

@@ -1,0 +1,391 @@
+"""The LTE V2N network: UEs attach to cells and push to / pull from the edge relay server.
+
+Path of a push: `LteInterface.push` -> uplink buffer -> SR at the UE's next SR occasion (per-UE
+offset), grant `grant_delay_ttis` later, PUSCH 4 TTIs after the grant (or, with pre-allocated access,
+the first TTI at or after the push) -> RB scheduling and HARQ (`link`) -> eNB -> backhaul -> server.
+A pull is a small uplink request on the same path; the server answers it with the fresh messages
+of the area, and the response goes back over the backhaul and the downlink (first TTI at or after it
+reaches the eNB, HARQ, then `dl_decode_ttis` before the application sees it).
+
+With the defaults and no load, the time from push to server is (see `expected_uplink_ms`)
+  SR wait (uniform over the 10 ms period: 5 ms) + grant 3 + n+4 4 + transmission 1
+  + 8 ms x E[retransmissions | delivered] (0.886 ms at BLER 0.1, 3 retx) + backhaul 2.25 = 16.1 ms,
+and (`expected_downlink_ms`) a pull response takes backhaul 2.25 + wait for the TTI 0.5 + 1
++ decode 4 + HARQ 0.886 = 8.6 ms from the server to the vehicle (a response within one transport
+block): 24.8 ms vehicle to vehicle.
+
+Timing conventions: an SR (or a pre-allocated PUSCH) can use a subframe that starts at or after the
+data arrives; the eNB has an uplink transport block at the end of its TTI. No handover: a packet is
+finished by the cell it was queued in; attachment (nearest site in range) follows each
+`set_positions`. Every push and pull ends with an `Outcome`; the tables hold their exact times.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+import simpy
+
+from radios.lte.backhaul import Backhaul, mean_delay_ms
+from radios.lte.cells import NO_CELL, Cells
+from radios.lte.config import LteConfig
+from radios.lte.constants import GRANT_TO_PUSCH_TTIS, HARQ_RTT_TTIS, TTI_NS
+from radios.lte.harq import HarqDraws, mean_retx_delivered
+from radios.lte.link import LinkEngine, Sdu
+from radios.lte.phy import DOWNLINK, UPLINK, CqiByDistance
+from radios.lte.scheduler import make_scheduler
+from radios.outages import Outages, outage_intervals_ns
+from radios.outcomes import Outcome
+from radios.records import UNSET, Table
+from radios.relay import RelayServer, StoredMessage, Tile
+
+_PUSH, _PULL = 0, 1
+_PENDING = int(Outcome.PENDING)
+
+
+class PullDelivery(NamedTuple):
+    """A pull response as the vehicle receives it: the carried messages and the pull's times."""
+
+    receiver: int
+    pull_id: int
+    pull_ns: int
+    served_ns: int
+    delivered_ns: int
+    messages: list[StoredMessage]
+
+
+class LteInterface:
+    """One node's LTE radio. `on_delivery(PullDelivery)` is called when a pull response arrives."""
+
+    __slots__ = ("_net", "bits_per_rb", "cell", "node_id", "on_delivery", "removed_ns", "sr_offset",
+                 "x_m", "y_m")
+
+    def __init__(self, net: LteNetwork, node_id: int, sr_offset: int, bits_per_rb: list[int],
+                 on_delivery: Callable[[PullDelivery], None] | None) -> None:
+        self._net = net
+        self.node_id = node_id
+        self.sr_offset = sr_offset
+        self.bits_per_rb = bits_per_rb
+        self.on_delivery = on_delivery
+        self.cell = NO_CELL
+        self.x_m = 0.0
+        self.y_m = 0.0
+        self.removed_ns: int | None = None
+
+    def push(self, message: bytes) -> int:
+        """Send `message` (the latest awareness message) to the relay server; returns the push id."""
+        return self._net._push(self, message)
+
+    def pull(self) -> int:
+        """Ask the server for the fresh messages of this node's area; returns the pull id."""
+        return self._net._pull(self)
+
+
+def _generators(seed: np.random.SeedSequence | np.random.Generator, n: int) -> list[np.random.Generator]:
+    if isinstance(seed, np.random.SeedSequence):
+        return [np.random.default_rng(s) for s in seed.spawn(n)]
+    if isinstance(seed, np.random.Generator):
+        return seed.spawn(n)
+    raise TypeError(f"seed must be a numpy SeedSequence or Generator, not {type(seed).__name__}")
+
+
+def expected_uplink_ms(config: LteConfig) -> float:
+    """Unloaded mean push-to-server latency for data arriving uniformly in time (module docstring)."""
+    if config.access == "preallocated":
+        access = 0.5
+    else:
+        access = config.sr_period_ms / 2 + config.grant_delay_ttis + GRANT_TO_PUSCH_TTIS
+    harq = HARQ_RTT_TTIS * mean_retx_delivered(config.ul_bler, config.max_retx)
+    return access + 1 + harq + _backhaul_ms(config)
+
+
+def expected_downlink_ms(config: LteConfig) -> float:
+    """Unloaded mean server-to-vehicle latency of a response that fits one transport block."""
+    harq = HARQ_RTT_TTIS * mean_retx_delivered(config.dl_bler, config.max_retx)
+    return _backhaul_ms(config) + 0.5 + 1 + config.dl_decode_ttis + harq
+
+
+def _backhaul_ms(config: LteConfig) -> float:
+    return mean_delay_ms(config.backhaul_delay_ms, config.backhaul_jitter, config.backhaul_jitter_ms)
+
+
+class LteNetwork:
+    """Cells, their uplink/downlink engines, the UEs and the records; talks to one relay server."""
+
+    def __init__(self, env: simpy.Environment, config: LteConfig, server: RelayServer,
+                 seed: np.random.SeedSequence | np.random.Generator) -> None:
+        sr_rng, ul_rng, dl_rng, bh_rng = _generators(seed, 4)
+        self.env = env
+        self.config = config
+        self.server = server
+        self.on_deliveries: Callable[[list[PullDelivery]], None] | None = None
+        self._sr_rng = sr_rng
+        self._cells = Cells(config.sites_xy_m, config.cell_radius_m)
+        self._ul_cqi = CqiByDistance(UPLINK, config.ul_cqi, config.ul_cqi_by_distance)
+        self._dl_cqi = CqiByDistance(DOWNLINK, config.dl_cqi, config.dl_cqi_by_distance)
+        self._default_bits = [int(self._ul_cqi.bits_per_rb(np.zeros(1))[0]),
+                              int(self._dl_cqi.bits_per_rb(np.zeros(1))[0])]
+        self.backhaul = Backhaul(bh_rng, config.backhaul_delay_ms, config.backhaul_jitter,
+                                 config.backhaul_jitter_ms)
+        intervals = outage_intervals_ns("base_station_outages_s", config.base_station_outages_s)
+        self._outages = [Outages(intervals) for _ in range(len(self._cells))]
+        ul_harq = HarqDraws(ul_rng, config.ul_bler, config.max_retx)
+        dl_harq = HarqDraws(dl_rng, config.dl_bler, config.max_retx)
+        self._ul = [LinkEngine(env, UPLINK, config.n_rb, ul_harq,
+                               make_scheduler(config.scheduler, config.pf_window_ttis), outages,
+                               config.discard_timer_ns, self._ul_sent, self._ul_dropped)
+                    for outages in self._outages]
+        self._dl = [LinkEngine(env, DOWNLINK, config.n_rb, dl_harq,
+                               make_scheduler(config.scheduler, config.pf_window_ttis), outages,
+                               config.discard_timer_ns, self._dl_sent, self._dl_dropped)
+                    for outages in self._outages]
+        self._preallocated = config.access == "preallocated"
+        self._sr_period = config.sr_period_ms
+        self._sr_to_pusch = config.grant_delay_ttis + GRANT_TO_PUSCH_TTIS
+        self._overhead = config.sdu_overhead_bytes
+        self._request_bytes = server.config.request_bytes
+        self._decode_ns = config.dl_decode_ttis * TTI_NS
+        self._ues: dict[int, LteInterface] = {}
+        self._batches: dict[int, list[Sdu]] = {}
+        self.pushes = Table("node", "cell", "size_bytes", "push_ns", "enb_ns", "server_ns", "ul_retx",
+                            "outcome", "end_ns")
+        self.pulls = Table("node", "cell", "pull_ns", "enb_ns", "served_ns", "dl_enb_ns", "delivered_ns",
+                           "ul_retx", "dl_retx", "n_messages", "response_bytes", "outcome", "end_ns")
+        self.deliveries = Table("receiver", "sender", "pull_id", "push_ns", "server_ns", "served_ns",
+                                "pull_ns", "delivered_ns")
+        self._cols = {kind: {name: table.col(name) for name in table.names}
+                      for kind, table in ((_PUSH, self.pushes), (_PULL, self.pulls))}
+        self._dcols = [self.deliveries.col(name) for name in self.deliveries.names]
+
+    # -- membership and positions -------------------------------------------------------------
+    def add_ue(self, node_id: int, on_delivery: Callable[[PullDelivery], None] | None = None) -> LteInterface:
+        """Give node `node_id` an LTE radio (no cell until its position is set)."""
+        if node_id in self._ues:
+            raise ValueError(f"node {node_id} already has an LTE interface")
+        offset = int(self._sr_rng.integers(self._sr_period))
+        ue = LteInterface(self, node_id, offset, list(self._default_bits), on_delivery)
+        self._ues[node_id] = ue
+        return ue
+
+    def remove_ue(self, node_id: int) -> None:
+        """The node leaves: its queued packets are dropped ("UE removed"), its pulls end undelivered."""
+        ue = self._ues.pop(node_id, None)
+        if ue is None:
+            raise ValueError(f"node {node_id} has no LTE interface")
+        ue.removed_ns = self.env.now
+        for engine in (*self._ul, *self._dl):
+            engine.drop_ue(ue, self.env.now)
+
+    def ue(self, node_id: int) -> LteInterface:
+        """The interface of a present node."""
+        return self._ues[node_id]
+
+    def set_positions(self, node_ids: np.ndarray, xy_m: np.ndarray) -> None:
+        """New positions (n, 2) of nodes; re-attaches each to the nearest cell in range (others ignored)."""
+        xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+        cell, dist_m = self._cells.attach(xy)
+        ul_bits = self._ul_cqi.bits_per_rb(dist_m).tolist()
+        dl_bits = self._dl_cqi.bits_per_rb(dist_m).tolist()
+        cells, xs, ys = cell.tolist(), xy[:, 0].tolist(), xy[:, 1].tolist()
+        ues = self._ues
+        for i, node in enumerate(np.asarray(node_ids).tolist()):
+            ue = ues.get(node)
+            if ue is not None:
+                ue.cell, ue.x_m, ue.y_m = cells[i], xs[i], ys[i]
+                ue.bits_per_rb = [ul_bits[i], dl_bits[i]]
+
+    def add_base_station_outage(self, start_ns: int, end_ns: int, site: int | None = None) -> None:
+        """Take one site (or all) down for [start_ns, end_ns): nothing is sent or received there."""
+        for i, outages in enumerate(self._outages):
+            if site is None or site == i:
+                outages.add(start_ns, end_ns)
+
+    # -- uplink ---------------------------------------------------------------------------------
+    def _push(self, ue: LteInterface, message: bytes) -> int:
+        now = self.env.now
+        rec = self.pushes.add(ue.node_id, ue.cell, len(message), now, UNSET, UNSET, 0, _PENDING, UNSET)
+        tile = self.server.tile_of(ue.x_m, ue.y_m)
+        self._send_up(ue, Sdu(rec, ue, ue.cell, len(message) + self._overhead, now, (_PUSH, tile, message)))
+        return rec
+
+    def _pull(self, ue: LteInterface) -> int:
+        now = self.env.now
+        rec = self.pulls.add(ue.node_id, ue.cell, now, UNSET, UNSET, UNSET, UNSET, 0, 0, 0, 0, _PENDING,
+                             UNSET)
+        tile = self.server.tile_of(ue.x_m, ue.y_m)
+        size = self._request_bytes + self._overhead
+        self._send_up(ue, Sdu(rec, ue, ue.cell, size, now, (_PULL, tile, b"")))
+        return rec
+
+    def _send_up(self, ue: LteInterface, sdu: Sdu) -> None:
+        if ue.removed_ns is not None:
+            raise ValueError(f"node {ue.node_id} was removed from the LTE network")
+        now = sdu.created_ns
+        if sdu.cell == NO_CELL:
+            self._ul_dropped(sdu, now, Outcome.NO_COVERAGE)
+            return
+        outages = self._outages[sdu.cell]
+        if outages and outages.down_at(now):
+            self._ul_dropped(sdu, now, Outcome.BASE_STATION_DOWN)
+            return
+        first = -(-now // TTI_NS)
+        if not self._preallocated:
+            first += (ue.sr_offset - first) % self._sr_period + self._sr_to_pusch
+        self._ul[sdu.cell].submit(sdu, first)
+
+    def _ul_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
+        cols = self._cols[sdu.data[0]]  # type: ignore[index]
+        cols["outcome"][sdu.rec] = outcome
+        cols["end_ns"][sdu.rec] = t_ns
+        cols["ul_retx"][sdu.rec] = sdu.retx
+
+    def _ul_sent(self, sdu: Sdu) -> None:
+        enb_ns = sdu.done_tti * TTI_NS
+        if sdu.lost:
+            self._ul_dropped(sdu, enb_ns, Outcome.HARQ_EXHAUSTED)
+            return
+        arrival = enb_ns + self.backhaul.next()
+        self.env.timeout(arrival - self.env.now, sdu).callbacks.append(self._at_server)
+
+    def _at_server(self, event: simpy.Event) -> None:
+        sdu: Sdu = event.value
+        now = self.env.now
+        enb_ns = sdu.done_tti * TTI_NS
+        kind, tile, message = sdu.data  # type: ignore[misc]
+        outages = self._outages[sdu.cell]
+        t_down = outages.first_down_in(sdu.created_ns, enb_ns) if outages else None
+        if t_down is not None:
+            self._ul_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
+            return
+        removed = sdu.ue.removed_ns
+        if removed is not None and removed < enb_ns:
+            self._ul_dropped(sdu, removed, Outcome.UE_REMOVED)
+            return
+        cols = self._cols[kind]
+        rec = sdu.rec
+        cols["enb_ns"][rec] = enb_ns
+        cols["ul_retx"][rec] = sdu.retx
+        if kind == _PUSH:
+            outcome = self.server.store(sdu.ue.node_id, tile, sdu.created_ns, now, message)
+            if outcome != Outcome.SERVER_DOWN:
+                cols["server_ns"][rec] = now
+            cols["outcome"][rec] = outcome
+            cols["end_ns"][rec] = now
+        else:
+            self._serve(sdu, tile, now)
+
+    # -- server and downlink --------------------------------------------------------------------
+    def _serve(self, request: Sdu, tile: Tile, now: int) -> None:
+        ue: LteInterface = request.ue  # type: ignore[assignment]
+        cols = self._cols[_PULL]
+        rec = request.rec
+        messages = self.server.serve(ue.node_id, tile, now)
+        if messages is None:
+            self._pull_ended(rec, now, Outcome.SERVER_DOWN)
+            return
+        cols["served_ns"][rec] = now
+        if ue.removed_ns is not None:
+            self._pull_ended(rec, now, Outcome.UE_REMOVED)
+            return
+        if ue.cell == NO_CELL:
+            self._pull_ended(rec, now, Outcome.NO_COVERAGE)
+            return
+        size = self.server.response_bytes(messages)
+        t_enb = now + self.backhaul.next()
+        cols["dl_enb_ns"][rec] = t_enb
+        cols["n_messages"][rec] = len(messages)
+        cols["response_bytes"][rec] = size
+        self._dl[ue.cell].submit(Sdu(rec, ue, ue.cell, size + self._overhead, t_enb, messages),
+                                 -(-t_enb // TTI_NS))
+
+    def _pull_ended(self, rec: int, t_ns: int, outcome: Outcome) -> None:
+        cols = self._cols[_PULL]
+        cols["outcome"][rec] = outcome
+        cols["end_ns"][rec] = t_ns
+
+    def _dl_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
+        self._cols[_PULL]["dl_retx"][sdu.rec] = sdu.retx
+        self._pull_ended(sdu.rec, t_ns, outcome)
+
+    def _dl_sent(self, sdu: Sdu) -> None:
+        t = sdu.done_tti * TTI_NS + self._decode_ns
+        if sdu.lost:
+            self._dl_dropped(sdu, t, Outcome.HARQ_EXHAUSTED)
+            return
+        batch = self._batches.get(t)
+        if batch is None:
+            self._batches[t] = [sdu]
+            self.env.timeout(t - self.env.now).callbacks.append(self._deliver)
+        else:
+            batch.append(sdu)
+
+    def _deliver(self, _event: simpy.Event) -> None:
+        """Hand every response decoded at this instant to its UE (and the batch to `on_deliveries`)."""
+        now = self.env.now
+        cols = self._cols[_PULL]
+        pull_ns, served_ns = cols["pull_ns"], cols["served_ns"]
+        receiver, sender, pull_id, push_ns, server_ns, d_served, d_pull, delivered_ns = self._dcols
+        delivered = []
+        for sdu in self._batches.pop(now):
+            ue: LteInterface = sdu.ue  # type: ignore[assignment]
+            outages = self._outages[sdu.cell]
+            t_down = outages.first_down_in(sdu.created_ns, now) if outages else None
+            if t_down is not None:
+                self._dl_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
+                continue
+            if ue.removed_ns is not None:
+                self._dl_dropped(sdu, ue.removed_ns, Outcome.UE_REMOVED)
+                continue
+            rec = sdu.rec
+            cols["dl_retx"][rec] = sdu.retx
+            cols["delivered_ns"][rec] = now
+            self._pull_ended(rec, now, Outcome.DELIVERED)
+            messages: list[StoredMessage] = sdu.data  # type: ignore[assignment]
+            n = len(messages)
+            if n:
+                receiver.extend([ue.node_id] * n)
+                sender.extend([m.sender for m in messages])
+                pull_id.extend([rec] * n)
+                push_ns.extend([m.push_ns for m in messages])
+                server_ns.extend([m.server_ns for m in messages])
+                d_served.extend([served_ns[rec]] * n)
+                d_pull.extend([pull_ns[rec]] * n)
+                delivered_ns.extend([now] * n)
+            delivery = PullDelivery(ue.node_id, rec, pull_ns[rec], served_ns[rec], now, messages)
+            if ue.on_delivery is not None:
+                ue.on_delivery(delivery)
+            delivered.append(delivery)
+        if delivered and self.on_deliveries is not None:
+            self.on_deliveries(delivered)
+
+    # -- records ----------------------------------------------------------------------------------
+    def _expire(self) -> None:
+        for engine in (*self._ul, *self._dl):
+            engine.expire(self.env.now)
+
+    def push_table(self) -> dict[str, np.ndarray]:
+        """One row per push (columns for `pandas.DataFrame`); adds `uplink_ns` = server - push."""
+        self._expire()
+        table = self.pushes.to_columns()
+        table["uplink_ns"] = np.where(table["server_ns"] >= 0, table["server_ns"] - table["push_ns"], UNSET)
+        return table
+
+    def pull_table(self) -> dict[str, np.ndarray]:
+        """One row per pull; adds `round_trip_ns` = delivered - pull."""
+        self._expire()
+        table = self.pulls.to_columns()
+        done = table["delivered_ns"] >= 0
+        table["round_trip_ns"] = np.where(done, table["delivered_ns"] - table["pull_ns"], UNSET)
+        return table
+
+    def delivery_table(self) -> dict[str, np.ndarray]:
+        """One row per delivered message: its times, plus uplink, server wait, downlink and age (ns)."""
+        table = self.deliveries.to_columns()
+        table["uplink_ns"] = table["server_ns"] - table["push_ns"]
+        table["server_wait_ns"] = table["served_ns"] - table["server_ns"]
+        table["downlink_ns"] = table["delivered_ns"] - table["served_ns"]
+        table["age_ns"] = table["delivered_ns"] - table["push_ns"]
+        return table
+
