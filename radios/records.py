@@ -1,12 +1,14 @@
-"""Compact columnar records: int64 columns in `array('q')`, appended by row, updated in place.
+"""Compact row-major records: one flat `array('q')` per table, appended a row at a time, updated in place.
 
+A row is appended with one C-level `extend`, a field updated by index (`row * width + column`);
 `to_columns()` returns a dict of numpy arrays that `pandas.DataFrame(...)` takes as it is (the radios
-do not import pandas). Times not reached are -1.
+do not import pandas). Times not reached are -1; an `outcome` column becomes its labels.
 """
 
 from __future__ import annotations
 
 from array import array
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -16,31 +18,46 @@ UNSET = -1
 
 
 class Table:
-    """Named int64 columns; `col(name)` gives the live array for fast in-place updates."""
+    """Rows of named int64 fields."""
 
     def __init__(self, *names: str) -> None:
         self.names = names
-        self._cols = {name: array("q") for name in names}
-        self._order = tuple(self._cols.values())
+        self.width = len(names)
+        self.data = array("q")
 
     def __len__(self) -> int:
-        return len(self._order[0])
+        return len(self.data) // self.width
 
-    def col(self, name: str) -> array:
-        """The live column `name`."""
-        return self._cols[name]
+    def index(self, name: str) -> int:
+        """The column offset of `name` within a row."""
+        return self.names.index(name)
 
-    def add(self, *values: int) -> int:
+    def add(self, values: tuple[int, ...]) -> int:
         """Append one row (values in column order); return its row index."""
-        row = len(self._order[0])
-        for column, value in zip(self._order, values, strict=True):
-            column.append(value)
+        if len(values) != self.width:
+            raise ValueError(f"a row has {self.width} fields, got {len(values)}")
+        row = len(self.data) // self.width
+        self.data.extend(values)
         return row
 
+    def extend(self, flat_rows: Iterable[int]) -> None:
+        """Append whole rows given as one flat sequence of fields."""
+        before = len(self.data)
+        self.data.extend(flat_rows)
+        if len(self.data) % self.width:
+            del self.data[before:]
+            raise ValueError(f"rows of {self.width} fields expected")
+
+    def get(self, row: int, name: str) -> int:
+        """One field (for tests and reports; the hot paths index `data` directly)."""
+        return self.data[row * self.width + self.index(name)]
+
     def to_columns(self) -> dict[str, np.ndarray]:
-        """A copy as numpy arrays; an `outcome` column is turned into its labels."""
+        """A copy as a dict of numpy columns."""
+        rows = np.frombuffer(self.data, dtype=np.int64).reshape(-1, self.width).copy() if self.data \
+            else np.empty((0, self.width), dtype=np.int64)
         out: dict[str, np.ndarray] = {}
-        for name, column in self._cols.items():
-            values = np.frombuffer(column, dtype=np.int64).copy() if len(column) else np.empty(0, np.int64)
-            out[name] = np.asarray(OUTCOME_LABELS, dtype=object)[values] if name == "outcome" else values
+        for i, name in enumerate(self.names):
+            column = np.ascontiguousarray(rows[:, i])
+            out[name] = np.asarray(OUTCOME_LABELS, dtype=object)[column] if name == "outcome" else column
         return out

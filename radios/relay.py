@@ -12,11 +12,17 @@ issue); 1 s TTL (the issue; ETSI EN 302 637-2 keeps CAM information valid for ab
 a 16-byte pull request (requester id, tile, sequence number), an 8-byte response header and an
 8-byte header per carried message (sender id and generation time), sized like a compact binary
 (not JSON) protocol.
+
+Speed: each tile caches an immutable snapshot of its entries (rebuilt only after a store into it),
+with its payload bytes and oldest generation time, so a pull costs O(tiles), not O(messages): the
+response keeps the snapshots and lists its messages only when it is delivered. Stale entries are
+deleted as soon as a pull meets them (they can never become fresh again) and by a sweep every TTL.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -59,6 +65,59 @@ class RelayConfig:
         outage_intervals_ns("outages_s", self.outages_s)
 
 
+class PullResponse:
+    """A pull's answer: the requested tiles' snapshots at serve time, minus the requester's message."""
+
+    __slots__ = ("_parts", "_requester", "count", "size_bytes")
+
+    def __init__(self, parts: list[tuple[StoredMessage, ...]], requester: int, count: int,
+                 size_bytes: int) -> None:
+        self._parts = parts
+        self._requester = requester
+        self.count = count
+        self.size_bytes = size_bytes
+
+    def messages(self) -> list[StoredMessage]:
+        """The carried messages (every fresh one of the area but the requester's)."""
+        me = self._requester
+        return [m for part in self._parts for m in part if m.sender != me]
+
+
+class _Tile:
+    """One tile's entries (sender -> latest message) and its cached snapshot."""
+
+    __slots__ = ("entries", "oldest_push_ns", "payload_bytes", "snapshot")
+
+    def __init__(self) -> None:
+        self.entries: dict[int, StoredMessage] = {}
+        self.payload_bytes = 0
+        self.snapshot: tuple[StoredMessage, ...] | None = None
+        self.oldest_push_ns = 0
+
+    def put(self, message: StoredMessage) -> None:
+        old = self.entries.get(message.sender)
+        if old is not None:
+            self.payload_bytes -= len(old.payload)
+        self.entries[message.sender] = message
+        self.payload_bytes += len(message.payload)
+        self.snapshot = None
+
+    def take(self, sender: int) -> None:
+        self.payload_bytes -= len(self.entries.pop(sender).payload)
+        self.snapshot = None
+
+    def view(self, horizon_ns: int, forget: Callable[[int], None]) -> tuple[StoredMessage, ...]:
+        """The fresh entries (generated at or after `horizon_ns`); stale ones are deleted."""
+        if self.snapshot is None or self.oldest_push_ns < horizon_ns:
+            if self.snapshot is not None:
+                for m in [m for m in self.snapshot if m.push_ns < horizon_ns]:
+                    self.take(m.sender)
+                    forget(m.sender)
+            self.snapshot = tuple(self.entries.values())
+            self.oldest_push_ns = min((m.push_ns for m in self.snapshot), default=horizon_ns)
+        return self.snapshot
+
+
 class RelayServer:
     """Push/pull store by tile; pure bookkeeping, no timing of its own (the access network adds it)."""
 
@@ -66,12 +125,13 @@ class RelayServer:
         self.config = config or RelayConfig()
         self._ttl_ns = s_to_ns(self.config.ttl_s)
         self._outages = Outages(outage_intervals_ns("outages_s", self.config.outages_s))
-        rings = range(-self.config.neighbour_rings, self.config.neighbour_rings + 1)
+        self._rings = self.config.neighbour_rings
+        rings = range(-self._rings, self._rings + 1)
         self._offsets = [(dx, dy) for dx in rings for dy in rings]
-        self._tiles: dict[Tile, dict[int, StoredMessage]] = {}
-        self._tile_of_sender: dict[int, Tile] = {}
+        self._tiles: dict[Tile, _Tile] = {}
+        self._latest: dict[int, tuple[Tile, StoredMessage]] = {}
         self._restarted_at = -1
-        self._next_purge_ns = self._ttl_ns
+        self._next_sweep_ns = self._ttl_ns
 
     def tile_of(self, x_m: float, y_m: float) -> Tile:
         """The tile a position falls in."""
@@ -89,39 +149,46 @@ class RelayServer:
         """Keep `payload` as `sender`'s latest message: DELIVERED, SUPERSEDED (older) or SERVER_DOWN."""
         if not self._up(now_ns):
             return Outcome.SERVER_DOWN
-        old_tile = self._tile_of_sender.get(sender)
-        if old_tile is not None:
-            old = self._tiles[old_tile][sender]
+        latest = self._latest.get(sender)
+        if latest is not None:
+            old_tile, old = latest
             if old.push_ns > push_ns:
                 return Outcome.SUPERSEDED
             if old_tile != tile:
-                del self._tiles[old_tile][sender]
-        entries = self._tiles.get(tile)
-        if entries is None:
-            entries = self._tiles[tile] = {}
-        entries[sender] = StoredMessage(sender, push_ns, now_ns, payload)
-        self._tile_of_sender[sender] = tile
+                self._tiles[old_tile].take(sender)
+        place = self._tiles.get(tile)
+        if place is None:
+            place = self._tiles[tile] = _Tile()
+        message = StoredMessage(sender, push_ns, now_ns, payload)
+        place.put(message)
+        self._latest[sender] = (tile, message)
         return Outcome.DELIVERED
 
-    def serve(self, requester: int, tile: Tile, now_ns: int) -> list[StoredMessage] | None:
+    def serve(self, requester: int, tile: Tile, now_ns: int) -> PullResponse | None:
         """Every fresh message of `tile` and its neighbours except the requester's (None: server down)."""
         if not self._up(now_ns):
             return None
         horizon = now_ns - self._ttl_ns
         tiles = self._tiles
+        forget = self._latest.__delitem__
         tx, ty = tile
-        found: list[StoredMessage] = []
+        parts = []
+        count = payload = 0
         for dx, dy in self._offsets:
-            entries = tiles.get((tx + dx, ty + dy))
-            if entries:
-                found.extend([m for m in entries.values() if m.push_ns >= horizon and m.sender != requester])
-        return found
-
-    def response_bytes(self, messages: list[StoredMessage]) -> int:
-        """Application bytes of a pull response carrying `messages`."""
-        header = self.config.message_header_bytes
-        return (self.config.response_header_bytes
-                + sum([len(m.payload) for m in messages]) + header * len(messages))
+            place = tiles.get((tx + dx, ty + dy))
+            if place is not None and place.entries:
+                part = place.view(horizon, forget)
+                parts.append(part)
+                count += len(part)
+                payload += place.payload_bytes
+        mine = self._latest.get(requester)
+        if mine is not None:
+            (mx, my), message = mine
+            if abs(mx - tx) <= self._rings and abs(my - ty) <= self._rings:
+                count -= 1
+                payload -= len(message.payload)
+        size = self.config.response_header_bytes + payload + self.config.message_header_bytes * count
+        return PullResponse(parts, requester, count, size)
 
     def _up(self, now_ns: int) -> bool:
         """False while down; on the first access after an outage, forget everything (restart)."""
@@ -131,18 +198,18 @@ class RelayServer:
             start = self._outages.last_start_at_or_before(now_ns)
             if start is not None and start > self._restarted_at:
                 self._tiles.clear()
-                self._tile_of_sender.clear()
+                self._latest.clear()
                 self._restarted_at = start
-        if now_ns >= self._next_purge_ns:
-            self._purge(now_ns - self._ttl_ns)
-            self._next_purge_ns = now_ns + self._ttl_ns
+        if now_ns >= self._next_sweep_ns:
+            self._sweep(now_ns - self._ttl_ns)
+            self._next_sweep_ns = now_ns + self._ttl_ns
         return True
 
-    def _purge(self, horizon_ns: int) -> None:
-        """Drop entries generated before `horizon_ns` (they can never be served again)."""
-        for tile, entries in list(self._tiles.items()):
-            for sender in [s for s, m in entries.items() if m.push_ns < horizon_ns]:
-                del entries[sender]
-                del self._tile_of_sender[sender]
-            if not entries:
-                del self._tiles[tile]
+    def _sweep(self, horizon_ns: int) -> None:
+        """Drop entries generated before `horizon_ns` everywhere (they can never be served again)."""
+        for key, place in list(self._tiles.items()):
+            for sender in [s for s, m in place.entries.items() if m.push_ns < horizon_ns]:
+                place.take(sender)
+                del self._latest[sender]
+            if not place.entries:
+                del self._tiles[key]

@@ -10,8 +10,9 @@ HARQ fate is drawn at once: its retransmissions reserve the same RBs 8, 16, ... 
 When the last segment of a packet is scheduled its fate is known: the owner's `on_sent` receives it
 with `done_tti` (decoded at the start of that TTI), `retx` and `lost`.
 
-Drops: the PDCP discard timer (TS 36.323 §5.4) for a packet none of whose segments was sent, checked
-when its UE comes up in the scheduling order (recorded at the instant the timer expired); a base
+Drops: the PDCP discard timer (TS 36.323 §5.4) for a packet none of whose segments was sent (RLC
+discards only those, TS 36.322 §5.3), checked when its UE comes up in the scheduling order and
+recorded at the instant the timer expired; a base
 station outage drops the whole backlog; `drop_ue` drops a departing UE's packets.
 """
 
@@ -98,15 +99,23 @@ class LinkEngine:
         """Apply the discard timer to every queued packet now (before the records are read)."""
         if self._discard_ns is None:
             return
-        for ue, queue in list(self._backlog.items()):
-            kept = deque(s for s in queue if s.left != s.size or s.created_ns + self._discard_ns > now_ns)
-            for sdu in queue:
-                if sdu.left == sdu.size and sdu.created_ns + self._discard_ns <= now_ns:
-                    self._on_dropped(sdu, sdu.created_ns + self._discard_ns, Outcome.DISCARDED)
-            if kept:
-                self._backlog[ue] = kept
-            else:
+        for ue in list(self._backlog):
+            if not self._discard_expired(self._backlog[ue], now_ns):
                 del self._backlog[ue]
+
+    def _discard_expired(self, queue: deque[Sdu], now_ns: int) -> deque[Sdu]:
+        """Drop from `queue` (in place) the unsent packets whose discard timer has run out."""
+        limit = now_ns - self._discard_ns  # type: ignore[operator]
+        # packets of a UE are queued in arrival order, so the oldest unsent one is the first or second
+        oldest = queue[0] if queue[0].left == queue[0].size or len(queue) == 1 else queue[1]
+        if oldest.created_ns <= limit and oldest.left == oldest.size:
+            kept = [s for s in queue if s.created_ns > limit or s.left != s.size]
+            for sdu in queue:
+                if sdu.created_ns <= limit and sdu.left == sdu.size:
+                    self._on_dropped(sdu, sdu.created_ns + self._discard_ns, Outcome.DISCARDED)  # type: ignore[operator]
+            queue.clear()
+            queue.extend(kept)
+        return queue
 
     def _arm(self, tti: int) -> None:
         if tti not in self._ticks:
@@ -165,13 +174,9 @@ class LinkEngine:
         emptied: list[Hashable] = []
         for ue in scheduler.order(backlog, self._rate_of, n):
             queue = backlog[ue]
-            if discard is not None:
-                while queue and queue[0].left == queue[0].size and queue[0].created_ns + discard <= now:
-                    sdu = queue.popleft()
-                    self._on_dropped(sdu, sdu.created_ns + discard, Outcome.DISCARDED)
-                if not queue:
-                    emptied.append(ue)
-                    continue
+            if discard is not None and not self._discard_expired(queue, now):
+                emptied.append(ue)
+                continue
             bits = ue.bits_per_rb[self._dir]
             need = rbs_needed(sum(s.left for s in queue), bits)
             give = need if need < free else free

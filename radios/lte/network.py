@@ -39,10 +39,21 @@ from radios.lte.scheduler import make_scheduler
 from radios.outages import Outages, outage_intervals_ns
 from radios.outcomes import Outcome
 from radios.records import UNSET, Table
-from radios.relay import RelayServer, StoredMessage, Tile
+from radios.relay import PullResponse, RelayServer, StoredMessage, Tile
 
 _PUSH, _PULL = 0, 1
 _PENDING = int(Outcome.PENDING)
+
+# Pushes and pulls share their first six columns, so the uplink code writes either table alike.
+_COMMON = ("node", "cell", "outcome", "end_ns", "enb_ns", "ul_retx")
+PUSH_COLUMNS = (*_COMMON, "push_ns", "size_bytes", "server_ns")
+PULL_COLUMNS = (*_COMMON, "pull_ns", "served_ns", "dl_enb_ns", "delivered_ns", "dl_retx", "n_messages",
+                "response_bytes")
+DELIVERY_COLUMNS = ("receiver", "sender", "pull_id", "push_ns", "server_ns", "served_ns", "pull_ns",
+                    "delivered_ns")
+_OUTCOME, _END, _ENB, _UL_RETX = 2, 3, 4, 5
+_SERVER = PUSH_COLUMNS.index("server_ns")
+_PULL_NS, _SERVED, _DL_ENB, _DELIVERED, _DL_RETX, _N_MESSAGES, _RESPONSE_BYTES = range(6, 13)
 
 
 class PullDelivery(NamedTuple):
@@ -149,15 +160,11 @@ class LteNetwork:
         self._decode_ns = config.dl_decode_ttis * TTI_NS
         self._ues: dict[int, LteInterface] = {}
         self._batches: dict[int, list[Sdu]] = {}
-        self.pushes = Table("node", "cell", "size_bytes", "push_ns", "enb_ns", "server_ns", "ul_retx",
-                            "outcome", "end_ns")
-        self.pulls = Table("node", "cell", "pull_ns", "enb_ns", "served_ns", "dl_enb_ns", "delivered_ns",
-                           "ul_retx", "dl_retx", "n_messages", "response_bytes", "outcome", "end_ns")
-        self.deliveries = Table("receiver", "sender", "pull_id", "push_ns", "server_ns", "served_ns",
-                                "pull_ns", "delivered_ns")
-        self._cols = {kind: {name: table.col(name) for name in table.names}
-                      for kind, table in ((_PUSH, self.pushes), (_PULL, self.pulls))}
-        self._dcols = [self.deliveries.col(name) for name in self.deliveries.names]
+        self._dl_last_ns = [0] * len(self._cells)
+        self.pushes = Table(*PUSH_COLUMNS)
+        self.pulls = Table(*PULL_COLUMNS)
+        self.deliveries = Table(*DELIVERY_COLUMNS)
+        self._tables = (self.pushes, self.pulls)
 
     # -- membership and positions -------------------------------------------------------------
     def add_ue(self, node_id: int, on_delivery: Callable[[PullDelivery], None] | None = None) -> LteInterface:
@@ -205,15 +212,16 @@ class LteNetwork:
     # -- uplink ---------------------------------------------------------------------------------
     def _push(self, ue: LteInterface, message: bytes) -> int:
         now = self.env.now
-        rec = self.pushes.add(ue.node_id, ue.cell, len(message), now, UNSET, UNSET, 0, _PENDING, UNSET)
+        size = len(message)
+        rec = self.pushes.add((ue.node_id, ue.cell, _PENDING, UNSET, UNSET, 0, now, size, UNSET))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
-        self._send_up(ue, Sdu(rec, ue, ue.cell, len(message) + self._overhead, now, (_PUSH, tile, message)))
+        self._send_up(ue, Sdu(rec, ue, ue.cell, size + self._overhead, now, (_PUSH, tile, message)))
         return rec
 
     def _pull(self, ue: LteInterface) -> int:
         now = self.env.now
-        rec = self.pulls.add(ue.node_id, ue.cell, now, UNSET, UNSET, UNSET, UNSET, 0, 0, 0, 0, _PENDING,
-                             UNSET)
+        rec = self.pulls.add((ue.node_id, ue.cell, _PENDING, UNSET, UNSET, 0, now, UNSET, UNSET, UNSET, 0, 0,
+                              0))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
         size = self._request_bytes + self._overhead
         self._send_up(ue, Sdu(rec, ue, ue.cell, size, now, (_PULL, tile, b"")))
@@ -236,10 +244,11 @@ class LteNetwork:
         self._ul[sdu.cell].submit(sdu, first)
 
     def _ul_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
-        cols = self._cols[sdu.data[0]]  # type: ignore[index]
-        cols["outcome"][sdu.rec] = outcome
-        cols["end_ns"][sdu.rec] = t_ns
-        cols["ul_retx"][sdu.rec] = sdu.retx
+        table = self._tables[sdu.data[0]]  # type: ignore[index]
+        base = sdu.rec * table.width
+        table.data[base + _OUTCOME] = outcome
+        table.data[base + _END] = t_ns
+        table.data[base + _UL_RETX] = sdu.retx
 
     def _ul_sent(self, sdu: Sdu) -> None:
         enb_ns = sdu.done_tti * TTI_NS
@@ -263,50 +272,52 @@ class LteNetwork:
         if removed is not None and removed < enb_ns:
             self._ul_dropped(sdu, removed, Outcome.UE_REMOVED)
             return
-        cols = self._cols[kind]
-        rec = sdu.rec
-        cols["enb_ns"][rec] = enb_ns
-        cols["ul_retx"][rec] = sdu.retx
+        table = self._tables[kind]
+        data, base = table.data, sdu.rec * table.width
+        data[base + _ENB] = enb_ns
+        data[base + _UL_RETX] = sdu.retx
         if kind == _PUSH:
             outcome = self.server.store(sdu.ue.node_id, tile, sdu.created_ns, now, message)
             if outcome != Outcome.SERVER_DOWN:
-                cols["server_ns"][rec] = now
-            cols["outcome"][rec] = outcome
-            cols["end_ns"][rec] = now
+                data[base + _SERVER] = now
+            data[base + _OUTCOME] = outcome
+            data[base + _END] = now
         else:
             self._serve(sdu, tile, now)
 
     # -- server and downlink --------------------------------------------------------------------
     def _serve(self, request: Sdu, tile: Tile, now: int) -> None:
         ue: LteInterface = request.ue  # type: ignore[assignment]
-        cols = self._cols[_PULL]
         rec = request.rec
-        messages = self.server.serve(ue.node_id, tile, now)
-        if messages is None:
+        response = self.server.serve(ue.node_id, tile, now)
+        if response is None:
             self._pull_ended(rec, now, Outcome.SERVER_DOWN)
             return
-        cols["served_ns"][rec] = now
+        data, base = self.pulls.data, rec * self.pulls.width
+        data[base + _SERVED] = now
         if ue.removed_ns is not None:
             self._pull_ended(rec, now, Outcome.UE_REMOVED)
             return
-        if ue.cell == NO_CELL:
+        cell = ue.cell
+        if cell == NO_CELL:
             self._pull_ended(rec, now, Outcome.NO_COVERAGE)
             return
-        size = self.server.response_bytes(messages)
-        t_enb = now + self.backhaul.next()
-        cols["dl_enb_ns"][rec] = t_enb
-        cols["n_messages"][rec] = len(messages)
-        cols["response_bytes"][rec] = size
-        self._dl[ue.cell].submit(Sdu(rec, ue, ue.cell, size + self._overhead, t_enb, messages),
-                                 -(-t_enb // TTI_NS))
+        # the server-to-eNB link is first in, first out: a response never overtakes an earlier one
+        t_enb = max(now + self.backhaul.next(), self._dl_last_ns[cell])
+        self._dl_last_ns[cell] = t_enb
+        data[base + _DL_ENB] = t_enb
+        data[base + _N_MESSAGES] = response.count
+        data[base + _RESPONSE_BYTES] = response.size_bytes
+        sdu = Sdu(rec, ue, cell, response.size_bytes + self._overhead, t_enb, response)
+        self._dl[cell].submit(sdu, -(-t_enb // TTI_NS))
 
     def _pull_ended(self, rec: int, t_ns: int, outcome: Outcome) -> None:
-        cols = self._cols[_PULL]
-        cols["outcome"][rec] = outcome
-        cols["end_ns"][rec] = t_ns
+        base = rec * self.pulls.width
+        self.pulls.data[base + _OUTCOME] = outcome
+        self.pulls.data[base + _END] = t_ns
 
     def _dl_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
-        self._cols[_PULL]["dl_retx"][sdu.rec] = sdu.retx
+        self.pulls.data[sdu.rec * self.pulls.width + _DL_RETX] = sdu.retx
         self._pull_ended(sdu.rec, t_ns, outcome)
 
     def _dl_sent(self, sdu: Sdu) -> None:
@@ -324,9 +335,7 @@ class LteNetwork:
     def _deliver(self, _event: simpy.Event) -> None:
         """Hand every response decoded at this instant to its UE (and the batch to `on_deliveries`)."""
         now = self.env.now
-        cols = self._cols[_PULL]
-        pull_ns, served_ns = cols["pull_ns"], cols["served_ns"]
-        receiver, sender, pull_id, push_ns, server_ns, d_served, d_pull, delivered_ns = self._dcols
+        data, width = self.pulls.data, self.pulls.width
         delivered = []
         for sdu in self._batches.pop(now):
             ue: LteInterface = sdu.ue  # type: ignore[assignment]
@@ -339,21 +348,18 @@ class LteNetwork:
                 self._dl_dropped(sdu, ue.removed_ns, Outcome.UE_REMOVED)
                 continue
             rec = sdu.rec
-            cols["dl_retx"][rec] = sdu.retx
-            cols["delivered_ns"][rec] = now
-            self._pull_ended(rec, now, Outcome.DELIVERED)
-            messages: list[StoredMessage] = sdu.data  # type: ignore[assignment]
-            n = len(messages)
-            if n:
-                receiver.extend([ue.node_id] * n)
-                sender.extend([m.sender for m in messages])
-                pull_id.extend([rec] * n)
-                push_ns.extend([m.push_ns for m in messages])
-                server_ns.extend([m.server_ns for m in messages])
-                d_served.extend([served_ns[rec]] * n)
-                d_pull.extend([pull_ns[rec]] * n)
-                delivered_ns.extend([now] * n)
-            delivery = PullDelivery(ue.node_id, rec, pull_ns[rec], served_ns[rec], now, messages)
+            base = rec * width
+            data[base + _DL_RETX] = sdu.retx
+            data[base + _DELIVERED] = now
+            data[base + _OUTCOME] = Outcome.DELIVERED
+            data[base + _END] = now
+            pull_ns, served_ns = data[base + _PULL_NS], data[base + _SERVED]
+            response: PullResponse = sdu.data  # type: ignore[assignment]
+            messages = response.messages()
+            node = ue.node_id
+            self.deliveries.extend([field for m in messages for field in (
+                node, m.sender, rec, m.push_ns, m.server_ns, served_ns, pull_ns, now)])
+            delivery = PullDelivery(node, rec, pull_ns, served_ns, now, messages)
             if ue.on_delivery is not None:
                 ue.on_delivery(delivery)
             delivered.append(delivery)
