@@ -1,0 +1,31 @@
+"""Row-major int64 records and their conversion to columns."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from radios.outcomes import Outcome
+from radios.records import Table
+
+
+def test_rows_update_in_place_and_become_labelled_columns():
+    table = Table("node", "t_ns", "outcome")
+    assert table.add((7, -1, Outcome.PENDING)) == 0
+    assert table.add((8, 5, Outcome.DELIVERED)) == 1
+    table.data[0 * table.width + table.index("outcome")] = Outcome.HARQ_EXHAUSTED
+    table.extend([9, 6, Outcome.UE_REMOVED])
+    columns = table.to_columns()
+    assert columns["node"].tolist() == [7, 8, 9] and columns["node"].dtype == np.int64
+    assert columns["outcome"].tolist() == ["harq exhausted", "delivered", "ue removed"]
+    assert table.get(1, "t_ns") == 5 and len(table) == 3
+
+
+def test_rows_of_the_wrong_width_are_refused():
+    table = Table("a", "b")
+    with pytest.raises(ValueError, match="2 fields"):
+        table.add((1,))
+    with pytest.raises(ValueError, match="2 fields"):
+        table.extend([1, 2, 3])
+    assert len(table) == 0
+    assert table.to_columns()["a"].size == 0

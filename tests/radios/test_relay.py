@@ -1,0 +1,103 @@
+"""The edge relay server: latest per vehicle by tile, neighbourhood, TTL, outages and restart."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from radios.config import ConfigError
+from radios.outcomes import Outcome
+from radios.relay import RelayConfig, RelayServer
+
+S = 1_000_000_000
+
+
+def _senders(server: RelayServer, requester: int, tile: tuple[int, int], now: int) -> list[int]:
+    response = server.serve(requester, tile, now)
+    assert response is not None
+    messages = response.messages()
+    assert response.count == len(messages)
+    assert response.size_bytes == 8 + sum(len(m.payload) + 8 for m in messages)
+    return sorted(m.sender for m in messages)
+
+
+def test_serves_own_and_neighbouring_tiles_except_the_requester():
+    server = RelayServer()
+    for sender, tile in [(1, (0, 0)), (2, (1, 1)), (3, (-1, 0)), (4, (2, 0)), (5, (0, -2))]:
+        assert server.store(sender, tile, 0, 10, b"x" * sender) == Outcome.DELIVERED
+    assert _senders(server, 1, (0, 0), 20) == [2, 3]
+    assert _senders(server, 9, (0, 0), 20) == [1, 2, 3]
+
+
+def test_tiles_are_250_m_squares():
+    server = RelayServer()
+    assert server.tile_of(0.0, 249.9) == (0, 0)
+    assert server.tile_of(250.0, -0.1) == (1, -1)
+
+
+def test_keeps_only_the_latest_message_of_a_vehicle_even_when_it_moves():
+    server = RelayServer()
+    server.store(1, (0, 0), 100, 110, b"old")
+    server.store(1, (5, 5), 200, 210, b"new")
+    assert _senders(server, 2, (0, 0), 300) == []
+    (message,) = server.serve(2, (5, 5), 300).messages()
+    assert (message.payload, message.push_ns, message.server_ns) == (b"new", 200, 210)
+    assert server.store(1, (5, 5), 150, 320, b"late") == Outcome.SUPERSEDED
+    assert server.serve(2, (5, 5), 330).messages()[0].payload == b"new"
+
+
+def test_ttl_counts_from_the_push_and_is_inclusive():
+    server = RelayServer(RelayConfig(ttl_s=1.0))
+    server.store(1, (0, 0), 5, 10, b"x")
+    assert _senders(server, 2, (0, 0), 5 + S) == [1]
+    assert _senders(server, 2, (0, 0), 6 + S) == []
+    assert _senders(server, 2, (0, 0), 5 + S) == []  # deleted once stale, never served again
+
+
+def test_outage_fails_requests_and_the_server_restarts_empty():
+    server = RelayServer(RelayConfig(outages_s=((1.0, 2.0),)))
+    server.store(1, (0, 0), 0, S // 2, b"before")
+    assert server.store(2, (0, 0), S, S + 1, b"during") == Outcome.SERVER_DOWN
+    assert server.serve(3, (0, 0), S + 5) is None
+    assert _senders(server, 3, (0, 0), 2 * S) == []
+    server.store(4, (0, 0), 2 * S, 2 * S + 1, b"after")
+    assert _senders(server, 3, (0, 0), 2 * S + 2) == [4]
+
+
+def test_outage_added_at_run_time():
+    server = RelayServer()
+    server.store(1, (0, 0), 0, 1, b"x")
+    server.add_outage(10, 20)
+    assert server.down_at(15) and not server.down_at(20)
+    assert _senders(server, 2, (0, 0), 25) == []
+
+
+@pytest.mark.parametrize("field, value", [("tile_m", 0.0), ("neighbour_rings", -1), ("ttl_s", 0),
+                                          ("request_bytes", 0), ("outages_s", ((2.0, 1.0),))])
+def test_bad_config_names_the_field(field, value):
+    with pytest.raises(ConfigError, match=field):
+        RelayConfig(**{field: value})
+
+
+stores = st.lists(st.tuples(st.integers(0, 7), st.integers(-3, 3), st.integers(-3, 3), st.integers(0, 3 * S)),
+                  max_size=40)
+
+
+@given(stores=stores, requester=st.integers(0, 8), tile=st.tuples(st.integers(-3, 3), st.integers(-3, 3)),
+       rings=st.integers(0, 2))
+@settings(max_examples=150, deadline=None)
+def test_serve_matches_a_brute_force_filter(stores, requester, tile, rings):
+    server = RelayServer(RelayConfig(neighbour_rings=rings, ttl_s=1.0))
+    latest: dict[int, tuple[int, tuple[int, int]]] = {}
+    now = 0
+    for sender, tx, ty, push_ns in sorted(stores, key=lambda s: s[3]):
+        now = push_ns + 1
+        server.store(sender, (tx, ty), push_ns, now, b"p" * sender)
+        latest[sender] = (push_ns, (tx, ty))
+        server.serve(requester, tile, now)  # interleave reads so that the tile caches are exercised
+    now += S // 2
+    expected = sorted(s for s, (p, (x, y)) in latest.items()
+                      if s != requester and now - p <= S and abs(x - tile[0]) <= rings
+                      and abs(y - tile[1]) <= rings)
+    assert _senders(server, requester, tile, now) == expected
