@@ -191,13 +191,18 @@ class LteNetwork:
 
     def set_positions(self, node_ids: np.ndarray, xy_m: np.ndarray) -> None:
         """New positions (n, 2) of nodes; re-attaches each to the nearest cell in range (others ignored)."""
+        ids = np.asarray(node_ids).reshape(-1)
         xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+        if len(ids) != len(xy):
+            raise ValueError(f"{len(ids)} node ids but {len(xy)} positions")
+        if not len(ids):
+            return
         cell, dist_m = self._cells.attach(xy)
         ul_bits = self._ul_cqi.bits_per_rb(dist_m).tolist()
         dl_bits = self._dl_cqi.bits_per_rb(dist_m).tolist()
         cells, xs, ys = cell.tolist(), xy[:, 0].tolist(), xy[:, 1].tolist()
         ues = self._ues
-        for i, node in enumerate(np.asarray(node_ids).tolist()):
+        for i, node in enumerate(ids.tolist()):
             ue = ues.get(node)
             if ue is not None:
                 ue.cell, ue.x_m, ue.y_m = cells[i], xs[i], ys[i]

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import simpy
 
 from radios.lte.phy import UPLINK, bits_per_rb, rbs_needed
-from tests.radios.lte.conftest import MS, at, build, place
+from tests.radios.lte.conftest import EXACT, MS, at, build, place
 
 
 def test_golden_transport_block_sizes():
@@ -16,14 +17,16 @@ def test_golden_transport_block_sizes():
     assert rbs_needed(300 + 35, 275) == 10  # (335 x 8 + 24 CRC) / 275 = 9.83
 
 
-def test_ues_beyond_one_ttis_rbs_wait_whole_ttis(env, exact_net):
+@pytest.mark.parametrize("scheduler", ["round-robin", "proportional-fair"])
+def test_ues_beyond_one_ttis_rbs_wait_whole_ttis(env, scheduler):
     # 12 UEs with the same SR offset, 10 RBs each: 5 fit in the 50 RBs of a TTI.
-    ues = place(exact_net, [(0.0, 0.0)] * 12, offsets=[0] * 12)
+    net = build(env, scheduler=scheduler, **EXACT)
+    ues = place(net, [(0.0, 0.0)] * 12, offsets=[0] * 12)
     for ue in ues:
         ue.push(b"m" * 300)
     env.run(until=100 * MS)
-    server_ms = (exact_net.push_table()["server_ns"] // MS).tolist()
-    assert server_ms == [10] * 5 + [11] * 5 + [12] * 2
+    server_ms = (net.push_table()["server_ns"] // MS).tolist()
+    assert sorted(server_ms) == [10] * 5 + [11] * 5 + [12] * 2
 
 
 def test_a_message_larger_than_a_ttis_rbs_is_segmented_over_ttis(env, exact_net):

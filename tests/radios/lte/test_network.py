@@ -33,6 +33,9 @@ def test_attachment_follows_positions_to_the_nearest_site_in_range(env):
     assert ue.cell == 1
     net.set_positions(np.array([0, 99]), np.array([[750.0, 3000.0], [0.0, 0.0]]))  # 99 is not a UE
     assert ue.cell == NO_CELL
+    net.set_positions(np.array([], dtype=int), np.empty((0, 2)))  # no vehicle on the road: a no-op
+    with pytest.raises(ValueError, match="1 node ids but 2 positions"):
+        net.set_positions(np.array([0]), np.zeros((2, 2)))
 
 
 def test_hexagonal_sites_are_one_isd_apart():
