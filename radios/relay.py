@@ -129,6 +129,7 @@ class RelayServer:
         rings = range(-self._rings, self._rings + 1)
         self._offsets = [(dx, dy) for dx in rings for dy in rings]
         self._tiles: dict[Tile, _Tile] = {}
+        self._areas: dict[Tile, list[Tile]] = {}  # a tile -> the tiles a pull from it covers
         self._latest: dict[int, tuple[Tile, StoredMessage]] = {}
         self._restarted_at = -1
         self._next_sweep_ns = self._ttl_ns
@@ -171,11 +172,13 @@ class RelayServer:
         horizon = now_ns - self._ttl_ns
         tiles = self._tiles
         forget = self._latest.__delitem__
-        tx, ty = tile
+        area = self._areas.get(tile)
+        if area is None:
+            area = self._areas[tile] = [(tile[0] + dx, tile[1] + dy) for dx, dy in self._offsets]
         parts = []
         count = payload = 0
-        for dx, dy in self._offsets:
-            place = tiles.get((tx + dx, ty + dy))
+        for key in area:
+            place = tiles.get(key)
             if place is not None and place.entries:
                 part = place.view(horizon, forget)
                 parts.append(part)
@@ -184,7 +187,7 @@ class RelayServer:
         mine = self._latest.get(requester)
         if mine is not None:
             (mx, my), message = mine
-            if abs(mx - tx) <= self._rings and abs(my - ty) <= self._rings:
+            if abs(mx - tile[0]) <= self._rings and abs(my - tile[1]) <= self._rings:
                 count -= 1
                 payload -= len(message.payload)
         size = self.config.response_header_bytes + payload + self.config.message_header_bytes * count

@@ -92,15 +92,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=number(1, integer=True), default=3, help="timed runs (3)")
     parser.add_argument("--seed", type=number(0, integer=True), default=1, help="root seed (1)")
     args = parser.parse_args(argv)
-    nets: list[LteNetwork] = []
-    wall_s, samples = median_wall_s(
-        lambda: nets.append(run(args.ues, args.seconds, args.rate_hz, args.bytes, args.seed)), args.repeats)
+    last: list[LteNetwork] = []  # only the last run's records are kept for the report
+
+    def once() -> None:
+        last[:] = [run(args.ues, args.seconds, args.rate_hz, args.bytes, args.seed)]
+
+    wall_s, samples = median_wall_s(once, args.repeats)
     verdict = "meets" if wall_s <= TARGET_WALL_S else "MISSES"
     print(f"LTE bench: {args.ues} UEs, {args.bytes} B push + pull at {args.rate_hz:g} Hz, {args.seconds:g} s")
     print(f"wall: median {wall_s:.2f} s of {args.repeats} ({', '.join(f'{s:.2f}' for s in samples)}) "
           f"-> {verdict} the {TARGET_WALL_S:g} s target")
     print("loaded:")
-    print("\n".join(report(nets[-1])))
+    print("\n".join(report(last[0])))
     config = LteConfig()
     print(f"light-load reference (20 UEs; analytic uplink {expected_uplink_ms(config):.2f} ms, "
           f"downlink {expected_downlink_ms(config):.2f} ms):")
