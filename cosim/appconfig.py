@@ -4,14 +4,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
+from radios.ieee80211p.frames import AccessCategory
+
 from cosim.fedavg import FEDAVG_MODES
+from cosim.messages import MAX_PIGGYBACK
 from cosim.obu import RADIO_SCENARIOS, obu_shares
 from cosim.qlearning import QLearningConfig
 from cosim.reward import REWARD_FORMS
 from cosim.state import StateSpace
-from radios.config import ConfigError, check_choice, check_finite, check_positive, check_range
+from radios.config import ConfigError, check_choice, check_finite, check_int, check_positive, check_range
+from radios.lte.config import LteConfig
+from radios.relay import RelayConfig
 
 COMM_KINDS = ("none", "radio", "oracle")
+#: The vehicles' 802.11p channel: two-ray interference path loss with Nakagami fading (m = 1.5 below
+#: 80 m, 0.75 beyond), the combination Veins uses for highway studies (Sommer et al., IEEE TVT 2011;
+#: Nakagami parameters from Taliwal et al., VANET 2004); only per-reason counts are kept of receptions.
+VEHICULAR_80211P = Ieee80211pConfig(channel=ChannelConfig(pathloss="tworay", nakagami_by_distance=True),
+                                    record_receptions=False)
 
 
 @dataclass(frozen=True)
@@ -22,10 +33,20 @@ class CommConfig:
     scenario: str = "mixed"  # Table I radio scenario (cosim.obu.RADIO_SCENARIOS)
     shares: tuple[float, float, float] | None = None  # only for "mixed": types 1, 2, 3
     relay: bool = True  # type-3 vehicles relay between 802.11p and the server
+    relay_max_messages: int = 32  # piggybacked messages per frame at most
+    access_category: str = "BE"  # EDCA access category of awareness messages
+    ieee80211p: Ieee80211pConfig = field(default_factory=lambda: VEHICULAR_80211P)
+    lte: LteConfig = field(default_factory=LteConfig)
+    relay_server: RelayConfig = field(default_factory=RelayConfig)
 
     def __post_init__(self) -> None:
         check_choice("comm", self.kind, COMM_KINDS)
         check_choice("scenario", self.scenario, RADIO_SCENARIOS)
+        check_choice("relay", self.relay, (True, False))
+        check_int("relay_max_messages", self.relay_max_messages, 0)
+        if self.relay_max_messages > MAX_PIGGYBACK:
+            raise ConfigError("relay_max_messages", self.relay_max_messages, f"an integer in [0, {MAX_PIGGYBACK}]")
+        check_choice("access_category", self.access_category, [ac.name for ac in AccessCategory])
         if self.shares is not None:
             object.__setattr__(self, "shares", obu_shares(self.scenario, tuple(self.shares)))
 

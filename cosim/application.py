@@ -20,13 +20,15 @@ from cosim.appconfig import AppConfig
 from cosim.fedavg import Received, average_q_tables, federate
 from cosim.kernel import Kernel
 from cosim.kinematics import Kinematics
-from cosim.knowledge import DISCOUNT, LEARNING_RATE, REWARD, Knowledge
+from cosim.knowledge import DISCOUNT, FIELDS, LEARNING_RATE, REWARD, Knowledge
 from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
-from cosim.message_batch import MessageBatch
+from cosim.message_batch import RECORD_DTYPE
 from cosim.messages import RoadCode
+from cosim.metrics import CommMetrics
 from cosim.qlearning import FleetQLearner
 from cosim.reward import headway_reward
 from cosim.sumo_bridge import CollisionEvent
+from cosim.wire import QPart
 from radios.units import s_to_ns
 
 #: Below this speed the time headway is infinite (a standing vehicle cannot reach its leader).
@@ -46,7 +48,11 @@ class Channel(Protocol):
 
     def move(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None: ...
 
-    def exchange(self, now_ns: int, slots: np.ndarray, batch: MessageBatch) -> None: ...
+    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None: ...
+
+    def send_offsets_ns(self, slots: np.ndarray) -> np.ndarray: ...
+
+    def drain(self) -> None: ...
 
     def metrics(self) -> dict[str, object]: ...
 
@@ -81,13 +87,14 @@ class FleetApplication:
         self.learner = FleetQLearner(config.qlearning, config.states.n_states, prior=prior)
         self.knowledge = Knowledge(self.learner.capacity)
         self.totals = AppTotals()
+        self.comm_metrics = CommMetrics()
         self.slot_of: dict[str, int] = {}
         self.node_of: dict[str, int] = {}
         self._grow_slot_arrays(self.learner.capacity)
         self._step = 0
         self._rows_of: tuple[Kinematics, np.ndarray, np.ndarray] | None = None
-        self._q_inbox: list[tuple[np.ndarray, MessageBatch]] = []
-        self._slot_by_node: dict[int, int] = {}
+        self._q_inbox: list[tuple[np.ndarray, np.ndarray, QPart]] = []  # (receiver slots, record, entries)
+        self._slot_by_node = np.full(64, -1, dtype=np.int64)  # node id -> slot (-1: not learning)
         channel.bind(self)
         kernel.controller = self
         kernel.hooks.collided.append(self._on_collided)
@@ -135,7 +142,11 @@ class FleetApplication:
         self.own_reward[slots] = 0.0
         self.slot_node[slots] = nodes
         self.slot_of.update(zip(learners, slots.tolist(), strict=True))
-        self._slot_by_node.update(zip(nodes.tolist(), slots.tolist(), strict=True))
+        if nodes.max() >= self._slot_by_node.size:
+            grown = np.full(2 * (int(nodes.max()) + 1), -1, dtype=np.int64)
+            grown[: self._slot_by_node.size] = self._slot_by_node
+            self._slot_by_node = grown
+        self._slot_by_node[nodes] = slots
         self.channel.attach(slots, nodes)
         return learners
 
@@ -163,8 +174,7 @@ class FleetApplication:
     def _leave(self, vehicle_ids: Sequence[str]) -> np.ndarray:
         slots = np.array([self.slot_of.pop(v) for v in vehicle_ids if v in self.slot_of], dtype=np.int64)
         if slots.size:
-            for node in self.slot_node[slots].tolist():
-                del self._slot_by_node[node]
+            self._slot_by_node[self.slot_node[slots]] = -1
             self.channel.detach(slots)
             self.learner.remove(slots)
             self.slot_node[slots] = -1
@@ -224,26 +234,29 @@ class FleetApplication:
         return {"speed": speed, "headway": headway, "road": road, "x": x, "y": y, "state": state,
                 "reward": reward, "accel": kin.accel_m_s2[rows], "heading": kin.heading_deg[rows]}
 
-    def _messages(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> MessageBatch:
-        """Step 2: every learner's awareness message, as one batch (one frame per learner)."""
-        q_kwargs = {}
-        if self.config.fedavg == "qtable":
-            entries = self.learner.sparse_entries(slots, self.config.qtable_max_entries)
-            q_kwargs = {"q_row": entries.row, "q_index": entries.index, "q_value": entries.value,
-                        "q_visits": entries.visits}
-        return MessageBatch.from_columns(
-            sender_id=self.slot_node[slots],
-            timestamp_ns=now_ns, x_m=obs["x"], y_m=obs["y"],
-            speed_m_s=obs["speed"], accel_m_s2=obs["accel"], heading_deg=obs["heading"],
-            headway_s=obs["headway"], reward=obs["reward"], learning_rate=self.learner.learning_rates(slots),
-            discount_factor=self.learner.discount_factors(slots), road=obs["road"].astype(np.int64), **q_kwargs)
+    def _messages(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, QPart | None]:
+        """Step 2: every learner's awareness message as a wire record (and, for `qtable`, its Q-entries)."""
+        rec = np.zeros(slots.size, RECORD_DTYPE)
+        rec["sender_id"] = self.slot_node[slots]
+        rec["timestamp_ns"] = now_ns + self.channel.send_offsets_ns(slots)
+        for name, key in (("x_m", "x"), ("y_m", "y"), ("speed_m_s", "speed"), ("accel_m_s2", "accel"),
+                          ("heading_deg", "heading"), ("headway_s", "headway"), ("reward", "reward")):
+            rec[name] = obs[key]
+        rec["learning_rate"] = self.learner.learning_rates(slots)
+        rec["discount_factor"] = self.learner.discount_factors(slots)
+        rec["road"] = obs["road"]
+        if self.config.fedavg != "qtable":
+            return rec, None
+        e = self.learner.sparse_entries(slots, self.config.qtable_max_entries)
+        return rec, QPart(e.row, e.index, e.value, e.visits)
 
     def _update(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
         now_ns = kin.time_ns
+        self.channel.drain()
         obs = self.observe(kin, rows, slots)
         reward = obs["reward"]
         self.own_reward[slots] = reward
-        self.channel.exchange(now_ns, slots, self._messages(now_ns, slots, obs))
+        self.channel.exchange(now_ns, slots, *self._messages(now_ns, slots, obs))
         fed_reward, fed_alpha, fed_gamma = self._federated(now_ns, slots)
         learned = self.prev_state[slots] >= 0
         if learned.any():
@@ -257,6 +270,8 @@ class FleetApplication:
         self.prev_state[slots] = obs["state"]
         self.prev_action[slots] = action
         self.last_update_ns[slots] = now_ns
+        self.comm_metrics.tick(now_ns, slots, self.slot_node[slots], kin.xy_m[rows], self.knowledge,
+                               self.freshness_ns)
         tick_reward = float(reward.sum())
         self.totals.cumulative_reward += tick_reward
 
@@ -287,18 +302,18 @@ class FleetApplication:
             return
         parts: list[tuple[np.ndarray, ...]] = []
         base = 0
-        for receiver_slots, batch in inbox:
-            live = receiver_slots[np.isin(receiver_slots, slots)]
-            m, n = live.size, batch.n_rows
-            if m == 0:
+        for receivers, record, q in inbox:
+            live = np.isin(receivers, slots)
+            receivers, record = receivers[live], record[live]
+            if receivers.size == 0:
                 continue
-            row_receiver = np.repeat(live, n)
-            row_sender = np.tile(np.array([self._slot_by_node.get(int(v), -1) for v in batch.sender_id]), m)
-            message = (base + np.arange(m)[:, None] * n + batch.q_row[None, :]).ravel()
-            keep = row_sender[message - base] != row_receiver[message - base]  # not its own table echoed
-            parts.append((row_receiver, message[keep], np.tile(batch.q_index, m)[keep],
-                          np.tile(batch.q_value, m)[keep], np.tile(batch.q_visits, m)[keep]))
-            base += m * n
+            counts = np.bincount(q.row, minlength=int(record.max()) + 1)
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            lengths = counts[record]
+            message = base + np.repeat(np.arange(record.size), lengths)
+            entry = np.repeat(starts[record] - np.cumsum(lengths) + lengths, lengths) + np.arange(lengths.sum())
+            parts.append((receivers, message, q.index[entry], q.value[entry], q.visits[entry]))
+            base += record.size
         if not parts:
             return
         receiver, message, q_index, q_value, q_visits = (np.concatenate(c) for c in zip(*parts, strict=True))
@@ -306,29 +321,42 @@ class FleetApplication:
         average_q_tables(self.learner.q, self.learner.visits,
                          Received(receiver, zeros, zeros, zeros, message, q_index, q_value, q_visits))
 
+    def slots_of(self, node_ids: np.ndarray) -> np.ndarray:
+        """The learner slot of each node id (-1 for a node that is no longer learning)."""
+        node_ids = np.asarray(node_ids, dtype=np.int64)
+        table = self._slot_by_node
+        inside = node_ids < table.size
+        return np.where(inside, table[np.where(inside, node_ids, 0)], -1)
+
     # --- deliveries -------------------------------------------------------------------------------
 
-    def receive(self, receiver_nodes: np.ndarray, batch: MessageBatch, arrival_ns: np.ndarray,
-                path: np.ndarray) -> None:
-        """Every receiver in `receiver_nodes` got every row of `batch` (row j over `path[j]`).
+    def receive(self, receiver_nodes: np.ndarray, records: np.ndarray, arrival_ns: np.ndarray, path: np.ndarray,
+                q: QPart | None = None) -> None:
+        """Every receiver in `receiver_nodes` got every record (record j over `path[j]`); arrival per receiver."""
+        n = records.size
+        self.receive_pairs(np.repeat(receiver_nodes, n), records, np.tile(np.arange(n), receiver_nodes.size),
+                           np.repeat(arrival_ns, n), path, q)
 
-        `arrival_ns` is per receiver. Messages from or to vehicles no longer learning are not kept,
-        nor a vehicle's own message coming back to it.
+    def receive_pairs(self, receiver_nodes: np.ndarray, records: np.ndarray, record: np.ndarray,
+                      arrival_ns: np.ndarray, path: np.ndarray, q: QPart | None = None) -> None:
+        """Deliveries as pairs: `receiver_nodes[k]` got `records[record[k]]` at `arrival_ns[k]`.
+
+        `path` is per record. Messages from or to vehicles no longer learning are not kept, nor a
+        vehicle's own message coming back to it (through a relay).
         """
-        slot_by_node = self._slot_by_node
-        receivers = np.array([slot_by_node.get(int(n), -1) for n in receiver_nodes], dtype=np.int64)
-        senders = np.array([slot_by_node.get(int(n), -1) for n in batch.sender_id], dtype=np.int64)
-        r_ok, s_ok = receivers >= 0, senders >= 0
-        if not r_ok.any() or not s_ok.any():
+        receivers = self.slots_of(receiver_nodes)
+        senders = self.slots_of(records["sender_id"])[record]
+        keep = (receivers >= 0) & (senders >= 0) & (receivers != senders)
+        if not keep.any():
             return
-        r_idx, s_idx = np.nonzero(r_ok[:, None] & s_ok[None, :] & (receivers[:, None] != senders[None, :]))
-        values = np.stack([batch.x_m, batch.y_m, batch.speed_m_s, batch.reward, batch.learning_rate,
-                           batch.discount_factor])
-        self.knowledge.store(receivers[r_idx], senders[s_idx], batch.timestamp_ns[s_idx],
-                             np.asarray(arrival_ns)[r_idx], batch.road[s_idx], np.asarray(path)[s_idx],
-                             values[:, s_idx])
-        if self.config.fedavg == "qtable" and batch.q_row.size and not getattr(self.channel, "ideal", False):
-            self._q_inbox.append((receivers[r_ok], batch))
+        receivers, senders, record, arrival_ns = receivers[keep], senders[keep], record[keep], arrival_ns[keep]
+        rows = records[record]
+        path = path[record]
+        self.comm_metrics.delivered(arrival_ns - rows["timestamp_ns"], path)
+        values = np.stack([rows[name] for name in FIELDS])
+        self.knowledge.store(receivers, senders, rows["timestamp_ns"], arrival_ns, rows["road"], path, values)
+        if q is not None and self.config.fedavg == "qtable" and not self.channel.ideal:
+            self._q_inbox.append((receivers, record, q))
 
     # --- results ----------------------------------------------------------------------------------
 
@@ -342,6 +370,7 @@ class FleetApplication:
             "cumulative_reward": t.cumulative_reward,
             "collided_learners": t.collided_learners,
             "merge_gap_known_share": t.merge_gap_known / t.merge_gap_asked if t.merge_gap_asked else 0.0,
+            **self.comm_metrics.to_dict(),
             **self.channel.metrics(),
         }
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from cosim.kinematics import Kinematics
 from cosim.knowledge import Path
-from cosim.message_batch import MessageBatch
+from cosim.wire import QPart
 
 if TYPE_CHECKING:
     from cosim.application import FleetApplication
@@ -35,8 +35,15 @@ class NoChannel:
     def move(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
         pass
 
-    def exchange(self, now_ns: int, slots: np.ndarray, batch: MessageBatch) -> None:
+    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None:
         pass
+
+    def drain(self) -> None:
+        """Nothing waits to be handed over."""
+
+    def send_offsets_ns(self, slots: np.ndarray) -> np.ndarray:
+        """Messages leave at the update instant itself."""
+        return np.zeros(slots.size, dtype=np.int64)
 
     def metrics(self) -> dict[str, object]:
         return {}
@@ -50,7 +57,8 @@ class OracleChannel(NoChannel):
     def bind(self, app: FleetApplication) -> None:
         self.app = app
 
-    def exchange(self, now_ns: int, slots: np.ndarray, batch: MessageBatch) -> None:
-        nodes = batch.sender_id
-        self.app.receive(nodes, batch, np.full(nodes.size, now_ns, dtype=np.int64),
-                         np.full(batch.n_rows, Path.ORACLE, dtype=np.int8))
+    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None:
+        """Q-tables need not travel: with everyone's table at hand QAvg pools them (see the application)."""
+        nodes = records["sender_id"]
+        self.app.receive(nodes, records, np.full(nodes.size, now_ns, dtype=np.int64),
+                         np.full(nodes.size, Path.ORACLE, dtype=np.int8))

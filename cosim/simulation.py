@@ -81,7 +81,7 @@ def make_channel(config: RunConfig, kernel: Kernel):
         return OracleChannel()
     from cosim.radio_channel import RadioChannel
 
-    return RadioChannel(kernel.env, config.comm, config.seed)
+    return RadioChannel(kernel.env, config.comm, config.seed, kernel.config.step_ns)
 
 
 def make_application(config: RunConfig, kernel: Kernel) -> FleetApplication | None:

@@ -1,0 +1,279 @@
+"""Awareness messages over the modelled radios: IEEE 802.11p broadcast (V2V) and LTE via the relay server (V2N).
+
+Type 1 OBUs broadcast over 802.11p; type 2 push to the edge relay server and pull their area
+from it; type 3 do both and relay between the two (Table I, scenario 3: C -> BS -> relay -> BS
+-> B -> A): a type-3 vehicle piggybacks, in its next 802.11p broadcast, the fresh messages it
+pulled over LTE from senders it does not hear directly over 802.11p, and, in its next push,
+the fresh messages it heard over 802.11p from senders it does not hear over LTE. Piggybacked
+messages keep their sender and timestamp, travel without Q-tables, are never piggybacked again,
+and each (relay, message) is forwarded at most once. Every vehicle sends at its own fixed offset
+within the SUMO step (drawn by the application), so beacons are not synchronised.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import simpy
+from radios.ieee80211p.frames import AccessCategory, Frame
+from radios.ieee80211p.medium import Medium
+
+from cosim.appconfig import CommConfig
+from cosim.kinematics import Kinematics
+from cosim.knowledge import Path
+from cosim.message_batch import RECORD_DTYPE, MessageBatch, encode_many
+from cosim.messages import FLOAT_FIELDS, HAS_PIGGYBACK
+from cosim.obu import Obu, draw_obus
+from cosim.seeding import component_rng, component_seed
+from cosim.wire import FrameParser, Parsed, QPart, plain_frames
+from radios.lte.network import LteNetwork, PullDelivery
+from radios.relay import RelayServer
+
+if TYPE_CHECKING:
+    from cosim.application import FleetApplication
+
+_HAS_80211P = (Obu.DSRC, Obu.DUAL)
+_HAS_LTE = (Obu.CELLULAR, Obu.DUAL)
+NEVER = -1
+
+
+class RadioChannel:
+    """Routes each learner's message over the radios of its OBU and hands deliveries to the application."""
+
+    ideal = False
+
+    def __init__(self, env: simpy.Environment, config: CommConfig, seed: int, step_ns: int) -> None:
+        self.env = env
+        self.step_ns = step_ns
+        self._offset_rng = component_rng(seed, "send-offsets")
+        self.config = config
+        self._obu_rng = component_rng(seed, "obu")
+        self.medium = Medium(env, component_seed(seed, "ieee80211p"), config.ieee80211p)
+        self.medium.on_delivery = self._on_frame
+        self.server = RelayServer(config.relay_server)
+        self.lte = LteNetwork(env, config.lte, self.server, component_seed(seed, "lte"))
+        self.lte.on_deliveries = self._on_pulls
+        self._ac = AccessCategory[config.access_category]
+        self._parse = FrameParser()
+        self._frames: list[tuple[bytes, np.ndarray, np.ndarray]] = []  # received since the last drain
+        self._pulls: list[PullDelivery] = []
+        self._freshness_ns = 0
+        self.obu = np.zeros(0, dtype=np.int8)
+        self.node = np.zeros(0, dtype=np.int64)
+        self.offset_ns = np.zeros(0, dtype=np.int64)
+        # Relay bookkeeping, dense over slots: when a relay last heard a sender directly, over LTE,
+        # and the newest timestamp it forwarded for that sender.
+        self._heard_80211p = np.zeros((0, 0), dtype=np.int64)
+        self._heard_lte = np.zeros((0, 0), dtype=np.int64)
+        self._forwarded = np.zeros((0, 0), dtype=np.int64)
+        self._to_80211p: dict[int, dict[int, tuple[int, bytes]]] = {}  # relay slot -> sender -> (ts, record)
+        self._to_lte: dict[int, dict[int, tuple[int, bytes]]] = {}
+        self.sent = {"80211p": 0, "lte_push": 0, "lte_pull": 0, "relayed_to_80211p": 0, "relayed_to_lte": 0}
+
+    def bind(self, app: FleetApplication) -> None:
+        self.app = app
+        self._freshness_ns = app.freshness_ns
+
+    # --- membership and positions -----------------------------------------------------------------
+
+    def _ensure(self, capacity: int) -> None:
+        old = self.obu.size
+        if capacity <= old:
+            return
+        grow = capacity - old
+        self.obu = np.concatenate([self.obu, np.zeros(grow, np.int8)])
+        self.node = np.concatenate([self.node, np.full(grow, -1, np.int64)])
+        self.offset_ns = np.concatenate([self.offset_ns, np.zeros(grow, np.int64)])
+        pad = ((0, grow), (0, grow))
+        self._heard_80211p = np.pad(self._heard_80211p, pad, constant_values=NEVER)
+        self._heard_lte = np.pad(self._heard_lte, pad, constant_values=NEVER)
+        self._forwarded = np.pad(self._forwarded, pad, constant_values=NEVER)
+
+    def attach(self, slots: np.ndarray, node_ids: np.ndarray) -> None:
+        """Each new learner gets an OBU drawn with the scenario's shares, and its radios."""
+        self._ensure(int(slots.max()) + 1)
+        obus = draw_obus(slots.size, self.config.obu_shares, self._obu_rng)
+        self.obu[slots] = obus
+        self.node[slots] = node_ids
+        self.offset_ns[slots] = self._offset_rng.integers(0, self.step_ns, slots.size)
+        for table in (self._heard_80211p, self._heard_lte, self._forwarded):
+            table[slots, :] = NEVER
+            table[:, slots] = NEVER
+        for slot, node, obu in zip(slots.tolist(), node_ids.tolist(), obus.tolist(), strict=True):
+            if obu in _HAS_80211P:
+                self.medium.add_radio(node)
+            if obu in _HAS_LTE:
+                self.lte.add_ue(node)
+            if obu == Obu.DUAL:
+                self._to_80211p[slot] = {}
+                self._to_lte[slot] = {}
+
+    def detach(self, slots: np.ndarray) -> None:
+        for slot in slots.tolist():
+            node, obu = int(self.node[slot]), int(self.obu[slot])
+            if obu in _HAS_80211P:
+                self.medium.remove_radio(node)
+            if obu in _HAS_LTE:
+                self.lte.remove_ue(node)
+            self._to_80211p.pop(slot, None)
+            self._to_lte.pop(slot, None)
+            self.obu[slot] = 0
+            self.node[slot] = -1
+
+    def move(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
+        """Push this step's positions to both radios (constant until the next step)."""
+        obu = self.obu[slots]
+        xy = kin.xy_m[rows]
+        dsrc = np.isin(obu, _HAS_80211P)
+        if dsrc.any():
+            self.medium.set_positions(self.node[slots[dsrc]], xy[dsrc])
+        cell = np.isin(obu, _HAS_LTE)
+        if cell.any():
+            self.lte.set_positions(self.node[slots[cell]], xy[cell])
+
+    def send_offsets_ns(self, slots: np.ndarray) -> np.ndarray:
+        """Each learner's fixed send offset, uniform within a SUMO step (its position is constant there)."""
+        return self.offset_ns[slots]
+
+    # --- sending ----------------------------------------------------------------------------------
+
+    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None:
+        """Send each learner's frame at its own timestamp (its offset within this step)."""
+        if q is None:
+            frames = plain_frames(records)
+        else:
+            columns = {name: records[name] for name in ("sender_id", "timestamp_ns", *FLOAT_FIELDS, "road")}
+            frames = encode_many(MessageBatch.from_columns(q_row=q.row, q_index=q.index, q_value=q.value,
+                                                           q_visits=q.visits, **columns))
+        for slot, frame, ts in zip(slots.tolist(), frames, records["timestamp_ns"].tolist(), strict=True):
+            event = self.env.timeout(ts - now_ns)
+            event.callbacks.append(lambda _e, s=slot, f=frame: self._send(s, f))
+
+    def _send(self, slot: int, frame: bytes) -> None:
+        if self.node[slot] < 0:  # left the road before its send time
+            return
+        node, obu = int(self.node[slot]), int(self.obu[slot])
+        if obu in _HAS_80211P:
+            payload = self._with_relayed(frame, self._to_80211p.get(slot), slot, "relayed_to_80211p")
+            self.medium.radio(node).send(payload, self._ac, replace_key="awareness")
+            self.sent["80211p"] += 1
+        if obu in _HAS_LTE:
+            ue = self.lte.ue(node)
+            ue.push(self._with_relayed(frame, self._to_lte.get(slot), slot, "relayed_to_lte"))
+            ue.pull()
+            self.sent["lte_push"] += 1
+            self.sent["lte_pull"] += 1
+
+    def _with_relayed(self, frame: bytes, queue: dict[int, tuple[int, bytes]] | None, slot: int,
+                      counter: str) -> bytes:
+        """The frame with the relay's queued fresh messages piggybacked (each forwarded once)."""
+        if not queue or not self.config.relay:
+            return frame
+        now = self.env.now
+        fresh = [(sender, ts, rec) for sender, (ts, rec) in queue.items() if now - ts <= self._freshness_ns]
+        queue.clear()
+        fresh = fresh[: self.config.relay_max_messages]
+        if not fresh:
+            return frame
+        senders = np.array([s for s, _, _ in fresh], dtype=np.int64)
+        self._forwarded[slot, senders] = np.maximum(self._forwarded[slot, senders], [ts for _, ts, _ in fresh])
+        self.sent[counter] += len(fresh)
+        head = bytes((frame[0], frame[1] | HAS_PIGGYBACK))
+        return head + frame[2:] + bytes((len(fresh),)) + b"".join(rec for _, _, rec in fresh)
+
+    # --- receiving --------------------------------------------------------------------------------
+
+    def _on_frame(self, frame: Frame, receiver_ids: np.ndarray, rx_power_dbm: np.ndarray,
+                  rx_end_ns: np.ndarray) -> None:
+        self._frames.append((frame.payload, receiver_ids, rx_end_ns))
+
+    def _on_pulls(self, deliveries: list[PullDelivery]) -> None:
+        self._pulls.extend(deliveries)
+
+    def drain(self) -> None:
+        """Hand everything received since the last update to the application (and the relays) at once.
+
+        The application runs every t_u (Algorithm 1), so what arrived in between is used at the update
+        after its arrival, never before: batching the hand-over changes no outcome and saves the
+        per-frame overhead.
+        """
+        frames, self._frames = self._frames, []
+        pulls, self._pulls = self._pulls, []
+        if frames:
+            payloads = [f[0] for f in frames]
+            receivers = [f[1] for f in frames]
+            parsed, sizes = self._parse.many(payloads)
+            fanout = np.fromiter((r.size for r in receivers), dtype=np.int64, count=len(frames))
+            first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            # pairs: every receiver of frame i with every record of frame i
+            pair_frame = np.repeat(np.arange(len(frames)), fanout * sizes)
+            within = np.arange(pair_frame.size) - np.repeat(np.concatenate([[0], np.cumsum(fanout * sizes)[:-1]]),
+                                                              fanout * sizes)
+            record = first[pair_frame] + within % sizes[pair_frame]
+            receiver_rank = within // sizes[pair_frame]
+            all_receivers = np.concatenate(receivers)
+            all_ends = np.concatenate([f[2] for f in frames])
+            pick = np.concatenate([[0], np.cumsum(fanout)[:-1]])[pair_frame] + receiver_rank
+            self._hand_over(all_receivers[pick], parsed, record, all_ends[pick], Path.DIRECT_80211P,
+                            heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte)
+        carried = [m.payload for d in pulls for m in d.messages]
+        if carried:
+            parsed, sizes = self._parse.many(carried)
+            per_pull = np.fromiter((len(d.messages) for d in pulls), dtype=np.int64, count=len(pulls))
+            records_per_pull = np.bincount(np.repeat(np.arange(len(pulls)), per_pull), weights=sizes,
+                                           minlength=len(pulls)).astype(np.int64)
+            receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
+            arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
+            self._hand_over(receiver, parsed, np.arange(parsed.records.size), arrival, Path.CELLULAR,
+                            heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p)
+
+    def _hand_over(self, receiver: np.ndarray, parsed: Parsed, record: np.ndarray, arrival: np.ndarray,
+                   path: Path, **relay: object) -> None:
+        paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
+        self.app.receive_pairs(receiver, parsed.records, record, arrival, paths, parsed.q)
+        if self.config.relay:
+            self._queue_for_relay(receiver, parsed, record, **relay)  # type: ignore[arg-type]
+
+    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Parsed, record: np.ndarray, *,
+                         heard: np.ndarray, other: np.ndarray,
+                         queues: dict[int, dict[int, tuple[int, bytes]]]) -> None:
+        """Note who each dual-OBU receiver heard on this technology; queue for the other one the
+        messages whose sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
+        rec = parsed.records
+        relay = self.app.slots_of(receiver_ids)
+        senders = self.app.slots_of(rec["sender_id"])
+        ok = (relay >= 0) & ~parsed.relayed[record] & (senders[record] >= 0)
+        relay, record = relay[ok], record[ok]
+        relay_ok = self.obu[relay] == Obu.DUAL
+        relay, record = relay[relay_ok], record[relay_ok]
+        if relay.size == 0:
+            return
+        sender, ts = senders[record], rec["timestamp_ns"][record]
+        np.maximum.at(heard, (relay, sender), ts)
+        last_other = other[relay, sender]
+        unheard = (last_other == NEVER) | (self.env.now - last_other > self._freshness_ns)
+        forward = np.flatnonzero(unheard & (ts > self._forwarded[relay, sender]) & (sender != relay))
+        if forward.size == 0:
+            return
+        wire = _plain_records(rec[record[forward]])
+        for k, r, s, t in zip(range(forward.size), relay[forward].tolist(), sender[forward].tolist(),
+                              ts[forward].tolist(), strict=True):
+            queues[r][s] = (t, wire[k])
+
+    # --- metrics ----------------------------------------------------------------------------------
+
+    def metrics(self) -> dict[str, object]:
+        """Radio-level counters: frames, outcomes, channel busy ratio, LTE latency and outcomes."""
+        from cosim.radio_metrics import radio_metrics
+
+        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte)}
+
+
+def _plain_records(records: np.ndarray) -> list[bytes]:
+    """The 50-byte wire records, without Q-table or piggyback (what a relay forwards)."""
+    rec = records.copy()
+    rec["flags"] = 0
+    raw = rec.tobytes()
+    size = RECORD_DTYPE.itemsize
+    return [raw[i * size:(i + 1) * size] for i in range(rec.size)]
