@@ -54,6 +54,10 @@ class Channel(Protocol):
 
     def drain(self) -> None: ...
 
+    def alive_slots(self) -> np.ndarray:
+        """Slots of the learners on the road, ascending."""
+        return np.array(sorted(self.slot_of.values()), dtype=np.int64)
+
     def metrics(self) -> dict[str, object]: ...
 
 
@@ -190,6 +194,7 @@ class FleetApplication:
         if learned.size:
             self.learner.update(learned, self.prev_state[learned], self.prev_action[learned],
                                 np.full(learned.size, penalty), self.prev_state[learned], terminal=True)
+            self.totals.updates += int(learned.size) if not self.config.qlearning.frozen else 0
         self.totals.cumulative_reward += penalty * slots.size
         self.totals.collided_learners += slots.size
         self._leave(crashed)
@@ -264,7 +269,7 @@ class FleetApplication:
             self.learner.update(s, self.prev_state[s], self.prev_action[s], fed_reward[learned],
                                 obs["state"][learned], terminal=False, alpha=fed_alpha[learned],
                                 gamma=fed_gamma[learned])
-            self.totals.updates += int(learned.sum())
+            self.totals.updates += int(learned.sum()) if not self.config.qlearning.frozen else 0
         action = self.learner.act(slots, obs["state"], self.rng)
         self.accel[slots] = self.action_accel[action]
         self.prev_state[slots] = obs["state"]
@@ -359,6 +364,10 @@ class FleetApplication:
             self._q_inbox.append((receivers, record, q))
 
     # --- results ----------------------------------------------------------------------------------
+
+    def alive_slots(self) -> np.ndarray:
+        """Slots of the learners on the road, ascending."""
+        return np.array(sorted(self.slot_of.values()), dtype=np.int64)
 
     def metrics(self) -> dict[str, object]:
         """The learners' totals and the channel's own metrics, JSON-ready."""

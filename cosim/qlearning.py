@@ -37,7 +37,7 @@ class QLearningConfig:
     alpha_range: tuple[float, float] = (0.1, 0.5)
     gamma_range: tuple[float, float] = (0.8, 0.99)
     alpha_decay_updates: float = 2000.0  # alpha halves after this many updates; inf = constant
-    epsilon_start: float = 0.5
+    epsilon_start: float = 0.2  # vehicles live ~600 updates: a higher start spends their life exploring
     epsilon_end: float = 0.05
     epsilon_decay: float = 0.999  # multiplicative, per update of the agent
     frozen: bool = False  # greedy actions, no learning (evaluation of a trained prior)

@@ -1,0 +1,42 @@
+"""The receiver x sender knowledge table: newest wins, whatever the order of delivery."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.knowledge import FIELDS, NEVER, REWARD, Knowledge, Path
+
+
+def _values(m: int, reward: float | list[float]) -> np.ndarray:
+    v = np.zeros((len(FIELDS), m))
+    v[REWARD] = reward
+    return v
+
+
+def test_newest_message_wins_over_older_and_duplicates():
+    k = Knowledge(4)
+    # receiver 0 gets sender 1's messages of t=30, then 10, then 30 again and 20 in one batch
+    k.store([0], [1], [30], [35], [0], [Path.DIRECT_80211P], _values(1, 3.0))
+    k.store([0, 0, 0], [1, 1, 1], [10, 30, 20], [40, 41, 42], [0, 1, 1],
+            [Path.CELLULAR, Path.RELAYED, Path.CELLULAR], _values(3, [1.0, 9.0, 2.0]))
+    assert k.timestamp_ns[0, 1] == 30 and k.arrival_ns[0, 1] == 35 and k.values[REWARD, 0, 1] == 3.0
+    k.store([0, 0], [1, 1], [50, 40], [60, 61], [1, 1], [Path.RELAYED, Path.CELLULAR], _values(2, [5.0, 4.0]))
+    assert k.timestamp_ns[0, 1] == 50 and k.values[REWARD, 0, 1] == 5.0 and k.path[0, 1] == Path.RELAYED
+
+
+def test_fresh_and_received_since_masks():
+    k = Knowledge(3)
+    k.store([0, 0], [1, 2], [100, 500], [110, 520], [0, 0], [0, 0], _values(2, 0.0))
+    fresh = k.fresh(np.array([0]), now_ns=1000, freshness_ns=600)
+    assert fresh.tolist() == [[False, False, True]]
+    since = k.received_since(np.array([0]), np.array([200]))
+    assert since.tolist() == [[False, False, True]]
+
+
+def test_forget_and_grow():
+    k = Knowledge(2)
+    k.store([0, 1], [1, 0], [5, 6], [7, 8], [0, 0], [0, 0], _values(2, 1.0))
+    k.ensure(5)
+    assert k.capacity == 5 and k.timestamp_ns[0, 1] == 5 and k.timestamp_ns[4, 4] == NEVER
+    k.forget(np.array([1]))
+    assert k.timestamp_ns[0, 1] == NEVER and k.timestamp_ns[1, 0] == NEVER
