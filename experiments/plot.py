@@ -1,0 +1,108 @@
+"""`python -m experiments.plot [SWEEP ...]`: redraw the figures from the sweeps' CSVs, without running anything.
+
+Each figure shows the mean over seeds with its 95 % confidence interval (Student's t), one line
+per mode (and federation variant).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from experiments.cli import ArgumentParser, UsageError, run_cli
+from experiments.sweeps import SWEEPS, Sweep
+
+#: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
+T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+       2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+LABELS = {"none": "no FL (no communication)", "v2n": "V2N FL (cellular)", "v2x": "V2X FL (802.11p + cellular)",
+          "oracle": "oracle (ideal communication)"}
+ORDER = ("none", "v2n", "v2x", "oracle")
+
+
+def ci95(values: pd.Series) -> float:
+    """Half-width of the 95 % confidence interval of the mean (0 for a single value)."""
+    n = values.count()
+    if n < 2:
+        return 0.0
+    t = T95[n - 2] if n - 1 <= len(T95) else 1.96
+    return float(t * values.std(ddof=1) / np.sqrt(n))
+
+
+def summary(table: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """Mean and 95 % CI of `metric` per (mode, fedavg, x), over seeds, of the runs that finished."""
+    ok = table[table["status"] == "ok"]
+    grouped = ok.groupby(["mode", "fedavg", "x"])[metric]
+    return grouped.agg(mean="mean", ci95=ci95, n="count").reset_index()
+
+
+def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
+    label = LABELS.get(mode, mode)
+    return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
+
+
+def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
+    """Draw one sweep's figure from its tidy table; returns the PNG path."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
+    fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
+    if sweep.parameter == "reward":
+        s = summary(table, "cumulative_reward")
+        s["order"] = s["mode"].map({m: i for i, m in enumerate(ORDER)})
+        s = s.sort_values(["order", "fedavg"])
+        labels = [_label(m, f, fedavgs).replace(" (", "\n(") for m, f in zip(s["mode"], s["fedavg"], strict=True)]
+        ax.bar(range(len(s)), s["mean"], yerr=s["ci95"], capsize=6, color="tab:blue", alpha=0.8)
+        ax.set_xticks(range(len(s)), labels, fontsize=9)
+        ax.set_ylabel("cumulative reward (all vehicles, 5 min)")
+        ax.set_title("Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min")
+    else:
+        s = summary(table, "accidents")
+        scale = 60.0 if sweep.parameter == "sim_time" else 1.0
+        for mode in ORDER:
+            for fedavg in sorted(set(s.loc[s["mode"] == mode, "fedavg"])):
+                line = s[(s["mode"] == mode) & (s["fedavg"] == fedavg)].sort_values("x")
+                x = line["x"] / scale
+                ax.errorbar(x, line["mean"], yerr=line["ci95"], marker="o", capsize=4,
+                            linestyle="--" if fedavg == "qtable" else "-", label=_label(mode, fedavg, fedavgs))
+        ax.set_xlabel(sweep.x_label)
+        ax.set_ylabel("accidents per run (mean, 95 % CI)")
+        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]}")
+        ax.legend(fontsize=9)
+        ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / (sweep.figure if not table["sweep"].iloc[0].endswith("-quick") else
+                  sweep.figure.replace(".png", "-quick.png"))
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = ArgumentParser(prog="python -m experiments.plot", description=__doc__)
+    p.add_argument("sweeps", nargs="*", default=list(SWEEPS), help=f"which: {', '.join(SWEEPS)} (default all)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="folder of the CSVs and figures")
+    args = p.parse_args(argv)
+    unknown = [s for s in args.sweeps if s.removesuffix("-quick") not in SWEEPS]
+    if unknown:
+        raise UsageError(f"sweep {unknown[0]!r} is unknown: expected one of {', '.join(SWEEPS)}")
+    drawn = 0
+    for name in args.sweeps:
+        csv = args.out / f"{name}.csv"
+        if not csv.is_file():
+            print(f"experiments.plot: no {csv}, skipped", file=sys.stderr)
+            continue
+        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], pd.read_csv(csv), args.out))
+        drawn += 1
+    return 0 if drawn else 1
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli("experiments.plot", main))

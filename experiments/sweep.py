@@ -1,0 +1,196 @@
+"""`python -m experiments.sweep flow_rate|departure_speed|sim_time|reward|all`: the paper's Figs. 5-7.
+
+Every (mode, federation, x, seed) is an independent task on Dask distributed: a LocalCluster of
+one single-threaded process worker per core by default (libsumo runs one simulation per
+process), or an existing cluster with `--scheduler tcp://host:8786`. Each finished run is
+written atomically to `<out>/runs/<sweep>/<key>.json` as it arrives, so an interrupted sweep
+keeps every finished run; running the same command again skips what is on disk. A run that
+raises is recorded as failed with its error and does not stop the sweep (`--retry-failed`
+re-runs those). Then the tidy table `<out>/<sweep>.csv` (one row per run) and the figure.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+import traceback
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm import tqdm
+
+from cosim.simulation import run
+from experiments.cli import ArgumentParser, UsageError, number, run_cli
+from experiments.plot import plot_sweep
+from experiments.records import provenance, write_json_atomic
+from experiments.sweeps import QUICK_SEEDS, QUICK_SIM_TIME_S, SWEEPS, RunSpec, plan
+
+COLUMNS = ("sweep", "mode", "fedavg", "x", "seed_index", "seed", "flow_rate_veh_h", "departure_speed_m_s",
+           "sim_time_s", "status", "accidents", "cumulative_reward", "departed", "arrived", "learners",
+           "merge_gap_known_share", "wall_s", "error")
+
+
+def simulate(spec: RunSpec) -> dict[str, Any]:
+    """Run one spec (on a worker); a run that raises comes back as a failed record, not an exception."""
+    try:
+        result = run(spec.run_config())
+    except Exception as exc:
+        return {"status": "failed", "spec": asdict(spec), "seed": spec.seed,
+                "error": "".join(traceback.format_exception_only(exc)).strip()}
+    return {"status": "ok", "spec": asdict(spec), "seed": spec.seed, **result.to_record()}
+
+
+def record_path(out: Path, spec: RunSpec) -> Path:
+    return out / "runs" / spec.sweep / f"{spec.key}.json"
+
+
+def load_record(out: Path, spec: RunSpec) -> dict[str, Any] | None:
+    path = record_path(out, spec)
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None  # unreadable: run it again
+
+
+def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
+    """One tidy CSV row of a run record."""
+    metrics = record.get("metrics", {})
+    values = {**asdict(spec), "seed": spec.seed, "status": record["status"], "error": record.get("error", ""),
+              "accidents": record.get("accidents"), "cumulative_reward": metrics.get("cumulative_reward"),
+              "departed": record.get("departed"), "arrived": record.get("arrived"),
+              "learners": metrics.get("learners"), "merge_gap_known_share": metrics.get("merge_gap_known_share"),
+              "wall_s": record.get("wall_s")}
+    return {c: values[c] for c in COLUMNS}
+
+
+def connect(scheduler: str | None, workers: int):
+    """A Dask client: a fresh LocalCluster, or the cluster at `scheduler` (one-line error if unreachable)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               silence_logs=logging.ERROR, dashboard_address=None)
+        return Client(cluster)
+    try:
+        return Client(scheduler, timeout="5s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UsageError(f"argument --scheduler: {scheduler!r} is unreachable ({exc})") from None
+
+
+def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: bool = False,
+              progress: bool = True) -> tuple[int, list[tuple[RunSpec, str]]]:
+    """Run every spec not already on disk; return (runs done now, failed runs with their errors)."""
+    from distributed import as_completed
+
+    todo = []
+    for spec in specs:
+        record = load_record(out, spec)
+        if record is None or (retry_failed and record["status"] == "failed"):
+            todo.append(spec)
+    prov = provenance()
+    done, failed = 0, []
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", disable=not progress,
+               desc=specs[0].sweep if specs else "sweep", file=sys.stderr)
+    futures = {client.submit(simulate, spec, pure=False, key=f"{spec.sweep}-{spec.key}"): spec for spec in todo}
+    try:
+        for future in as_completed(futures):
+            spec = futures[future]
+            try:
+                record = future.result()
+            except Exception as exc:
+                record = {"status": "failed", "spec": asdict(spec), "seed": spec.seed, "error": repr(exc)}
+            write_json_atomic(record_path(out, spec), {**record, **prov})
+            done += 1
+            if record["status"] == "failed":
+                failed.append((spec, record["error"]))
+            bar.update()
+            bar.set_postfix(finished=done, failed=len(failed))
+    finally:
+        bar.close()
+        client.cancel(list(futures))
+    return done, failed
+
+
+def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
+    """The tidy table of the runs on disk, one row per run, written to `<out>/<sweep>.csv`."""
+    rows = [row(spec, rec) for spec in specs if (rec := load_record(out, spec)) is not None]
+    table = pd.DataFrame(rows, columns=list(COLUMNS))
+    if specs:
+        table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
+    return table
+
+
+def parser() -> ArgumentParser:
+    p = ArgumentParser(prog="python -m experiments.sweep", description=__doc__)
+    p.add_argument("sweep", help=f"{', '.join(SWEEPS)} or all")
+    p.add_argument("--seeds", type=number(1, integer=True), default=None, help="seeds per point (default 10)")
+    p.add_argument("--modes", default="none,v2n,v2x,oracle", help="comma-separated modes")
+    p.add_argument("--fedavg", default="scalars", help="federation(s) of the modes with FL: scalars, qtable or both")
+    p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
+    p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
+    p.add_argument("--workers", type=number(1, integer=True), default=os.cpu_count() or 1,
+                   help="local process workers (default: one per core)")
+    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default results)")
+    p.add_argument("--quick", action="store_true", help=f"{QUICK_SEEDS} seeds, {QUICK_SIM_TIME_S:g} s runs")
+    p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _floats(option: str, text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"argument {option}: {text!r} is not a comma-separated list of numbers") from None
+    return values
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    names = list(SWEEPS) if args.sweep == "all" else [args.sweep]
+    if any(n not in SWEEPS for n in names):
+        raise UsageError(f"sweep {args.sweep!r} is unknown: expected one of {', '.join(SWEEPS)}, all")
+    modes = tuple(m.strip() for m in args.modes.split(","))
+    fedavgs = tuple(f.strip() for f in args.fedavg.split(","))
+    values = _floats("--values", args.values)
+    seeds = int(args.seeds) if args.seeds is not None else (QUICK_SEEDS if args.quick else 10)
+    plans = {}
+    for name in names:  # every value is validated before anything runs or is written
+        sweep = SWEEPS[name]
+        quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
+        specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
+                     sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long)
+        if args.quick:
+            specs = [RunSpec(**{**asdict(s), "sweep": f"{name}-quick"}) for s in specs]
+        plans[name] = specs
+    client = connect(args.scheduler, int(args.workers))
+    args.out.mkdir(parents=True, exist_ok=True)
+    failures = []
+    try:
+        for name, specs in plans.items():
+            _, failed = run_sweep(specs, args.out, client, retry_failed=args.retry_failed,
+                                  progress=not args.no_progress)
+            failures += failed
+            table = aggregate(specs, args.out)
+            figure = plot_sweep(SWEEPS[name], table, args.out)
+            ok = int((table["status"] == "ok").sum())
+            print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok -> {args.out / (specs[0].sweep + '.csv')}, {figure}")
+    finally:
+        client.close()
+    for spec, error in failures:
+        print(f"failed: {spec.sweep}/{spec.key}: {error.splitlines()[-1] if error else ''}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli("experiments.sweep", main))

@@ -1,0 +1,111 @@
+"""The paper's sweeps (Section IV) as data: which parameter, which values, which modes, and the run keys.
+
+Every (mode, federation, x, seed index) is one independent run. Its seed depends on (sweep, x,
+seed index) only, so the modes of one x and seed index drive the same traffic (common random
+numbers: their difference is the mode's, not the traffic's), and on nothing else, so the
+numbers never depend on the worker count or the order in which runs finish.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, replace
+
+from cosim.appconfig import MODES, mode_preset
+from cosim.fedavg import FEDAVG_MODES
+from cosim.kernel import KernelConfig
+from cosim.runconfig import RunConfig
+from radios.config import ConfigError, check_choice
+from scenarios.registry import DEFAULT_SCENARIO, make
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One figure's sweep: the x parameter, its values, and the fixed settings of the others."""
+
+    name: str
+    parameter: str  # flow_rate | departure_speed | sim_time | reward
+    values: tuple[float, ...]
+    x_label: str
+    figure: str
+
+    def config(self, x: float, sim_time_s: float | None) -> tuple[float, float, float]:
+        """(flow rate veh/h, departure speed m/s, sim time s) of the run at x."""
+        flow, speed, time_s = 1400.0, 7.5, 300.0
+        if self.parameter == "flow_rate":
+            flow = x
+        elif self.parameter == "departure_speed":
+            speed = x
+        elif self.parameter == "sim_time":
+            time_s = x
+        return flow, speed, sim_time_s if sim_time_s is not None and self.parameter != "sim_time" else time_s
+
+
+SWEEPS: dict[str, Sweep] = {
+    "flow_rate": Sweep("flow_rate", "flow_rate", (1000, 1200, 1400, 1600, 1800), "merge flow rate (veh/h)",
+                       "fig5_flow_rate.png"),
+    "departure_speed": Sweep("departure_speed", "departure_speed", (7.5, 10, 12.5, 15, 17.5, 20),
+                             "merge departure speed (m/s)", "fig6_departure_speed.png"),
+    "sim_time": Sweep("sim_time", "sim_time", (300, 600, 900, 1200, 1500, 1800), "simulation time (min)",
+                      "fig7_sim_time.png"),
+    "reward": Sweep("reward", "reward", (1400,), "mode", "reward.png"),
+}
+LONG_SIM_TIME_S = 2700.0
+QUICK_SEEDS = 2
+QUICK_SIM_TIME_S = 60.0
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep."""
+
+    sweep: str
+    mode: str
+    fedavg: str
+    x: float
+    seed_index: int
+    flow_rate_veh_h: float
+    departure_speed_m_s: float
+    sim_time_s: float
+
+    @property
+    def seed(self) -> int:
+        """Deterministic in (sweep, x, seed index): the same traffic for every mode."""
+        return zlib.crc32(f"{self.sweep}|{self.x:g}|{self.seed_index}".encode()) & 0x7FFFFFFF
+
+    @property
+    def key(self) -> str:
+        return f"{self.mode}_{self.fedavg}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
+
+    def run_config(self) -> RunConfig:
+        traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=self.flow_rate_veh_h,
+                       departure_speed_m_s=self.departure_speed_m_s)
+        comm, app = mode_preset(self.mode)
+        if self.mode != "none":  # "none" has no federation by definition
+            app = replace(app, fedavg=self.fedavg)
+        return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=self.sim_time_s), seed=self.seed,
+                         app=app, comm=comm)
+
+
+def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
+         values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
+         long: bool = False) -> list[RunSpec]:
+    """Every run of a sweep, in a fixed order."""
+    if seeds < 1:
+        raise ConfigError("seeds", seeds, "an integer >= 1")
+    for mode in modes:
+        check_choice("modes", mode, MODES)
+    for fedavg in fedavgs:
+        check_choice("fedavg", fedavg, [m for m in FEDAVG_MODES if m != "none"])
+    xs = values if values is not None else sweep.values + ((LONG_SIM_TIME_S,) if long and
+                                                            sweep.parameter == "sim_time" else ())
+    specs = []
+    for x in xs:
+        flow, speed, time_s = sweep.config(x, sim_time_s)
+        for mode in modes:
+            for fedavg in (("none",) if mode == "none" else fedavgs):
+                for i in range(seeds):
+                    specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s))
+    for spec in specs:
+        spec.run_config()  # validates every value before anything runs
+    return specs

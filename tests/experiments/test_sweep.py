@@ -1,0 +1,116 @@
+"""`python -m experiments.sweep`: quick sweeps end to end, resuming after a kill, failures, worker count."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from distributed import Client
+
+import experiments.sweep as sweep_module
+from experiments.sweep import aggregate, run_sweep
+from experiments.sweeps import SWEEPS, plan
+
+REPO = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": str(REPO)}
+
+
+def _sweep(*args: str, out: Path, **kwargs) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "experiments.sweep", *args, "--out", str(out), "--no-progress"],
+                          capture_output=True, text=True, env=ENV, timeout=900, check=False, **kwargs)
+
+
+def _records(out: Path, sweep: str) -> dict[str, dict]:
+    return {p.name: json.loads(p.read_text()) for p in (out / "runs" / sweep).glob("*.json")}
+
+
+def test_quick_sweep_writes_one_row_per_run_and_the_figure(tmp_path):
+    done = _sweep("flow_rate", "--quick", "--modes", "none,v2x", "--values", "1000,1800", "--workers", "2",
+                  out=tmp_path)
+    assert done.returncode == 0, done.stderr
+    table = pd.read_csv(tmp_path / "flow_rate-quick.csv")
+    assert len(table) == 8
+    assert set(map(tuple, table[["mode", "x", "seed_index"]].to_numpy().tolist())) == {
+        (m, x, i) for m in ("none", "v2x") for x in (1000.0, 1800.0) for i in (0, 1)}
+    assert (table["status"] == "ok").all() and (table["sim_time_s"] == 60).all()
+    assert (tmp_path / "fig5_flow_rate-quick.png").stat().st_size > 10_000
+    # the seeds pair the modes: same traffic for none and v2x at one (x, seed index)
+    assert table.groupby(["x", "seed_index"])["seed"].nunique().eq(1).all()
+
+
+def test_a_killed_sweep_resumes_with_one_record_per_run_and_the_same_numbers(tmp_path):
+    args = ["flow_rate", "--quick", "--modes", "none,oracle", "--values", "1000,1200,1400,1600", "--workers", "2",
+            "--out", str(tmp_path), "--no-progress"]
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.sweep", *args], env=ENV, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    runs = tmp_path / "runs" / "flow_rate-quick"
+    while time.monotonic() < deadline and len(list(runs.glob("*.json"))) < 4:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = _records(tmp_path, "flow_rate-quick")
+    assert 4 <= len(before) < 16
+    again = subprocess.run([sys.executable, "-m", "experiments.sweep", *args], env=ENV, capture_output=True,
+                           text=True, timeout=900, check=False)
+    assert again.returncode == 0, again.stderr
+    after = _records(tmp_path, "flow_rate-quick")
+    assert len(after) == 16 and len(pd.read_csv(tmp_path / "flow_rate-quick.csv")) == 16
+    for name, record in before.items():
+        assert after[name] == record  # finished runs were kept, not redone
+
+
+def test_a_run_that_raises_is_recorded_as_failed_and_the_rest_complete(tmp_path, monkeypatch):
+    specs = plan(SWEEPS["flow_rate"], seeds=2, modes=("none",), fedavgs=("scalars",), values=(1000.0,),
+                 sim_time_s=20.0)
+    real_run = sweep_module.run
+
+    def flaky(config):
+        if config.seed == specs[0].seed:
+            raise RuntimeError("injected fault")
+        return real_run(config)
+
+    monkeypatch.setattr(sweep_module, "run", flaky)
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
+        done, failed = run_sweep(specs, tmp_path, client, progress=False)
+        assert done == 2 and [s.key for s, _ in failed] == [specs[0].key] and "injected fault" in failed[0][1]
+        table = aggregate(specs, tmp_path)
+        assert table["status"].tolist() == ["failed", "ok"]
+        done, failed = run_sweep(specs, tmp_path, client, progress=False)  # failed runs are not redone...
+        assert done == 0
+        monkeypatch.setattr(sweep_module, "run", real_run)
+        done, failed = run_sweep(specs, tmp_path, client, retry_failed=True, progress=False)  # ...unless asked
+        assert done == 1 and not failed
+        assert aggregate(specs, tmp_path)["status"].tolist() == ["ok", "ok"]
+
+
+def test_worker_count_does_not_change_results(tmp_path):
+    tables = []
+    for workers in ("1", "2"):
+        out = tmp_path / workers
+        done = _sweep("departure_speed", "--quick", "--modes", "none,oracle", "--values", "10", "--workers", workers,
+                      out=out)
+        assert done.returncode == 0, done.stderr
+        tables.append(pd.read_csv(out / "departure_speed-quick.csv").drop(columns=["wall_s"]))
+    pd.testing.assert_frame_equal(tables[0], tables[1])
+
+
+@pytest.mark.parametrize(("args", "names"), [
+    (["fig9"], "fig9"), (["flow_rate", "--seeds", "0"], "--seeds"), (["flow_rate", "--modes", "v2v"], "modes"),
+    (["flow_rate", "--scheduler", "tcp://127.0.0.1:9"], "--scheduler"), (["flow_rate", "--values", "x"], "--values"),
+    (["departure_speed", "--values", "25"], "departure_speed"),
+])
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, names):
+    out = tmp_path / "out"
+    done = _sweep(*args, out=out)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0] and "Traceback" not in done.stderr
+    assert not out.exists()
