@@ -57,60 +57,85 @@ def _fail(why: str) -> ValueError:
     return ValueError(f"malformed awareness frame: {why}")
 
 
-def parse(payload: bytes) -> Parsed:
-    """The records of one frame; raises ValueError on malformed bytes."""
+def _raw_records(payload: bytes) -> tuple[bytes, int] | None:
+    """The packed records of a frame without Q-tables, as bytes, and their count (None: Q-table frame)."""
     n = len(payload)
     if n < PLAIN_FRAME_SIZE or payload[0] != WIRE_VERSION:
         raise _fail(f"{n} bytes, version {payload[0] if n else None}")
     flags = payload[1]
-    if flags == 0 and n == PLAIN_FRAME_SIZE:
-        head = np.frombuffer(payload, RECORD_DTYPE, 1, 1)
-        records, relayed = head, np.zeros(1, bool)
-    elif flags == HAS_PIGGYBACK:
-        count = payload[PLAIN_FRAME_SIZE] if n > PLAIN_FRAME_SIZE else -1
-        if count < 1 or n != PLAIN_FRAME_SIZE + 1 + count * RECORD_SIZE:
-            raise _fail(f"{n} bytes do not hold a record and {count} piggybacked records")
-        inner = np.frombuffer(payload, RECORD_DTYPE, count, PLAIN_FRAME_SIZE + 1)
-        if inner["flags"].any():
-            raise _fail("piggybacked records may carry neither Q-tables nor piggybacks")
-        records = np.frombuffer(payload[1:PLAIN_FRAME_SIZE] + payload[PLAIN_FRAME_SIZE + 1:], RECORD_DTYPE)
-        relayed = np.arange(count + 1) > 0
-    else:
+    if flags == 0:
+        if n != PLAIN_FRAME_SIZE:
+            raise _fail(f"{n} bytes for a plain record of {RECORD_SIZE}")
+        return payload[1:], 1
+    if flags != HAS_PIGGYBACK:
+        return None
+    count = payload[PLAIN_FRAME_SIZE] if n > PLAIN_FRAME_SIZE else -1
+    if count < 1 or n != PLAIN_FRAME_SIZE + 1 + count * RECORD_SIZE:
+        raise _fail(f"{n} bytes do not hold a record and {count} piggybacked records")
+    inner = payload[PLAIN_FRAME_SIZE + 1:]
+    if any(inner[i * RECORD_SIZE] for i in range(count)):
+        raise _fail("piggybacked records may carry neither Q-tables nor piggybacks")
+    return payload[1:PLAIN_FRAME_SIZE] + inner, count + 1
+
+
+def _checked(records: np.ndarray) -> np.ndarray:
+    if (records["road"] > _MAX_ROAD).any():
+        raise _fail("unknown road code")
+    return records
+
+
+def parse(payload: bytes) -> Parsed:
+    """The records of one frame; raises ValueError on malformed bytes."""
+    raw = _raw_records(payload)
+    if raw is None:
         batch = decode_many([payload])
         q = QPart(batch.q_row, batch.q_index, batch.q_value, batch.q_visits) if batch.q_row.size else None
         return Parsed(records_of(batch), batch.relayed, q)
-    if (records["road"] > _MAX_ROAD).any():
-        raise _fail("unknown road code")
-    return Parsed(records, relayed, None)
+    records = _checked(np.frombuffer(raw[0], RECORD_DTYPE))
+    return Parsed(records, np.arange(raw[1]) > 0, None)
 
 
 class FrameParser:
-    """`parse` memoised by payload bytes; the memo is emptied whenever it reaches `max_entries`."""
+    """Frames parsed many at a time, memoised by their bytes; the memo empties when it reaches `max_entries`.
 
-    def __init__(self, max_entries: int = 8192) -> None:
+    For frames without Q-tables the memo keeps the packed record bytes, so a batch of frames becomes
+    one `np.frombuffer` over their joined records.
+    """
+
+    def __init__(self, max_entries: int = 16384) -> None:
         self.max_entries = max_entries
-        self._memo: dict[bytes, Parsed] = {}
+        self._memo: dict[bytes, tuple[bytes, int] | Parsed] = {}
 
-    def __call__(self, payload: bytes) -> Parsed:
-        parsed = self._memo.get(payload)
-        if parsed is None:
+    def _entry(self, payload: bytes) -> tuple[bytes, int] | Parsed:
+        entry = self._memo.get(payload)
+        if entry is None:
             if len(self._memo) >= self.max_entries:
                 self._memo.clear()
-            parsed = self._memo[payload] = parse(payload)
-        return parsed
+            raw = _raw_records(payload)
+            entry = self._memo[payload] = parse(payload) if raw is None else raw
+        return entry
+
+    def __call__(self, payload: bytes) -> Parsed:
+        return self.many([payload])[0]
 
     def many(self, payloads: list[bytes]) -> tuple[Parsed, np.ndarray]:
         """The records of several frames, in order, and the number of records of each frame."""
-        parts = [self(p) for p in payloads]
+        entries = [self._entry(p) for p in payloads]
+        if all(type(e) is tuple for e in entries):
+            sizes = np.fromiter((e[1] for e in entries), dtype=np.int64, count=len(entries))
+            records = _checked(np.frombuffer(b"".join(e[0] for e in entries), RECORD_DTYPE))
+            relayed = np.ones(records.size, dtype=bool)
+            relayed[np.cumsum(sizes) - sizes] = False
+            return Parsed(records, relayed, None), sizes
+        parts = [e if isinstance(e, Parsed) else Parsed(np.frombuffer(e[0], RECORD_DTYPE), np.arange(e[1]) > 0, None)
+                 for e in entries]
         sizes = np.fromiter((p.records.size for p in parts), dtype=np.int64, count=len(parts))
-        if len(parts) == 1:
-            return parts[0], sizes
         # Joining the raw bytes is much cheaper than np.concatenate of packed structured arrays.
         records = np.frombuffer(b"".join(p.records.tobytes() for p in parts), RECORD_DTYPE)
         relayed = np.concatenate([p.relayed for p in parts])
         q = None
         if any(p.q is not None for p in parts):
-            offsets = np.cumsum([0] + [p.records.size for p in parts[:-1]])
+            offsets = np.cumsum(sizes) - sizes
             qs = [(p.q, off) for p, off in zip(parts, offsets, strict=True) if p.q is not None]
             q = QPart(np.concatenate([part.row + off for part, off in qs]),
                       *(np.concatenate([getattr(part, f) for part, _ in qs]) for f in ("index", "value", "visits")))

@@ -52,11 +52,11 @@ def test_malformed_frames_raise(mutate):
         parse(mutate(encode(_message(1, 2, 0.0))))
 
 
-def test_parser_memo_returns_identical_records_and_many_concatenates():
+def test_parser_memo_returns_the_same_records_and_many_concatenates():
     parser = FrameParser(max_entries=2)
     a, b = encode(_message(1, 10, 0.1)), encode(_message(2, 20, 0.2, piggyback=[_message(3, 5, 0.3)]))
     first = parser(a)
-    assert parser(a) is first
+    assert parser(a).records.tobytes() == first.records.tobytes() == parse(a).records.tobytes()
     parsed, sizes = parser.many([a, b, a])
     assert sizes.tolist() == [1, 2, 1]
     assert parsed.records["sender_id"].tolist() == [1, 2, 3, 1]
