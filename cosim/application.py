@@ -23,7 +23,6 @@ from cosim.kinematics import Kinematics
 from cosim.knowledge import DISCOUNT, FIELDS, LEARNING_RATE, REWARD, Knowledge
 from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
 from cosim.message_batch import RECORD_DTYPE
-from cosim.messages import RoadCode
 from cosim.metrics import CommMetrics
 from cosim.qlearning import FleetQLearner
 from cosim.reward import headway_reward
@@ -54,10 +53,6 @@ class Channel(Protocol):
 
     def drain(self) -> None: ...
 
-    def alive_slots(self) -> np.ndarray:
-        """Slots of the learners on the road, ascending."""
-        return np.array(sorted(self.slot_of.values()), dtype=np.int64)
-
     def metrics(self) -> dict[str, object]: ...
 
 
@@ -78,8 +73,7 @@ class FleetApplication:
     """The learners of one run: slots in a FleetQLearner, knowledge of each other, current actions."""
 
     def __init__(self, kernel: Kernel, config: AppConfig, geometry: MergeGeometry, channel: Channel,
-                 rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float,
-                 prior: np.ndarray | None = None) -> None:
+                 rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float) -> None:
         self.t_u_ns = s_to_ns(config.t_u_s)
         self.steps_per_update = max(1, self.t_u_ns // kernel.config.step_ns)  # RunConfig checks the multiple
         self.config = config
@@ -88,7 +82,7 @@ class FleetApplication:
         self.rng = rng
         self.freshness_ns = s_to_ns(config.freshness_s)
         self.action_accel = np.array([-max_decel_m_s2, 0.0, max_accel_m_s2])
-        self.learner = FleetQLearner(config.qlearning, config.states.n_states, prior=prior)
+        self.learner = FleetQLearner(config.qlearning, config.states.n_states)
         self.knowledge = Knowledge(self.learner.capacity)
         self.totals = AppTotals()
         self.comm_metrics = CommMetrics()
@@ -383,5 +377,3 @@ class FleetApplication:
             **self.channel.metrics(),
         }
 
-
-__all__ = ["AppTotals", "Channel", "FleetApplication", "RoadCode"]
