@@ -7,6 +7,7 @@ into a one-line message and exit status 2.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Collection, Sequence
 
@@ -69,5 +70,5 @@ def check_choice(field: str, value: object, choices: Collection[object]) -> None
 def check_increasing(field: str, values: Sequence[float]) -> None:
     """Require a non-empty, strictly increasing sequence of finite numbers."""
     nums = [_number(field, v) for v in values]
-    if not nums or any(b <= a for a, b in zip(nums, nums[1:], strict=False)):
+    if not nums or not all(map(math.isfinite, nums)) or any(b <= a for a, b in itertools.pairwise(nums)):
         raise ConfigError(field, tuple(values), "a non-empty strictly increasing sequence")
