@@ -1,0 +1,190 @@
+"""EDCA MAC for broadcast (IEEE 802.11-2016, 10.22.2): four queues per node and their channel access.
+
+For every node and access category: a bounded FIFO queue, a contention window and a backoff counter.
+A frame arriving at an idle counter and a medium idle for at least AIFS[AC] goes on air at once;
+otherwise a backoff is drawn uniformly in [0, CW] and counted down (see `backoff`). Broadcast frames
+are never acknowledged nor retried, so CW returns to CWmin after every transmission, and a
+post-transmission backoff is drawn. When counters of several ACs of one node reach 0 at the same
+boundary, the highest AC transmits and the others behave as after a collision (10.22.2.4): CW doubles
+(up to CWmax) and a new backoff is drawn. Only counting counters are looked at when the medium turns
+busy somewhere, so the cost per frame follows the number of contending nodes, not of nodes.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from radios.ieee80211p import constants as k
+from radios.ieee80211p.backoff import carry_over, due_ns
+from radios.ieee80211p.cca import ChannelSensing
+from radios.ieee80211p.config import MacConfig
+from radios.ieee80211p.frames import AccessCategory, Frame, Reason
+
+FOREVER_NS = np.iinfo(np.int64).max // 4
+_ON_AIR = FOREVER_NS  # due time of a counter restarted by a transmission, until the frame is registered
+
+
+class Counter:
+    """One access category of one node."""
+
+    __slots__ = ("ac", "aifs_ns", "cw", "cw_max", "cw_min", "due_ns", "gap_start_ns", "queue", "slots_left")
+
+    def __init__(self, ac: int) -> None:
+        aifsn, self.cw_min, self.cw_max = k.EDCA_PARAMETERS[ac]
+        self.ac = ac
+        self.aifs_ns = k.SIFS_NS + aifsn * k.SLOT_NS
+        self.cw = self.cw_min
+        self.queue: deque[Frame] = deque()
+        self.slots_left = 0
+        self.gap_start_ns = 0  # the idle period the counter counts in
+        self.due_ns: int | None = None  # when the counter reaches 0; None: not counting
+
+
+class Edca:
+    """Queues and channel access of every node, indexed by node slot."""
+
+    def __init__(self, config: MacConfig, n_slots: int, rng: np.random.Generator,
+                 sensing: ChannelSensing) -> None:
+        self.capacity = config.queue_length
+        self.rng = rng
+        self._uniform: list[float] = []  # a batch of draws from rng, used in order
+        self.sensing = sensing
+        self._counters: list[list[Counter]] = [[] for _ in range(n_slots)]
+        self._active: list[list[Counter]] = [[] for _ in range(n_slots)]  # the counting counters
+        self.counting = np.zeros(n_slots, bool)  # some counter of the node is counting
+        self._ready: dict[tuple[int, int], int] = {}  # (slot, ac) -> due time, counters with a queued frame
+
+    def reset(self, slot: int) -> list[Frame]:
+        """Fresh queues and counters for a node; returns the frames that were queued."""
+        dropped = [f for c in self._counters[slot] for f in c.queue]
+        self._counters[slot] = [Counter(ac) for ac in AccessCategory]
+        self._active[slot] = []
+        for ac in AccessCategory:
+            self._ready.pop((slot, ac), None)
+        self.counting[slot] = False
+        return dropped
+
+    def enqueue(self, slot: int, frame: Frame, now_ns: int) -> tuple[Frame, Reason] | None:
+        """Queue a frame (in place of a queued one with the same replace key); returns a dropped frame."""
+        c = self._counters[slot][frame.ac]
+        if frame.replace_key is not None:
+            for i, old in enumerate(c.queue):
+                if old.replace_key == frame.replace_key:
+                    c.queue[i] = frame
+                    return old, Reason.REPLACED
+        if len(c.queue) >= self.capacity:
+            return frame, Reason.QUEUE_FULL
+        c.queue.append(frame)
+        if c.due_ns is None or (len(c.queue) == 1 and c.due_ns <= now_ns):  # idle, or post-backoff over
+            self._count(slot, c)
+            busy, idle_since = self.sensing.state_at(slot, now_ns)
+            if not busy and now_ns - idle_since >= c.aifs_ns:
+                c.slots_left, c.gap_start_ns, c.due_ns = 0, idle_since, now_ns
+            else:
+                c.slots_left = self._draw(c.cw)
+                c.gap_start_ns = now_ns if busy else idle_since
+                busy_start, busy_end = self.sensing.period(slot)
+                c.due_ns = due_ns(c.gap_start_ns, c.slots_left, busy_start, busy_end, c.aifs_ns, k.SLOT_NS)
+        self._settle(slot, c, now_ns)
+        return None
+
+    def on_busy(self, nodes: np.ndarray, start_ns: np.ndarray, end_ns: np.ndarray, now_ns: int) -> None:
+        """The medium will be busy over [start, end) at these nodes (start >= now): update the CCA
+        summary and the counters counting there."""
+        sensing = self.sensing
+        mask = self.counting[nodes]
+        if not np.count_nonzero(mask):
+            sensing.add(nodes, start_ns, end_ns, now_ns)
+            return
+        counting = nodes[mask]
+        old_start, old_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
+        opened = sensing.add(nodes, start_ns, end_ns, now_ns)[mask].tolist()
+        new_start, new_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
+        changes = zip(counting.tolist(), opened, old_start, old_end, new_start, new_end, strict=True)
+        for slot, *periods in changes:
+            if periods[0] or periods[1:3] != periods[3:]:  # a new period, or the latest one changed
+                self._update(slot, now_ns, *periods)
+
+    def refresh(self, nodes: np.ndarray, now_ns: int) -> None:
+        """Recompute the counters of these nodes after their busy summary changed."""
+        s = self.sensing
+        for slot in nodes[self.counting[nodes]].tolist():
+            busy_start, busy_end = int(s.busy_start[slot]), int(s.busy_end[slot])
+            self._update(slot, now_ns, False, busy_start, busy_end, busy_start, busy_end)
+
+    def _update(self, slot: int, now_ns: int, opened: bool, old_start: int, old_end: int, busy_start: int,
+                busy_end: int) -> None:
+        """Time the node's counting counters from its new busy summary; when a new busy period opened,
+        first count the previous one (old_start, old_end) in, as the summary no longer holds it."""
+        for c in self._active[slot][:]:
+            if opened:
+                if not c.queue and c.due_ns <= now_ns:  # post-backoff over before the new period
+                    self._finish(slot, c)
+                    continue
+                c.gap_start_ns, c.slots_left = carry_over(c.gap_start_ns, c.slots_left, old_start, old_end,
+                                                          c.aifs_ns, k.SLOT_NS)
+            c.due_ns = due_ns(c.gap_start_ns, c.slots_left, busy_start, busy_end, c.aifs_ns, k.SLOT_NS)
+            self._settle(slot, c, now_ns)
+
+    def _settle(self, slot: int, c: Counter, now_ns: int) -> None:
+        """File a counting counter: ready (queued frame), finished (post-backoff over) or counting."""
+        if c.queue:
+            c.due_ns = max(c.due_ns, now_ns)
+            self._ready[slot, c.ac] = c.due_ns
+        elif c.due_ns <= now_ns:
+            self._finish(slot, c)
+        else:
+            self._ready.pop((slot, c.ac), None)
+
+    def _finish(self, slot: int, c: Counter) -> None:
+        c.due_ns, c.slots_left = None, 0
+        self._ready.pop((slot, c.ac), None)
+        self._active[slot].remove(c)
+        self.counting[slot] = bool(self._active[slot])
+
+    def _count(self, slot: int, c: Counter) -> None:
+        """The counter starts counting."""
+        if c.due_ns is None:
+            self._active[slot].append(c)
+            self.counting[slot] = True
+
+    def next_due_ns(self) -> int:
+        """When the next queued frame's counter reaches 0 (FOREVER_NS if none)."""
+        return min(self._ready.values(), default=FOREVER_NS)
+
+    def due_slots(self, now_ns: int) -> list[int]:
+        """Nodes with a queued frame whose counter reaches 0 now, in slot order."""
+        return sorted({slot for (slot, _), due in self._ready.items() if due == now_ns})
+
+    def begin_transmission(self, slot: int, now_ns: int) -> Frame:
+        """Resolve the node's internal contention and take the winning frame off its queue. The node's
+        counters restart from now; the caller registers the transmission with on_busy, which times them."""
+        contenders = [c for c in self._counters[slot] if c.queue and c.due_ns == now_ns]
+        winner = contenders[-1]
+        for c in contenders[:-1]:  # internal collision: as after an unsuccessful attempt
+            c.cw = min(2 * c.cw + 1, c.cw_max)
+            self._restart(slot, c, now_ns)
+        frame = winner.queue.popleft()
+        winner.cw = winner.cw_min  # broadcast: no acknowledgement, no retry
+        self._restart(slot, winner, now_ns)
+        return frame
+
+    def _draw(self, cw: int) -> int:
+        """A backoff uniform in [0, cw] slots."""
+        if not self._uniform:
+            self._uniform = self.rng.random(1024).tolist()[::-1]
+        return int(self._uniform.pop() * (cw + 1))
+
+    def _restart(self, slot: int, c: Counter, now_ns: int) -> None:
+        self._count(slot, c)
+        c.slots_left = self._draw(c.cw)
+        c.gap_start_ns = now_ns  # the node is busy from now: it transmits
+        c.due_ns = _ON_AIR
+        self._ready.pop((slot, c.ac), None)
+
+    def grow(self, n_slots: int) -> None:
+        self._counters.extend([] for _ in range(n_slots - len(self._counters)))
+        self._active.extend([] for _ in range(n_slots - len(self._active)))
+        self.counting = np.pad(self.counting, (0, n_slots - self.counting.size))

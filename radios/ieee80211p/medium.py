@@ -1,0 +1,315 @@
+"""The shared 802.11p channel in a SimPy environment: radios join and leave, the kernel pushes positions,
+frames are broadcast with EDCA and received through the PHY model.
+
+Time is integer nanoseconds (`env.now`). Per frame there are two events: it goes on air (the MAC timer,
+shared by all nodes) and its end at the farthest in-range receiver. Everything at the receivers is
+computed with array operations over the nodes within the interference range.
+
+Delivery. When a frame has ended at every in-range receiver (at `max(rx_end_ns)` over them), the
+medium calls, in this order, `medium.on_delivery(frame, receiver_ids, rx_power_dbm, rx_end_ns)` once
+with every receiver that decoded it, then `radio.on_receive(frame, rx_power_dbm, time_ns)` of each of
+those receivers that set one (time_ns is that receiver's own end of reception). So no receiver learns of
+a frame before its exact end of reception; a receiver may learn of it up to the spread of propagation
+delays (at most a few microseconds within a few kilometres) after it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable
+
+import numpy as np
+import simpy
+
+from radios.ieee80211p.cca import ChannelSensing
+from radios.ieee80211p.config import Ieee80211pConfig
+from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
+from radios.ieee80211p.decider import Decider
+from radios.ieee80211p.frames import AccessCategory, Frame, Reason
+from radios.ieee80211p.mac import FOREVER_NS, Edca
+from radios.ieee80211p.phy import airtime_ns, noise_floor_dbm
+from radios.ieee80211p.records import Records
+from radios.ieee80211p.signals import SignalTable
+from radios.ieee80211p.spatial import SpatialGrid
+from radios.units import NS_PER_S, SPEED_OF_LIGHT_M_S, dbm_to_mw
+
+Geometry = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
+DeliveryHook = Callable[[Frame, np.ndarray, np.ndarray, np.ndarray], None]
+ReceiveCallback = Callable[[Frame, float, int], None]
+
+INTERFERENCE_MARGIN_DB = 10.0  # signals weaker than noise - 10 dB are ignored
+_NS_PER_M = NS_PER_S / SPEED_OF_LIGHT_M_S
+RELEASE_AT_ROWS = 8  # release old signal rows once this many are in use
+
+
+class Radio:
+    """A node's 802.11p interface: `send(payload, ac)`; set `on_receive` to hear decoded frames."""
+
+    __slots__ = ("_medium", "_on_receive", "_slot", "node_id", "removed")
+
+    def __init__(self, medium: Medium, node_id: int, slot: int) -> None:
+        self._medium = medium
+        self._slot = slot
+        self._on_receive: ReceiveCallback | None = None
+        self.node_id = node_id
+        self.removed = False
+
+    @property
+    def on_receive(self) -> ReceiveCallback | None:
+        """fn(frame, rx_power_dbm, time_ns), called for each frame this node decodes."""
+        return self._on_receive
+
+    @on_receive.setter
+    def on_receive(self, fn: ReceiveCallback | None) -> None:
+        self._on_receive = fn
+        self._medium._has_callback[self._slot] = fn is not None
+
+    def send(self, payload: bytes, ac: AccessCategory = AccessCategory.BE,
+             replace_key: Hashable | None = None) -> Frame:
+        """Queue a broadcast of these payload bytes; a queued frame with the same replace_key is replaced."""
+        return self._medium._send(self, payload, AccessCategory(ac), replace_key)
+
+
+class Medium:
+    """One 802.11p channel shared by every radio added to it."""
+
+    def __init__(self, env: simpy.Environment, rng: np.random.SeedSequence | np.random.Generator,
+                 config: Ieee80211pConfig | None = None, initial_nodes: int = 64) -> None:
+        self.env = env
+        self.config = config = config or Ieee80211pConfig()
+        fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
+        phy = config.phy
+        self._rate_mbps = phy.rate_mbps
+        eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
+        self._tx_mw = float(dbm_to_mw(eirp_dbm))
+        noise_dbm = noise_floor_dbm(phy.noise_figure_db)
+        self._chain = config.channel.chain()
+        self._fading_rng = fading_rng
+        # Beyond this the batched reception logic would see arrivals later than the shortest frame lasts.
+        limit_m = SPEED_OF_LIGHT_M_S * (airtime_ns(0, phy.rate_mbps) - 1) / NS_PER_S
+        self.range_m = self._chain.range_m(eirp_dbm, noise_dbm - INTERFERENCE_MARGIN_DB, limit_m)
+        n = initial_nodes
+        self.table = SignalTable(n)
+        self.sensing = ChannelSensing(self.table, float(dbm_to_mw(phy.cca_threshold_dbm)))
+        self.decider = Decider(self.table, phy.rate_mbps, float(dbm_to_mw(phy.sensitivity_dbm)),
+                               float(dbm_to_mw(noise_dbm)), decoding_rng)
+        self.mac = Edca(config.mac, n, backoff_rng, self.sensing)
+        self.records = Records(config.record_receptions)
+        self.on_delivery: DeliveryHook | None = None
+        self._grid = SpatialGrid(self.range_m)
+        self._grid_dirty = False
+        self._geometries: dict[int, Geometry] = {}
+        self._slot_of: dict[int, int] = {}
+        self._radio_at: list[Radio | None] = [None] * n
+        self._node_at = np.full(n, -1, np.int64)
+        self._joined_ns = np.zeros(n, np.int64)
+        self._xy = np.full((n, 2), np.nan)
+        self._alive = np.zeros(n, bool)
+        self._has_callback = np.zeros(n, bool)
+        self._free_slots = list(range(n - 1, -1, -1))
+        self._retiring: list[tuple[int, int]] = []  # (slot, first row serial it cannot appear in)
+        self._past_nodes: list[tuple[int, int, int, int]] = []  # (node, joined, removed, busy), removed nodes
+        self._timers: list[int] = []  # pending MAC timer times, latest first
+        self._next_frame_id = 0
+
+    # --- nodes -------------------------------------------------------------------------------------
+
+    def add_radio(self, node_id: int, xy_m: tuple[float, float] | None = None) -> Radio:
+        """A radio for a new node (optionally at a position; otherwise set it with set_positions)."""
+        if node_id in self._slot_of:
+            raise ValueError(f"node {node_id} already has a radio on this medium")
+        slot = self._take_slot()
+        radio = Radio(self, node_id, slot)
+        self._slot_of[node_id] = slot
+        self._radio_at[slot] = radio
+        self._node_at[slot] = node_id
+        self._joined_ns[slot] = self.env.now
+        self._alive[slot] = True
+        self._xy[slot] = np.nan if xy_m is None else xy_m
+        self._grid_dirty = True
+        self.mac.reset(slot)
+        self.decider.reset(slot)
+        self.sensing.start(slot)
+        return radio
+
+    def remove_radio(self, node_id: int) -> None:
+        """The node leaves: its queued frames are dropped, its frame on air (if any) completes, and the
+        receptions not decided yet at it end with NODE_REMOVED (those in progress or still to come, and
+        those that ended less than the delay spread ago: a frame is decided at its farthest receiver)."""
+        if node_id not in self._slot_of:
+            raise ValueError(f"node {node_id} has no radio on this medium")
+        slot = self._slot_of.pop(node_id)
+        now = self.env.now
+        for frame in self.mac.reset(slot):
+            self.records.drop(frame, Reason.NODE_REMOVED, now)
+        self._past_nodes.append((node_id, int(self._joined_ns[slot]), now, self.sensing.busy_ns(slot, now)))
+        self.decider.abandon(slot, now)
+        radio = self._radio_at[slot]
+        assert radio is not None
+        radio.removed = True
+        self._radio_at[slot] = None
+        self._alive[slot] = False
+        self._has_callback[slot] = False
+        self._grid_dirty = True
+        self._retiring.append((slot, self.table.next_serial()))
+
+    def set_positions(self, node_ids: np.ndarray, xy_m: np.ndarray) -> None:
+        """Positions (metres, shape (n, 2)) of these nodes, constant until the next update."""
+        try:
+            slots = np.fromiter((self._slot_of[int(i)] for i in node_ids), np.int64, len(node_ids))
+        except KeyError as exc:
+            raise ValueError(f"node {exc.args[0]} has no radio on this medium") from None
+        self._xy[slots] = xy_m
+        self._grid_dirty = True
+
+    def radio(self, node_id: int) -> Radio:
+        radio = self._radio_at[self._slot_of[node_id]]
+        assert radio is not None
+        return radio
+
+    # --- metrics -----------------------------------------------------------------------------------
+
+    def channel_busy_ratio(self) -> dict[str, np.ndarray]:
+        """Per node (present and past): time observed, time the medium was sensed busy, their ratio."""
+        now = self.env.now
+        rows = self._past_nodes + [(node, int(self._joined_ns[slot]), now, self.sensing.busy_ns(slot, now))
+                                   for node, slot in self._slot_of.items()]
+        node, joined, until, busy = np.array(rows, np.int64).reshape(-1, 4).T
+        observed = until - joined
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(observed > 0, busy / observed, np.nan)
+        return {"node_id": node, "observed_ns": observed, "busy_ns": busy, "busy_ratio": ratio}
+
+    # --- sending -----------------------------------------------------------------------------------
+
+    def _send(self, radio: Radio, payload: bytes, ac: AccessCategory, replace_key: Hashable | None) -> Frame:
+        if radio.removed:
+            raise RuntimeError(f"node {radio.node_id} was removed from the medium")
+        if len(payload) > MAX_PAYLOAD_BYTES:
+            raise ValueError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD_BYTES}-byte maximum")
+        now = self.env.now
+        frame = Frame(self._next_frame_id, radio.node_id, payload, ac, now, replace_key)
+        self._next_frame_id += 1
+        dropped = self.mac.enqueue(radio._slot, frame, now)
+        if dropped is not None:
+            self.records.drop(dropped[0], dropped[1], now)
+        self._schedule_timer()
+        return frame
+
+    def _schedule_timer(self) -> None:
+        due = self.mac.next_due_ns()
+        if due < FOREVER_NS and (not self._timers or due < self._timers[-1]):
+            self._timers.append(due)
+            self.env.timeout(due - self.env.now).callbacks.append(self._on_timer)
+
+    def _on_timer(self, _event: simpy.Event) -> None:
+        now = self.env.now
+        self._timers.pop()
+        for slot in self.mac.due_slots(now):
+            self._transmit(int(slot), self.mac.begin_transmission(int(slot), now))
+        self._schedule_timer()
+
+    def _transmit(self, slot: int, frame: Frame) -> None:
+        now = self.env.now
+        airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
+        frame.tx_start_ns = now
+        withdrawn = self.decider.transmit(slot, now, airtime)
+        rx, distance, delay, median_mw, max_delay = self._geometry(slot, frame.sender)
+        arrival = delay + now
+        power = self._chain.apply_random(median_mw, distance, self._fading_rng)
+        last_end = now + max_delay + airtime
+        row = self.table.open(frame, slot, now, airtime, rx, distance, arrival, power, last_end)
+        locks, taken_over = self.decider.arrive(row, rx, arrival, airtime, power)
+        self.records.transmission(frame, airtime)
+        self.mac.on_busy(*self.sensing.made_busy(row, slot, rx, arrival, airtime, power, locks, now), now)
+        retracted = np.concatenate((taken_over, (slot,))) if withdrawn else taken_over
+        if retracted.size:
+            self.sensing.retract(retracted, now)
+            self.mac.refresh(retracted, now)
+        end = self.env.timeout(last_end - now)
+        end.callbacks.append(lambda _event, row=row: self._end_of_frame(row))
+
+    def _geometry(self, slot: int, node_id: int) -> Geometry:
+        """The nodes within range of a sender, their distance, propagation delay (ns) and median received
+        power (mW), and the longest delay; kept until positions or the set of nodes change."""
+        if self._grid_dirty:
+            self._rebuild_grid()
+        geometry = self._geometries.get(slot)
+        if geometry is None:
+            xy = self._xy[slot]
+            if np.isnan(xy[0]):
+                raise RuntimeError(f"node {node_id} transmits but its position was never set")
+            rx, distance = self._grid.within_range(xy, slot)
+            delay = (distance * _NS_PER_M + 0.5).astype(np.int64)
+            max_delay = int(delay.max()) if delay.size else 0
+            geometry = rx, distance, delay, self._tx_mw * self._chain.median_gain(distance), max_delay
+            self._geometries[slot] = geometry
+        return geometry
+
+    def _rebuild_grid(self) -> None:
+        slots = np.flatnonzero(self._alive & ~np.isnan(self._xy[:, 0]))
+        self._grid.rebuild(slots, self._xy[slots])
+        self._grid_dirty = False
+        self._geometries.clear()
+
+    # --- receiving ---------------------------------------------------------------------------------
+
+    def _end_of_frame(self, row: int) -> None:
+        t = self.table
+        tx = t.tx[row]
+        assert tx is not None
+        frame, rx, arrival, power = tx.frame, tx.receivers, tx.arrival_ns, tx.power_mw
+        status, locked, sinr, decoded = self.decider.decode(row, rx, arrival, power, frame.payload_bytes)
+        tx.finalized = True
+        airtime = int(t.airtime_ns[row])
+        ids = self._node_at[rx]
+        self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, arrival, status, locked, sinr)
+        if decoded.size and (self.on_delivery is not None or self._has_callback.any()):
+            self._deliver(frame, rx[decoded], ids[decoded], power[decoded], arrival[decoded] + airtime)
+        if len(t.active) >= RELEASE_AT_ROWS:
+            t.release_before(t.undecided_since_ns(self.env.now))
+
+    def _deliver(self, frame: Frame, slots: np.ndarray, ids: np.ndarray, power_mw: np.ndarray,
+                 rx_end_ns: np.ndarray) -> None:
+        power_dbm = 10.0 * np.log10(power_mw)
+        if self.on_delivery is not None:
+            self.on_delivery(frame, ids, power_dbm, rx_end_ns)
+        for i in self._has_callback[slots].nonzero()[0].tolist():
+            radio = self._radio_at[slots[i]]
+            assert radio is not None and radio.on_receive is not None
+            radio.on_receive(frame, float(power_dbm[i]), int(rx_end_ns[i]))
+
+    # --- node slots --------------------------------------------------------------------------------
+
+    def _take_slot(self) -> int:
+        if self._retiring:
+            self.table.release_before(self.table.undecided_since_ns(self.env.now))
+        oldest = self.table.oldest_serial()
+        reusable = [s for s, serial in self._retiring if serial <= oldest]
+        if reusable:
+            self._retiring = [(s, serial) for s, serial in self._retiring if serial > oldest]
+            self._node_at[reusable] = -1
+            self._free_slots.extend(reusable)
+        if not self._free_slots:
+            self._grow(2 * self._node_at.size)
+        return self._free_slots.pop()
+
+    def _grow(self, n: int) -> None:
+        old = self._node_at.size
+        self.table.grow_slots(n)
+        self.sensing.grow(n)
+        self.mac.grow(n)
+        self.decider.grow(n)
+        self._radio_at.extend([None] * (n - old))
+        self._node_at = np.pad(self._node_at, (0, n - old), constant_values=-1)
+        self._joined_ns = np.pad(self._joined_ns, (0, n - old))
+        self._xy = np.pad(self._xy, ((0, n - old), (0, 0)), constant_values=np.nan)
+        self._alive = np.pad(self._alive, (0, n - old))
+        self._has_callback = np.pad(self._has_callback, (0, n - old))
+        self._free_slots.extend(range(n - 1, old - 1, -1))
+
+
+def _generators(rng: np.random.SeedSequence | np.random.Generator, n: int) -> list[np.random.Generator]:
+    """Independent generators, one per purpose, from the seed sequence or generator given."""
+    if isinstance(rng, np.random.SeedSequence):
+        return [np.random.default_rng(s) for s in rng.spawn(n)]
+    return rng.spawn(n)

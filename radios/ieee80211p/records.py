@@ -1,0 +1,112 @@
+"""Records of a run: every transmission, every (frame, in-range receiver) outcome and every drop.
+
+Transmissions and drops are lists of tuples; receptions are kept per frame as the arrays the medium
+already has, and compacted every few thousand frames into blocks of small dtypes (int32 ids, float32
+distances and powers, int8 reasons). All come out as dicts of numpy columns, which
+`pandas.DataFrame(...)` takes as they are. Times are exact integer nanoseconds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from radios.ieee80211p.frames import Frame, Reason
+
+TX_COLUMNS = ("frame_id", "sender", "ac", "payload_bytes", "enqueue_ns", "tx_start_ns", "airtime_ns")
+DROP_COLUMNS = ("frame_id", "sender", "ac", "enqueue_ns", "time_ns", "reason")
+RX_COLUMNS = ("frame_id", "receiver", "distance_m", "rx_power_dbm", "sinr_db", "tx_start_ns", "rx_start_ns",
+              "rx_end_ns", "reason")
+RECEPTION_REASONS = (Reason.DECODED, Reason.BELOW_SENSITIVITY, Reason.RECEIVER_BUSY, Reason.TRANSMITTING,
+                     Reason.SINR, Reason.NODE_REMOVED)
+_COMPACT_EVERY = 4096  # frames
+
+
+class Records:
+    """Append-only run records; `keep_receptions=False` keeps only the per-reason counts of receptions."""
+
+    def __init__(self, keep_receptions: bool = True) -> None:
+        self.keep_receptions = keep_receptions
+        self._tx: list[tuple[int, ...]] = []
+        self._drops: list[tuple[int, ...]] = []
+        self._pending: list[tuple] = []  # per frame, not compacted yet
+        self._blocks: list[dict[str, np.ndarray]] = []
+        self._outcomes = np.zeros(max(Reason) + 1, np.int64)
+
+    def transmission(self, frame: Frame, airtime_ns: int) -> None:
+        self._tx.append((frame.frame_id, frame.sender, frame.ac, len(frame.payload), frame.enqueue_ns,
+                         frame.tx_start_ns, airtime_ns))
+
+    def drop(self, frame: Frame, reason: Reason, time_ns: int) -> None:
+        self._drops.append((frame.frame_id, frame.sender, frame.ac, frame.enqueue_ns, time_ns, reason))
+
+    def receptions_of(self, frame: Frame, airtime_ns: int, receivers: np.ndarray, distance_m: np.ndarray,
+                      power_mw: np.ndarray, arrival_ns: np.ndarray, reason: np.ndarray, locked: np.ndarray,
+                      sinr: np.ndarray) -> None:
+        """The outcome of one frame at each in-range receiver (node ids); `sinr` is over `locked`, the
+        indices of the receivers that locked on it. The arrays must not change afterwards."""
+        self._pending.append((frame.frame_id, frame.tx_start_ns, airtime_ns, receivers, distance_m, power_mw,
+                              arrival_ns, reason, locked, sinr))
+        if len(self._pending) >= _COMPACT_EVERY:
+            self._compact()
+
+    def _compact(self) -> None:
+        if not self._pending:
+            return
+        ids, starts, airtimes, receivers, distance, power, arrival, reason, locked, sinr = zip(
+            *self._pending, strict=True)
+        self._pending = []
+        sizes = np.array([r.size for r in receivers])
+        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+        reason_col = np.concatenate(reason).astype(np.int8)
+        self._outcomes += np.bincount(reason_col, minlength=self._outcomes.size)
+        if not self.keep_receptions:
+            return
+        sinr_col = np.full(int(sizes.sum()), np.nan, np.float32)
+        where = np.concatenate([o + lk for o, lk in zip(offsets, locked, strict=True)])
+        sinr_col[where] = np.concatenate(sinr)
+        tx_start = np.repeat(np.array(starts, np.int64), sizes)
+        self._blocks.append({
+            "frame_id": np.repeat(np.array(ids, np.int64), sizes),
+            "receiver": np.concatenate(receivers).astype(np.int32),
+            "distance_m": np.concatenate(distance).astype(np.float32),
+            "rx_power_mw": np.concatenate(power).astype(np.float32),
+            "sinr": sinr_col,
+            "delay_ns": (np.concatenate(arrival) - tx_start).astype(np.int32),
+            "tx_start_ns": tx_start,
+            "airtime_ns": np.repeat(np.array(airtimes, np.int64), sizes),
+            "reason": reason_col,
+        })
+
+    def transmissions(self) -> dict[str, np.ndarray]:
+        """One row per frame put on air."""
+        return _columns(TX_COLUMNS, self._tx)
+
+    def drops(self) -> dict[str, np.ndarray]:
+        """One row per frame that never went on air (QUEUE_FULL, REPLACED, NODE_REMOVED)."""
+        return _columns(DROP_COLUMNS, self._drops)
+
+    def receptions(self) -> dict[str, np.ndarray]:
+        """One row per (frame, receiver within the interference range): distance, received power, SINR
+        (NaN unless the receiver locked on it), exact arrival and end times, and `Reason` code."""
+        self._compact()
+        if not self._blocks:
+            return {c: np.empty(0) for c in RX_COLUMNS}
+        col = {name: np.concatenate([b[name] for b in self._blocks]) for name in self._blocks[0]}
+        rx_start = col["tx_start_ns"] + col["delay_ns"]
+        with np.errstate(divide="ignore"):
+            power_dbm = 10.0 * np.log10(col["rx_power_mw"].astype(np.float64))
+            sinr_db = 10.0 * np.log10(col["sinr"].astype(np.float64))
+        return {"frame_id": col["frame_id"], "receiver": col["receiver"].astype(np.int64),
+                "distance_m": col["distance_m"], "rx_power_dbm": power_dbm, "sinr_db": sinr_db,
+                "tx_start_ns": col["tx_start_ns"], "rx_start_ns": rx_start,
+                "rx_end_ns": rx_start + col["airtime_ns"], "reason": col["reason"]}
+
+    def outcome_counts(self) -> dict[str, int]:
+        """How many (frame, in-range receiver) pairs ended with each reception outcome."""
+        self._compact()
+        return {r.name: int(self._outcomes[r]) for r in RECEPTION_REASONS}
+
+
+def _columns(names: tuple[str, ...], rows: list[tuple[int, ...]]) -> dict[str, np.ndarray]:
+    table = np.array(rows, np.int64).reshape(-1, len(names))
+    return {name: table[:, i] for i, name in enumerate(names)}
