@@ -16,8 +16,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import simpy
-from radios.ieee80211p.frames import AccessCategory, Frame
-from radios.ieee80211p.medium import Medium
 
 from cosim.appconfig import CommConfig
 from cosim.kinematics import Kinematics
@@ -27,6 +25,8 @@ from cosim.messages import FLOAT_FIELDS, HAS_PIGGYBACK
 from cosim.obu import Obu, draw_obus
 from cosim.seeding import component_rng, component_seed
 from cosim.wire import FrameParser, Parsed, QPart, plain_frames
+from radios.ieee80211p.frames import AccessCategory, Frame
+from radios.ieee80211p.medium import Medium
 from radios.lte.network import LteNetwork, PullDelivery
 from radios.relay import RelayServer
 
@@ -201,21 +201,11 @@ class RadioChannel:
         frames, self._frames = self._frames, []
         pulls, self._pulls = self._pulls, []
         if frames:
-            payloads = [f[0] for f in frames]
-            receivers = [f[1] for f in frames]
-            parsed, sizes = self._parse.many(payloads)
-            fanout = np.fromiter((r.size for r in receivers), dtype=np.int64, count=len(frames))
-            first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-            # pairs: every receiver of frame i with every record of frame i
-            pair_frame = np.repeat(np.arange(len(frames)), fanout * sizes)
-            within = np.arange(pair_frame.size) - np.repeat(np.concatenate([[0], np.cumsum(fanout * sizes)[:-1]]),
-                                                              fanout * sizes)
-            record = first[pair_frame] + within % sizes[pair_frame]
-            receiver_rank = within // sizes[pair_frame]
-            all_receivers = np.concatenate(receivers)
-            all_ends = np.concatenate([f[2] for f in frames])
-            pick = np.concatenate([[0], np.cumsum(fanout)[:-1]])[pair_frame] + receiver_rank
-            self._hand_over(all_receivers[pick], parsed, record, all_ends[pick], Path.DIRECT_80211P,
+            parsed, sizes = self._parse.many([f[0] for f in frames])
+            fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
+            receiver, record = frame_pairs(fanout, sizes)
+            self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
+                            np.concatenate([f[2] for f in frames])[receiver], Path.DIRECT_80211P,
                             heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte)
         carried = [m.payload for d in pulls for m in d.messages]
         if carried:
@@ -268,6 +258,17 @@ class RadioChannel:
         from cosim.radio_metrics import radio_metrics
 
         return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte)}
+
+
+def frame_pairs(fanout: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every (receiver, record) pair of a batch of frames: frame i reached `fanout[i]` receivers and
+    carries `sizes[i]` records. Indices are into the concatenated receivers and records of the batch."""
+    pairs = fanout * sizes
+    frame = np.repeat(np.arange(fanout.size), pairs)
+    within = np.arange(frame.size) - np.repeat(np.cumsum(pairs) - pairs, pairs)
+    receiver = (np.cumsum(fanout) - fanout)[frame] + within // sizes[frame]
+    record = (np.cumsum(sizes) - sizes)[frame] + within % sizes[frame]
+    return receiver, record
 
 
 def _plain_records(records: np.ndarray) -> list[bytes]:

@@ -58,6 +58,11 @@ def test_scenario2_uses_only_80211p(scenario_cache):
     seen, app = _flows(_config(30, comm=CommConfig(scenario="scenario2")), scenario_cache)
     assert app.channel.sent["lte_push"] == 0 and app.channel.sent["80211p"] > 0
     assert seen and {path for _, _, path in seen} == {Path.DIRECT_80211P}
+    # every decoded (frame, receiver) pair reaches the receiver's knowledge, but for receivers or senders
+    # that left the road between the reception and the next update
+    decoded = app.channel.medium.records.outcome_counts()["DECODED"]
+    handed = app.metrics()["latency_by_path"]["direct_80211p"]["count"]
+    assert 0.9 * decoded <= handed <= decoded
 
 
 def test_scenario3_80211p_only_vehicles_hear_cellular_only_ones_through_a_relay(scenario_cache):
