@@ -38,6 +38,7 @@ class Decider:
         self.sensitivity_mw = sensitivity_mw
         self.noise_mw = noise_mw
         self.rng = rng
+        self._payload_models: dict[int, tuple[int, float]] = {}
         n = table.n_slots
         self.lock_start_ns = np.full(n, -1, np.int64)  # the latest lock (possibly still to come)
         self.lock_end_ns = np.full(n, -1, np.int64)
@@ -49,6 +50,8 @@ class Decider:
         """Decide a frame's status at each receiver as it goes on air, and lock the idle ones.
         Returns (indices into rx of the new locks, receivers whose lock still to come on another frame
         this one took over)."""
+        if not self.table.others_on_air(row):
+            return self._arrive_alone(row, rx, arrival_ns, airtime_ns, power_mw)
         lock_start, lock_end = self.lock_start_ns[rx], self.lock_end_ns[rx]
         locked = (lock_start <= arrival_ns) & (arrival_ns < lock_end)
         locked |= arrival_ns < self.previous_lock_end_ns[rx]
@@ -70,6 +73,21 @@ class Decider:
         self.lock_start_ns[r] = arrival
         self.lock_end_ns[r] = arrival + airtime_ns
         return new, taken_over
+
+    def _arrive_alone(self, row: int, rx: np.ndarray, arrival_ns: np.ndarray, airtime_ns: int,
+                      power_mw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`arrive` when no other frame is on air at its sender: no receiver is transmitting, and every
+        lock has begun (its frame's arrivals all lie within the frame's airtime), so only its end counts."""
+        lock_end = self.lock_end_ns[rx]
+        status = np.where(arrival_ns < lock_end, _BUSY, _LOCKED)
+        status[power_mw < self.sensitivity_mw] = _BELOW
+        self.table.status[row, rx] = status
+        new = (status == _LOCKED).nonzero()[0]
+        r, arrival = rx[new], arrival_ns[new]
+        self.previous_lock_end_ns[r] = lock_end[new]
+        self.lock_start_ns[r] = arrival
+        self.lock_end_ns[r] = arrival + airtime_ns
+        return new, r[:0]
 
     def transmit(self, slot: int, start_ns: int, airtime_ns: int) -> bool:
         """The node goes on air: frames it was about to hear arrive while it transmits. Returns whether
@@ -125,22 +143,27 @@ class Decider:
         sinr = power_mw[locked] / (self.noise_mw + interference)
         draws = self.rng.random((2, locked.size))
         sinr_db = 10.0 * np.log10(sinr)
-        n_bits = psdu_bits(payload_bytes)
-        certain = max(error_model.certain_db(k.SIGNAL_RATE_MBPS, k.SIGNAL_BITS),
-                      error_model.certain_db(self.rate_mbps, n_bits))
-        unsure = (sinr_db < certain).nonzero()[0]  # elsewhere both draws succeed whatever they are
+        n_bits, certain = self._payload_model(payload_bytes)
+        ok = sinr_db >= certain  # there both draws succeed whatever they are
+        unsure = (~ok).nonzero()[0]
         if unsure.size:
             x = sinr_db[unsure]
-            ok = draws[0, unsure] < error_model.success_rate_db(k.SIGNAL_RATE_MBPS, x, k.SIGNAL_BITS)
-            ok &= draws[1, unsure] < error_model.success_rate_db(self.rate_mbps, x, n_bits)
-            failed = unsure[~ok]
-        else:
-            failed = unsure
-        outcome = np.full(locked.size, _DECODED)
-        outcome[failed] = _SINR
+            header = draws[0, unsure] < error_model.success_rate_db(k.SIGNAL_RATE_MBPS, x, k.SIGNAL_BITS)
+            ok[unsure] = header & (draws[1, unsure] < error_model.success_rate_db(self.rate_mbps, x, n_bits))
+        outcome = np.where(ok, _DECODED, _SINR)
         status[locked] = outcome
         t.status[row, r] = outcome
-        return status, locked, sinr, np.delete(locked, failed) if failed.size else locked
+        return status, locked, sinr, locked[ok]
+
+    def _payload_model(self, payload_bytes: int) -> tuple[int, float]:
+        """Bits after the SIGNAL field, and the SINR (dB) from which both draws always succeed."""
+        model = self._payload_models.get(payload_bytes)
+        if model is None:
+            n_bits = psdu_bits(payload_bytes)
+            model = n_bits, max(error_model.certain_db(k.SIGNAL_RATE_MBPS, k.SIGNAL_BITS),
+                                error_model.certain_db(self.rate_mbps, n_bits))
+            self._payload_models[payload_bytes] = model
+        return model
 
     def _max_interference_mw(self, row: int, r: np.ndarray, start_ns: np.ndarray,
                              end_ns: np.ndarray) -> np.ndarray | float:

@@ -61,12 +61,13 @@ class Radio:
     @on_receive.setter
     def on_receive(self, fn: ReceiveCallback | None) -> None:
         self._on_receive = fn
-        self._medium._has_callback[self._slot] = fn is not None
+        self._medium._listen(self._slot, fn is not None)
 
     def send(self, payload: bytes, ac: AccessCategory = AccessCategory.BE,
              replace_key: Hashable | None = None) -> Frame:
         """Queue a broadcast of these payload bytes; a queued frame with the same replace_key is replaced."""
-        return self._medium._send(self, payload, AccessCategory(ac), replace_key)
+        return self._medium._send(self, payload, ac if type(ac) is AccessCategory else AccessCategory(ac),
+                                  replace_key)
 
 
 class Medium:
@@ -105,6 +106,7 @@ class Medium:
         self._xy = np.full((n, 2), np.nan)
         self._alive = np.zeros(n, bool)
         self._has_callback = np.zeros(n, bool)
+        self._listeners = 0  # radios with an on_receive callback
         self._free_slots = list(range(n - 1, -1, -1))
         self._retiring: list[tuple[int, int]] = []  # (slot, first row serial it cannot appear in)
         self._past_nodes: list[tuple[int, int, int, int]] = []  # (node, joined, removed, busy), removed nodes
@@ -148,7 +150,7 @@ class Medium:
         radio.removed = True
         self._radio_at[slot] = None
         self._alive[slot] = False
-        self._has_callback[slot] = False
+        self._listen(slot, False)
         self._grid_dirty = True
         self._retiring.append((slot, self.table.next_serial()))
 
@@ -160,6 +162,10 @@ class Medium:
             raise ValueError(f"node {exc.args[0]} has no radio on this medium") from None
         self._xy[slots] = xy_m
         self._grid_dirty = True
+
+    def _listen(self, slot: int, on: bool) -> None:
+        self._listeners += int(on) - int(self._has_callback[slot])
+        self._has_callback[slot] = on
 
     def radio(self, node_id: int) -> Radio:
         radio = self._radio_at[self._slot_of[node_id]]
@@ -213,9 +219,9 @@ class Medium:
         airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
         frame.tx_start_ns = now
         withdrawn = self.decider.transmit(slot, now, airtime)
-        rx, distance, delay, median_mw, max_delay = self._geometry(slot, frame.sender)
+        rx, distance, delay, median_gain, max_delay = self._geometry(slot, frame.sender)
         arrival = delay + now
-        power = self._chain.apply_random(median_mw, distance, self._fading_rng)
+        power = self._tx_mw * self._chain.apply_random(median_gain, distance, self._fading_rng)
         last_end = now + max_delay + airtime
         row = self.table.open(frame, slot, now, airtime, rx, distance, arrival, power, last_end)
         locks, taken_over = self.decider.arrive(row, rx, arrival, airtime, power)
@@ -229,8 +235,8 @@ class Medium:
         end.callbacks.append(lambda _event, row=row: self._end_of_frame(row))
 
     def _geometry(self, slot: int, node_id: int) -> Geometry:
-        """The nodes within range of a sender, their distance, propagation delay (ns) and median received
-        power (mW), and the longest delay; kept until positions or the set of nodes change."""
+        """The nodes within range of a sender, their distance, propagation delay (ns) and median gain, and
+        the longest delay; kept until positions or the set of nodes change."""
         if self._grid_dirty:
             self._rebuild_grid()
         geometry = self._geometries.get(slot)
@@ -241,7 +247,7 @@ class Medium:
             rx, distance = self._grid.within_range(xy, slot)
             delay = (distance * _NS_PER_M + 0.5).astype(np.int64)
             max_delay = int(delay.max()) if delay.size else 0
-            geometry = rx, distance, delay, self._tx_mw * self._chain.median_gain(distance), max_delay
+            geometry = rx, distance, delay, self._chain.median_gain(distance), max_delay
             self._geometries[slot] = geometry
         return geometry
 
@@ -263,7 +269,7 @@ class Medium:
         airtime = int(t.airtime_ns[row])
         ids = self._node_at[rx]
         self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, arrival, status, locked, sinr)
-        if decoded.size and (self.on_delivery is not None or self._has_callback.any()):
+        if decoded.size and (self.on_delivery is not None or self._listeners):
             self._deliver(frame, rx[decoded], ids[decoded], power[decoded], arrival[decoded] + airtime)
         if len(t.active) >= RELEASE_AT_ROWS:
             t.release_before(t.undecided_since_ns(self.env.now))

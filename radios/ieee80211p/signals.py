@@ -26,6 +26,7 @@ class Transmission:
 
     frame: Frame
     start_ns: int
+    airtime_ns: int
     last_end_ns: int  # the frame's end at its farthest receiver
     serial: int  # transmission counter: which rows are older
     receivers: np.ndarray  # slots within range, sender excluded
@@ -79,12 +80,17 @@ class SignalTable:
             if tx.last_end_ns > start_ns:
                 tx.overlapping.append(row)
                 overlapping.append(other)
-        self.tx[row] = Transmission(frame, start_ns, last_end_ns, self._serial, receivers, distance_m,
-                                    arrival_ns, power_mw, overlapping)
+        self.tx[row] = Transmission(frame, start_ns, airtime_ns, last_end_ns, self._serial, receivers,
+                                    distance_m, arrival_ns, power_mw, overlapping)
         self._serial += 1
         self.active.append(row)
         self._rows = None
         return row
+
+    def others_on_air(self, row: int) -> bool:
+        """Whether a frame other than `row`'s is still on air at its sender when `row`'s starts."""
+        start = self.tx[row].start_ns
+        return any(t.start_ns + t.airtime_ns > start for r in self.active if r != row and (t := self.tx[r]))
 
     def release_before(self, frontier_ns: int) -> None:
         """Release the finalized rows whose signals ended everywhere at or before frontier_ns."""
