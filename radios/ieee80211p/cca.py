@@ -41,20 +41,20 @@ class ChannelSensing:
         """Merge busy intervals (one per node, starting at or after now) into the summary; an interval
         after a period already over opens a new period, and the old one's duration is accounted.
         Returns where a new period opened."""
-        old_end = self.busy_end[nodes]
+        old_end = self.busy_end.take(nodes)
         opens = (start_ns > old_end) & (old_end <= now_ns)
-        n_opens = np.count_nonzero(opens)
-        if n_opens:
-            new = nodes[opens]
-            self.past_busy_ns[new] += old_end[opens] - self.busy_start[new]
-            self.idle_before[new] = old_end[opens]
-            self.busy_start[new] = start_ns[opens]
-            self.busy_end[new] = end_ns[opens]
-        if n_opens < nodes.size:
-            merge = ~opens
-            old = nodes[merge]
-            self.busy_start[old] = np.minimum(self.busy_start[old], start_ns[merge])
-            self.busy_end[old] = np.maximum(old_end[merge], end_ns[merge])
+        new = opens.nonzero()[0]
+        if new.size:
+            slots, ended = nodes.take(new), old_end.take(new)
+            self.past_busy_ns[slots] = self.past_busy_ns.take(slots) + (ended - self.busy_start.take(slots))
+            self.idle_before[slots] = ended
+            self.busy_start[slots] = start_ns.take(new)
+            self.busy_end[slots] = end_ns.take(new)
+        if new.size < nodes.size:
+            merge = (~opens).nonzero()[0]
+            slots = nodes.take(merge)
+            self.busy_start[slots] = np.minimum(self.busy_start.take(slots), start_ns.take(merge))
+            self.busy_end[slots] = np.maximum(old_end.take(merge), end_ns.take(merge))
         return opens
 
     def period(self, slot: int) -> tuple[int, int]:
@@ -69,8 +69,9 @@ class ChannelSensing:
         signals below the threshold, whatever an exact sweep finds from now on."""
         strong = power_mw >= self.threshold_mw
         strong[locks] = True
-        nodes = np.concatenate((rx[strong], (sender,)))
-        start = np.concatenate((arrival_ns[strong], (now_ns,)))
+        busy = strong.nonzero()[0]
+        nodes = np.concatenate((rx.take(busy), (sender,)))
+        start = np.concatenate((arrival_ns.take(busy), (now_ns,)))
         end = start + airtime_ns
         others = self.table.tx[row].overlapping
         weak = (~strong).nonzero()[0] if others else ()

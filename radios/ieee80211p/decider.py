@@ -19,20 +19,23 @@ import numpy as np
 
 from radios.ieee80211p import constants as k
 from radios.ieee80211p import error_model
+from radios.ieee80211p.draws import DrawAhead
 from radios.ieee80211p.frames import Reason
 from radios.ieee80211p.phy import psdu_bits
 from radios.ieee80211p.signals import LOCKED, SignalTable
 
 _BUSY, _TX, _BELOW, _REMOVED = (np.int8(r) for r in (Reason.RECEIVER_BUSY, Reason.TRANSMITTING,
                                                       Reason.BELOW_SENSITIVITY, Reason.NODE_REMOVED))
-_LOCKED, _DECODED, _SINR = np.int8(LOCKED), np.int8(Reason.DECODED), np.int8(Reason.SINR)
+_LOCKED = np.int8(LOCKED)
+_LOCKED_OR_BUSY = np.array([LOCKED, Reason.RECEIVER_BUSY], np.int8)  # indexed by "already locked"
+_SINR_OR_DECODED = np.array([Reason.SINR, Reason.DECODED], np.int8)  # indexed by "decoded"
 
 
 class Decider:
     """Per-receiver lock state and the decode draw."""
 
     def __init__(self, table: SignalTable, rate_mbps: float, sensitivity_mw: float, noise_mw: float,
-                 rng: np.random.Generator) -> None:
+                 rng: DrawAhead) -> None:
         self.table = table
         self.rate_mbps = rate_mbps
         self.sensitivity_mw = sensitivity_mw
@@ -55,7 +58,7 @@ class Decider:
         lock_start, lock_end = self.lock_start_ns[rx], self.lock_end_ns[rx]
         locked = (lock_start <= arrival_ns) & (arrival_ns < lock_end)
         locked |= arrival_ns < self.previous_lock_end_ns[rx]
-        status = np.where(locked, _BUSY, _LOCKED)
+        status = _LOCKED_OR_BUSY.take(locked.view(np.uint8))
         status[arrival_ns < self.tx_end_ns[rx]] = _TX  # transmissions known now started at or before now
         status[power_mw < self.sensitivity_mw] = _BELOW
         self.table.status[row, rx] = status
@@ -78,13 +81,13 @@ class Decider:
                       power_mw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """`arrive` when no other frame is on air at its sender: no receiver is transmitting, and every
         lock has begun (its frame's arrivals all lie within the frame's airtime), so only its end counts."""
-        lock_end = self.lock_end_ns[rx]
-        status = np.where(arrival_ns < lock_end, _BUSY, _LOCKED)
+        lock_end = self.lock_end_ns.take(rx)
+        status = _LOCKED_OR_BUSY.take((arrival_ns < lock_end).view(np.uint8))
         status[power_mw < self.sensitivity_mw] = _BELOW
         self.table.status[row, rx] = status
         new = (status == _LOCKED).nonzero()[0]
-        r, arrival = rx[new], arrival_ns[new]
-        self.previous_lock_end_ns[r] = lock_end[new]
+        r, arrival = rx.take(new), arrival_ns.take(new)
+        self.previous_lock_end_ns[r] = lock_end.take(new)
         self.lock_start_ns[r] = arrival
         self.lock_end_ns[r] = arrival + airtime_ns
         return new, r[:0]
@@ -137,23 +140,23 @@ class Decider:
         locked = (status == _LOCKED).nonzero()[0]
         if locked.size == 0:
             return status, locked, np.empty(0), locked
-        r = rx[locked]
-        arrival = arrival_ns[locked]
+        r, arrival = rx.take(locked), arrival_ns.take(locked)
         interference = self._max_interference_mw(row, r, arrival + k.PREAMBLE_NS, arrival + t.airtime_ns[row])
-        sinr = power_mw[locked] / (self.noise_mw + interference)
-        draws = self.rng.random((2, locked.size))
+        sinr = power_mw.take(locked) / (self.noise_mw + interference)
+        draws = self.rng.random(2 * locked.size)  # per receiver: one for the SIGNAL field, one for the rest
         sinr_db = 10.0 * np.log10(sinr)
         n_bits, certain = self._payload_model(payload_bytes)
         ok = sinr_db >= certain  # there both draws succeed whatever they are
-        unsure = (~ok).nonzero()[0]
+        unsure = (sinr_db < certain).nonzero()[0]
         if unsure.size:
-            x = sinr_db[unsure]
-            header = draws[0, unsure] < error_model.success_rate_db(k.SIGNAL_RATE_MBPS, x, k.SIGNAL_BITS)
-            ok[unsure] = header & (draws[1, unsure] < error_model.success_rate_db(self.rate_mbps, x, n_bits))
-        outcome = np.where(ok, _DECODED, _SINR)
+            x = sinr_db.take(unsure)
+            header = error_model.success_rate_db(k.SIGNAL_RATE_MBPS, x, k.SIGNAL_BITS)
+            payload = error_model.success_rate_db(self.rate_mbps, x, n_bits)
+            ok[unsure] = (draws.take(unsure) < header) & (draws.take(unsure + locked.size) < payload)
+        outcome = _SINR_OR_DECODED.take(ok.view(np.uint8))
         status[locked] = outcome
         t.status[row, r] = outcome
-        return status, locked, sinr, locked[ok]
+        return status, locked, sinr, locked.take(ok.nonzero()[0])
 
     def _payload_model(self, payload_bytes: int) -> tuple[int, float]:
         """Bits after the SIGNAL field, and the SINR (dB) from which both draws always succeed."""

@@ -94,13 +94,13 @@ class Edca:
         """The medium will be busy over [start, end) at these nodes (start >= now): update the CCA
         summary and the counters counting there."""
         sensing = self.sensing
-        mask = self.counting[nodes]
-        if not np.count_nonzero(mask):
+        counting_at = self.counting.take(nodes).nonzero()[0]
+        if not counting_at.size:
             sensing.add(nodes, start_ns, end_ns, now_ns)
             return
-        counting = nodes[mask]
+        counting = nodes.take(counting_at)
         old_start, old_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
-        opened = sensing.add(nodes, start_ns, end_ns, now_ns)[mask].tolist()
+        opened = sensing.add(nodes, start_ns, end_ns, now_ns).take(counting_at).tolist()
         new_start, new_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
         changes = zip(counting.tolist(), opened, old_start, old_end, new_start, new_end, strict=True)
         for slot, *periods in changes:

@@ -24,6 +24,7 @@ from radios.ieee80211p.cca import ChannelSensing
 from radios.ieee80211p.config import Ieee80211pConfig
 from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
 from radios.ieee80211p.decider import Decider
+from radios.ieee80211p.draws import DrawAhead
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
 from radios.ieee80211p.mac import FOREVER_NS, Edca
 from radios.ieee80211p.phy import airtime_ns, noise_floor_dbm
@@ -78,6 +79,7 @@ class Medium:
         self.env = env
         self.config = config = config or Ieee80211pConfig()
         fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
+        fading_rng, decoding_rng = DrawAhead(fading_rng), DrawAhead(decoding_rng)
         phy = config.phy
         self._rate_mbps = phy.rate_mbps
         eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
@@ -219,9 +221,9 @@ class Medium:
         airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
         frame.tx_start_ns = now
         withdrawn = self.decider.transmit(slot, now, airtime)
-        rx, distance, delay, median_gain, max_delay = self._geometry(slot, frame.sender)
+        rx, distance, delay, median_mw, max_delay = self._geometry(slot, frame.sender)
         arrival = delay + now
-        power = self._tx_mw * self._chain.apply_random(median_gain, distance, self._fading_rng)
+        power = self._chain.apply_random(median_mw, distance, self._fading_rng, self._tx_mw)
         last_end = now + max_delay + airtime
         row = self.table.open(frame, slot, now, airtime, rx, distance, arrival, power, last_end)
         locks, taken_over = self.decider.arrive(row, rx, arrival, airtime, power)
@@ -235,8 +237,8 @@ class Medium:
         end.callbacks.append(lambda _event, row=row: self._end_of_frame(row))
 
     def _geometry(self, slot: int, node_id: int) -> Geometry:
-        """The nodes within range of a sender, their distance, propagation delay (ns) and median gain, and
-        the longest delay; kept until positions or the set of nodes change."""
+        """The nodes within range of a sender, their distance, propagation delay (ns) and median received
+        power (mW), and the longest delay; kept until positions or the set of nodes change."""
         if self._grid_dirty:
             self._rebuild_grid()
         geometry = self._geometries.get(slot)
@@ -247,7 +249,7 @@ class Medium:
             rx, distance = self._grid.within_range(xy, slot)
             delay = (distance * _NS_PER_M + 0.5).astype(np.int64)
             max_delay = int(delay.max()) if delay.size else 0
-            geometry = rx, distance, delay, self._chain.median_gain(distance), max_delay
+            geometry = rx, distance, delay, self._tx_mw * self._chain.median_gain(distance), max_delay
             self._geometries[slot] = geometry
         return geometry
 

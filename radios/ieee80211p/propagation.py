@@ -26,7 +26,9 @@ class PropagationModel(Protocol):
 
     random: ClassVar[bool]
 
-    def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
+    def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Linear gains for a 1-D array of distances."""
+        ...
 
 
 def wavelength_m(carrier_hz: float) -> float:
@@ -102,9 +104,9 @@ class NakagamiFading:
 
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         if not self.m_by_distance:
-            return rng.gamma(self.m, 1.0 / self.m, distance_m.shape)
+            return rng.standard_gamma(self.m, distance_m.size) * (1.0 / self.m)
         m = np.where(distance_m < self.NEAR_LIMIT_M, self.NEAR_M, self.FAR_M)
-        return rng.gamma(m, 1.0 / m)
+        return rng.standard_gamma(m, m.size) / m
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,7 @@ class LogNormalShadowing:
     random: ClassVar[bool] = True
 
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        return 10.0 ** (rng.normal(0.0, self.sigma_db, distance_m.shape) / 10.0)
+        return 10.0 ** (rng.standard_normal(distance_m.size) * (self.sigma_db / 10.0))
 
 
 class Chain:
@@ -133,7 +135,7 @@ class Chain:
 
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Linear gains for one transmission: median gains times fresh random factors, capped at 1."""
-        return self.apply_random(self.median_gain(distance_m), distance_m, rng)
+        return self.apply_random(self.median_gain(distance_m), distance_m, rng, 1.0)
 
     def median_gain(self, distance_m: np.ndarray) -> np.ndarray:
         """The product of the deterministic factors (the median gain: random factors are unit-mean or
@@ -143,15 +145,16 @@ class Chain:
             total = total * model.gain(distance_m, None)
         return np.minimum(total, 1.0)
 
-    def apply_random(self, median_gain: np.ndarray, distance_m: np.ndarray,
-                     rng: np.random.Generator) -> np.ndarray:
-        """Median gains times one draw of every random factor, capped at 1."""
+    def apply_random(self, median: np.ndarray, distance_m: np.ndarray, rng: np.random.Generator,
+                     ceiling: float) -> np.ndarray:
+        """Median values (gains, or received powers) times one draw of every random factor, capped at
+        `ceiling` (1 for gains; the transmitted power for received powers)."""
         if not self._random:
-            return median_gain
-        total = median_gain
+            return median
+        total = median
         for model in self._random:
             total = total * model.gain(distance_m, rng)
-        return np.minimum(total, 1.0)
+        return np.minimum(total, ceiling)
 
     def range_m(self, tx_power_dbm: float, threshold_dbm: float, limit_m: float) -> float:
         """The largest distance up to limit_m at which the median received power is at or above

@@ -1,0 +1,58 @@
+"""Random draws taken from a numpy Generator in large blocks and handed out in order.
+
+A frame needs a few hundred draws; asking the Generator for them one frame at a time costs more than
+the draws themselves. `DrawAhead` asks for 64k at a time per kind of draw and serves slices, so the
+streams stay those of the seeded Generator (same seed, same draws) at a fraction of the calls.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+BLOCK = 1 << 16
+
+
+class _Block:
+    """One kind of draw: a block and how much of it is used."""
+
+    __slots__ = ("draw", "used", "values")
+
+    def __init__(self, draw: Callable[[int], np.ndarray]) -> None:
+        self.draw = draw
+        self.values = np.empty(0)
+        self.used = 0
+
+    def take(self, n: int) -> np.ndarray:
+        if self.used + n > self.values.size:
+            self.values, self.used = self.draw(max(BLOCK, n)), 0
+        self.used += n
+        return self.values[self.used - n:self.used]
+
+
+class DrawAhead:
+    """The few `numpy.random.Generator` draws the radio uses (flat sizes), served from pre-drawn blocks."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self._uniform = _Block(rng.random)
+        self._normal = _Block(rng.standard_normal)
+        self._gamma: dict[float, _Block] = {}
+
+    def random(self, n: int) -> np.ndarray:
+        """n uniform draws in [0, 1)."""
+        return self._uniform.take(n)
+
+    def standard_normal(self, n: int) -> np.ndarray:
+        """n Normal(0, 1) draws."""
+        return self._normal.take(n)
+
+    def standard_gamma(self, shape: float | np.ndarray, n: int) -> np.ndarray:
+        """n Gamma(shape, 1) draws; an array of shapes (one per draw) is drawn directly."""
+        if isinstance(shape, np.ndarray):
+            return self.rng.standard_gamma(shape)
+        block = self._gamma.get(shape)
+        if block is None:
+            block = self._gamma[shape] = _Block(lambda k: self.rng.standard_gamma(shape, k))
+        return block.take(n)
