@@ -59,7 +59,7 @@ class ChannelSensing:
 
     def period(self, slot: int) -> tuple[int, int]:
         """The node's latest busy period (start, end)."""
-        return int(self.busy_start[slot]), int(self.busy_end[slot])
+        return self.busy_start.item(slot), self.busy_end.item(slot)
 
     def made_busy(self, row: int, sender: int, rx: np.ndarray, arrival_ns: np.ndarray, airtime_ns: int,
                   power_mw: np.ndarray, locks: np.ndarray, now_ns: int) -> Intervals:
@@ -95,13 +95,13 @@ class ChannelSensing:
             return False, busy_end
         if now_ns >= busy_start:
             return True, now_ns
-        return False, int(self.idle_before[slot])
+        return False, self.idle_before.item(slot)
 
     def busy_ns(self, slot: int, now_ns: int) -> int:
         """Busy time the node has sensed up to now."""
         busy_start, busy_end = self.period(slot)
         current = min(busy_end, now_ns) - busy_start if busy_start <= now_ns else 0
-        return int(self.past_busy_ns[slot]) + current
+        return self.past_busy_ns.item(slot) + current
 
     def start(self, slot: int) -> None:
         """A node joins: idle, nothing accounted."""

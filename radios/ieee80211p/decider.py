@@ -61,7 +61,7 @@ class Decider:
         status = _LOCKED_OR_BUSY.take(locked.view(np.uint8))
         status[arrival_ns < self.tx_end_ns[rx]] = _TX  # transmissions known now started at or before now
         status[power_mw < self.sensitivity_mw] = _BELOW
-        self.table.status[row, rx] = status
+        self.table.status[row][rx] = status  # (row view first: faster than 2-D indexing)
         new = (status == _LOCKED).nonzero()[0]
         r, arrival = rx[new], arrival_ns[new]
         overtaken = lock_start[new] > arrival
@@ -84,7 +84,7 @@ class Decider:
         lock_end = self.lock_end_ns.take(rx)
         status = _LOCKED_OR_BUSY.take((arrival_ns < lock_end).view(np.uint8))
         status[power_mw < self.sensitivity_mw] = _BELOW
-        self.table.status[row, rx] = status
+        self.table.status[row][rx] = status
         new = (status == _LOCKED).nonzero()[0]
         r, arrival = rx.take(new), arrival_ns.take(new)
         self.previous_lock_end_ns[r] = lock_end.take(new)
@@ -136,7 +136,7 @@ class Decider:
         (statuses over rx, indices into rx of the locked receivers, their linear SINR, indices into rx
         of the receivers that decoded it)."""
         t = self.table
-        status = t.status[row, rx]
+        status = t.status[row][rx]
         locked = (status == _LOCKED).nonzero()[0]
         if locked.size == 0:
             return status, locked, np.empty(0), locked
@@ -144,28 +144,28 @@ class Decider:
         interference = self._max_interference_mw(row, r, arrival + k.PREAMBLE_NS, arrival + t.airtime_ns[row])
         sinr = power_mw.take(locked) / (self.noise_mw + interference)
         draws = self.rng.random(2 * locked.size)  # per receiver: one for the SIGNAL field, one for the rest
-        sinr_db = 10.0 * np.log10(sinr)
         n_bits, certain = self._payload_model(payload_bytes)
-        ok = sinr_db >= certain  # there both draws succeed whatever they are
-        unsure = (sinr_db < certain).nonzero()[0]
+        ok = sinr >= certain  # there both draws succeed whatever they are
+        unsure = (sinr < certain).nonzero()[0]
         if unsure.size:
-            x = sinr_db.take(unsure)
+            x = 10.0 * np.log10(sinr.take(unsure))
             header = error_model.success_rate_db(k.SIGNAL_RATE_MBPS, x, k.SIGNAL_BITS)
             payload = error_model.success_rate_db(self.rate_mbps, x, n_bits)
             ok[unsure] = (draws.take(unsure) < header) & (draws.take(unsure + locked.size) < payload)
         outcome = _SINR_OR_DECODED.take(ok.view(np.uint8))
         status[locked] = outcome
-        t.status[row, r] = outcome
+        t.status[row][r] = outcome
         return status, locked, sinr, locked.take(ok.nonzero()[0])
 
     def _payload_model(self, payload_bytes: int) -> tuple[int, float]:
-        """Bits after the SIGNAL field, and the SINR (dB) from which both draws always succeed."""
+        """Bits after the SIGNAL field, and the linear SINR from which both draws always succeed."""
         model = self._payload_models.get(payload_bytes)
         if model is None:
             n_bits = psdu_bits(payload_bytes)
-            model = n_bits, max(error_model.certain_db(k.SIGNAL_RATE_MBPS, k.SIGNAL_BITS),
-                                error_model.certain_db(self.rate_mbps, n_bits))
-            self._payload_models[payload_bytes] = model
+            certain_db = max(error_model.certain_db(k.SIGNAL_RATE_MBPS, k.SIGNAL_BITS),
+                             error_model.certain_db(self.rate_mbps, n_bits))
+            # (a hair above it in linear terms, so that rounding the conversion cannot skip a draw)
+            model = self._payload_models[payload_bytes] = n_bits, 10.0 ** (certain_db / 10.0) * (1 + 1e-12)
         return model
 
     def _max_interference_mw(self, row: int, r: np.ndarray, start_ns: np.ndarray,
@@ -180,9 +180,9 @@ class Decider:
             return 0.0
         if len(others) == 1:  # one interferer: its power wherever it meets the window
             other = others[0]
-            arrival = t.arrival_ns[other, r]
+            arrival = t.arrival_ns[other][r]
             meets = (arrival < end_ns) & (arrival + t.airtime_ns[other] > start_ns)
-            return np.where(meets, t.power_mw[other, r], 0.0)
+            return np.where(meets, t.power_mw[other][r], 0.0)
         ix = np.ix_(others, r)
         arrival, power = t.arrival_ns[ix], t.power_mw[ix]
         end = arrival + t.airtime_ns[others, None]

@@ -32,40 +32,46 @@ _GRID_LO_DB, _GRID_HI_DB, _GRID_STEP_DB = -10.0, 45.0, 0.005
 _LOG_FLOOR, _LOG_CEILING = -690.0, 50.0  # bounds of log(-log(1 - P_b)): P_b ~ 1e-300 and P_b = 1
 
 
-def uncoded_ber(modulation: str, sinr: float) -> float:
-    """Bit error rate of the subcarrier modulation at a linear SINR (Gray-coded square QAM)."""
+_ERFC = np.frompyfunc(math.erfc, 1, 1)  # the exact erfc, elementwise (numpy has none)
+
+
+def _erfc(x: np.ndarray) -> np.ndarray:
+    return np.asarray(_ERFC(x), dtype=float)
+
+
+def uncoded_ber(modulation: str, sinr: float | np.ndarray) -> np.ndarray:
+    """Bit error rate of the subcarrier modulation at linear SINRs (Gray-coded square QAM)."""
+    sinr = np.asarray(sinr, float)
     if modulation == "BPSK":
-        return 0.5 * math.erfc(math.sqrt(sinr))
+        return 0.5 * _erfc(np.sqrt(sinr))
     if modulation == "QPSK":
-        return 0.5 * math.erfc(math.sqrt(sinr / 2.0))
+        return 0.5 * _erfc(np.sqrt(sinr / 2.0))
     m = {"16-QAM": 16, "64-QAM": 64}[modulation]
     root = math.isqrt(m)
-    return (root - 1) / (root * math.log2(root)) * math.erfc(math.sqrt(sinr / (2.0 * (m - 1) / 3.0)))
+    return (root - 1) / (root * math.log2(root)) * _erfc(np.sqrt(sinr / (2.0 * (m - 1) / 3.0)))
 
 
-def coded_ber(rate_mbps: float, sinr: float) -> float:
-    """Decoded bit error rate bound of a 10 MHz data rate at a linear SINR, capped at 1."""
+def coded_ber(rate_mbps: float, sinr: float | np.ndarray) -> np.ndarray:
+    """Decoded bit error rate bound of a 10 MHz data rate at linear SINRs, capped at 1."""
     m = mode(rate_mbps)
     p = uncoded_ber(m.modulation, sinr)
-    if p == 0.0:
-        return 0.0
     numerator = m.code_rate[0]
     d_free, weights, step = _SPECTRA[numerator]
-    bhattacharyya = math.sqrt(4.0 * p * (1.0 - p))
+    bhattacharyya = np.sqrt(4.0 * p * (1.0 - p))
     total = sum(c * bhattacharyya ** (d_free + i * step) for i, c in enumerate(weights))
-    return min(1.0, total / (2.0 * numerator))
+    return np.minimum(1.0, total / (2.0 * numerator))
 
 
 def chunk_success_rate(rate_mbps: float, sinr: float, n_bits: int) -> float:
     """Probability that n_bits sent at rate_mbps all survive at a linear SINR."""
-    return (1.0 - coded_ber(rate_mbps, sinr)) ** n_bits
+    return float((1.0 - coded_ber(rate_mbps, sinr)) ** n_bits)
 
 
 @lru_cache(maxsize=16)
 def _table(rate_mbps: float) -> tuple[np.ndarray, np.ndarray]:
     """SINR grid (dB) and log(-log(1 - P_b)) on it: the log of minus the log success rate per bit."""
     sinr_db = np.arange(_GRID_LO_DB, _GRID_HI_DB + _GRID_STEP_DB / 2, _GRID_STEP_DB)
-    ber = np.array([coded_ber(rate_mbps, 10.0 ** (x / 10.0)) for x in sinr_db])
+    ber = coded_ber(rate_mbps, 10.0 ** (sinr_db / 10.0))
     with np.errstate(divide="ignore"):
         y = np.log(-np.log1p(-ber))
     return sinr_db, np.clip(y, _LOG_FLOOR, _LOG_CEILING)

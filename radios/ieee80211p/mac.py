@@ -98,14 +98,13 @@ class Edca:
         if not counting_at.size:
             sensing.add(nodes, start_ns, end_ns, now_ns)
             return
-        counting = nodes.take(counting_at)
-        old_start, old_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
-        opened = sensing.add(nodes, start_ns, end_ns, now_ns).take(counting_at).tolist()
-        new_start, new_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
-        changes = zip(counting.tolist(), opened, old_start, old_end, new_start, new_end, strict=True)
-        for slot, *periods in changes:
-            if periods[0] or periods[1:3] != periods[3:]:  # a new period, or the latest one changed
-                self._update(slot, now_ns, *periods)
+        counting = nodes.take(counting_at).tolist()  # a few nodes: scalar reads are cheaper from here
+        before = [sensing.period(slot) for slot in counting]
+        opened = sensing.add(nodes, start_ns, end_ns, now_ns)
+        for at, slot, old in zip(counting_at.tolist(), counting, before, strict=True):
+            new = sensing.period(slot)
+            if opened.item(at) or new != old:  # a new period, or the latest one changed
+                self._update(slot, now_ns, opened.item(at), *old, *new)
 
     def refresh(self, nodes: np.ndarray, now_ns: int) -> None:
         """Recompute the counters of these nodes after their busy summary changed."""

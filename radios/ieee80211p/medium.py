@@ -33,7 +33,7 @@ from radios.ieee80211p.signals import SignalTable
 from radios.ieee80211p.spatial import SpatialGrid
 from radios.units import NS_PER_S, SPEED_OF_LIGHT_M_S, dbm_to_mw
 
-Geometry = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
+Geometry = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
 DeliveryHook = Callable[[Frame, np.ndarray, np.ndarray, np.ndarray], None]
 ReceiveCallback = Callable[[Frame, float, int], None]
 
@@ -221,11 +221,11 @@ class Medium:
         airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
         frame.tx_start_ns = now
         withdrawn = self.decider.transmit(slot, now, airtime)
-        rx, distance, delay, median_mw, max_delay = self._geometry(slot, frame.sender)
-        arrival = delay + now
+        rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot, frame.sender)
         power = self._chain.apply_random(median_mw, distance, self._fading_rng, self._tx_mw)
         last_end = now + max_delay + airtime
-        row = self.table.open(frame, slot, now, airtime, rx, distance, arrival, power, last_end)
+        row = self.table.open(frame, slot, now, airtime, rx, ids, distance, delay, power, last_end)
+        arrival = self.table.tx[row].arrival_ns
         locks, taken_over = self.decider.arrive(row, rx, arrival, airtime, power)
         self.records.transmission(frame, airtime)
         self.mac.on_busy(*self.sensing.made_busy(row, slot, rx, arrival, airtime, power, locks, now), now)
@@ -237,8 +237,8 @@ class Medium:
         end.callbacks.append(lambda _event, row=row: self._end_of_frame(row))
 
     def _geometry(self, slot: int, node_id: int) -> Geometry:
-        """The nodes within range of a sender, their distance, propagation delay (ns) and median received
-        power (mW), and the longest delay; kept until positions or the set of nodes change."""
+        """The nodes within range of a sender (slots and ids), their distance, propagation delay (ns) and
+        median received power (mW), and the longest delay; kept until positions or nodes change."""
         if self._grid_dirty:
             self._rebuild_grid()
         geometry = self._geometries.get(slot)
@@ -249,7 +249,8 @@ class Medium:
             rx, distance = self._grid.within_range(xy, slot)
             delay = (distance * _NS_PER_M + 0.5).astype(np.int64)
             max_delay = int(delay.max()) if delay.size else 0
-            geometry = rx, distance, delay, self._tx_mw * self._chain.median_gain(distance), max_delay
+            median_mw = self._tx_mw * self._chain.median_gain(distance)
+            geometry = rx, self._node_at[rx], distance, delay, median_mw, max_delay
             self._geometries[slot] = geometry
         return geometry
 
@@ -268,9 +269,10 @@ class Medium:
         frame, rx, arrival, power = tx.frame, tx.receivers, tx.arrival_ns, tx.power_mw
         status, locked, sinr, decoded = self.decider.decode(row, rx, arrival, power, frame.payload_bytes)
         tx.finalized = True
-        airtime = int(t.airtime_ns[row])
-        ids = self._node_at[rx]
-        self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, arrival, status, locked, sinr)
+        airtime = tx.airtime_ns
+        ids = tx.receiver_ids
+        self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, tx.delay_ns, status, locked,
+                                   sinr)
         if decoded.size and (self.on_delivery is not None or self._listeners):
             self._deliver(frame, rx[decoded], ids[decoded], power[decoded], arrival[decoded] + airtime)
         if len(t.active) >= RELEASE_AT_ROWS:

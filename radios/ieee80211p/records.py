@@ -40,40 +40,37 @@ class Records:
         self._drops.append((frame.frame_id, frame.sender, frame.ac, frame.enqueue_ns, time_ns, reason))
 
     def receptions_of(self, frame: Frame, airtime_ns: int, receivers: np.ndarray, distance_m: np.ndarray,
-                      power_mw: np.ndarray, arrival_ns: np.ndarray, reason: np.ndarray, locked: np.ndarray,
+                      power_mw: np.ndarray, delay_ns: np.ndarray, reason: np.ndarray, locked: np.ndarray,
                       sinr: np.ndarray) -> None:
         """The outcome of one frame at each in-range receiver (node ids); `sinr` is over `locked`, the
         indices of the receivers that locked on it. The arrays must not change afterwards."""
         self._pending.append((frame.frame_id, frame.tx_start_ns, airtime_ns, receivers, distance_m, power_mw,
-                              arrival_ns, reason, locked, sinr))
+                              delay_ns, reason, locked, sinr))
         if len(self._pending) >= _COMPACT_EVERY:
             self._compact()
 
     def _compact(self) -> None:
         if not self._pending:
             return
-        ids, starts, airtimes, receivers, distance, power, arrival, reason, locked, sinr = zip(
+        ids, starts, airtimes, receivers, distance, power, delay, reason, locked, sinr = zip(
             *self._pending, strict=True)
         self._pending = []
-        sizes = np.array([r.size for r in receivers])
-        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1]))
-        reason_col = np.concatenate(reason).astype(np.int8)
+        reason_col = np.concatenate(reason, dtype=np.int8)
         self._outcomes += np.bincount(reason_col, minlength=self._outcomes.size)
         if not self.keep_receptions:
             return
+        sizes = np.array([r.size for r in receivers])
+        offsets = np.cumsum(sizes) - sizes
         sinr_col = np.full(int(sizes.sum()), np.nan, np.float32)
-        where = np.concatenate([o + lk for o, lk in zip(offsets, locked, strict=True)])
+        where = np.concatenate([o + lk for o, lk in zip(offsets.tolist(), locked, strict=True)])
         sinr_col[where] = np.concatenate(sinr)
-        tx_start = np.repeat(np.array(starts, np.int64), sizes)
         self._blocks.append({
-            "frame_id": np.repeat(np.array(ids, np.int64), sizes),
-            "receiver": np.concatenate(receivers).astype(np.int32),
-            "distance_m": np.concatenate(distance).astype(np.float32),
-            "rx_power_mw": np.concatenate(power).astype(np.float32),
+            "frames": np.array((ids, starts, airtimes, sizes), np.int64),
+            "receiver": np.concatenate(receivers, dtype=np.int32),
+            "distance_m": np.concatenate(distance, dtype=np.float32),
+            "rx_power_mw": np.concatenate(power, dtype=np.float32),
             "sinr": sinr_col,
-            "delay_ns": (np.concatenate(arrival) - tx_start).astype(np.int32),
-            "tx_start_ns": tx_start,
-            "airtime_ns": np.repeat(np.array(airtimes, np.int64), sizes),
+            "delay_ns": np.concatenate(delay, dtype=np.int32),
             "reason": reason_col,
         })
 
@@ -91,15 +88,17 @@ class Records:
         self._compact()
         if not self._blocks:
             return {c: np.empty(0) for c in RX_COLUMNS}
-        col = {name: np.concatenate([b[name] for b in self._blocks]) for name in self._blocks[0]}
-        rx_start = col["tx_start_ns"] + col["delay_ns"]
+        col = {name: np.concatenate([b[name] for b in self._blocks], axis=-1) for name in self._blocks[0]}
+        ids, starts, airtimes, sizes = col.pop("frames")
+        frame_id, tx_start, airtime = (np.repeat(c, sizes) for c in (ids, starts, airtimes))
+        rx_start = tx_start + col["delay_ns"]
         with np.errstate(divide="ignore"):
             power_dbm = 10.0 * np.log10(col["rx_power_mw"].astype(np.float64))
             sinr_db = 10.0 * np.log10(col["sinr"].astype(np.float64))
-        return {"frame_id": col["frame_id"], "receiver": col["receiver"].astype(np.int64),
+        return {"frame_id": frame_id, "receiver": col["receiver"].astype(np.int64),
                 "distance_m": col["distance_m"], "rx_power_dbm": power_dbm, "sinr_db": sinr_db,
-                "tx_start_ns": col["tx_start_ns"], "rx_start_ns": rx_start,
-                "rx_end_ns": rx_start + col["airtime_ns"], "reason": col["reason"]}
+                "tx_start_ns": tx_start, "rx_start_ns": rx_start, "rx_end_ns": rx_start + airtime,
+                "reason": col["reason"]}
 
     def outcome_counts(self) -> dict[str, int]:
         """How many (frame, in-range receiver) pairs ended with each reception outcome."""

@@ -30,7 +30,9 @@ class Transmission:
     last_end_ns: int  # the frame's end at its farthest receiver
     serial: int  # transmission counter: which rows are older
     receivers: np.ndarray  # slots within range, sender excluded
+    receiver_ids: np.ndarray  # their node ids
     distance_m: np.ndarray
+    delay_ns: np.ndarray
     arrival_ns: np.ndarray
     power_mw: np.ndarray
     overlapping: list[int]  # rows whose signals overlap this one in time somewhere
@@ -62,15 +64,17 @@ class SignalTable:
         return self._rows
 
     def open(self, frame: Frame, sender: int, start_ns: int, airtime_ns: int, receivers: np.ndarray,
-             distance_m: np.ndarray, arrival_ns: np.ndarray, power_mw: np.ndarray, last_end_ns: int) -> int:
+             receiver_ids: np.ndarray, distance_m: np.ndarray, delay_ns: np.ndarray, power_mw: np.ndarray,
+             last_end_ns: int) -> int:
         """A row for a frame going on air now; the decider fills in the receivers' statuses."""
         if not self._free:
             self._grow_rows()
         row = self._free.pop()
+        arrival_ns = delay_ns + start_ns
         self.status[row] = NONE
         self.power_mw[row] = 0.0
-        self.arrival_ns[row, receivers] = arrival_ns
-        self.power_mw[row, receivers] = power_mw
+        self.arrival_ns[row][receivers] = arrival_ns  # (row view first: faster than 2-D indexing)
+        self.power_mw[row][receivers] = power_mw
         self.arrival_ns[row, sender] = start_ns
         self.status[row, sender] = SENDER
         self.airtime_ns[row] = airtime_ns
@@ -81,7 +85,7 @@ class SignalTable:
                 tx.overlapping.append(row)
                 overlapping.append(other)
         self.tx[row] = Transmission(frame, start_ns, airtime_ns, last_end_ns, self._serial, receivers,
-                                    distance_m, arrival_ns, power_mw, overlapping)
+                                    receiver_ids, distance_m, delay_ns, arrival_ns, power_mw, overlapping)
         self._serial += 1
         self.active.append(row)
         self._rows = None
