@@ -112,14 +112,14 @@ class ChannelSensing:
         """From an exact sweep: per node, the busy time from now on as one interval [start, end)
         (start = now if busy now; end = NEVER_NS where the medium stays idle)."""
         times, busy = self.busy_profile(nodes)
-        if times.size == 0:
+        if times.shape[1] == 0:
             return np.full(nodes.size, now_ns), np.full(nodes.size, NEVER_NS)
-        was_busy = np.vstack((np.zeros((1, nodes.size), bool), busy[:-1]))
+        was_busy = np.hstack((np.zeros((nodes.size, 1), bool), busy[:, :-1]))
         future = times > now_ns
-        passed = np.count_nonzero(~future, axis=0)
-        busy_now = busy[np.maximum(passed - 1, 0), np.arange(nodes.size)] & (passed > 0)
-        first = np.where(future & busy & ~was_busy, times, _MAX_NS).min(axis=0)
-        end = np.where(future & was_busy & ~busy, times, NEVER_NS).max(axis=0)
+        passed = np.count_nonzero(~future, axis=1)
+        busy_now = busy[np.arange(nodes.size), np.maximum(passed - 1, 0)] & (passed > 0)
+        first = np.where(future & busy & ~was_busy, times, _MAX_NS).min(axis=1)
+        end = np.where(future & was_busy & ~busy, times, NEVER_NS).max(axis=1)
         return np.where(busy_now, now_ns, first), end
 
     def retract(self, nodes: np.ndarray, now_ns: int) -> None:
@@ -131,19 +131,19 @@ class ChannelSensing:
         self.busy_end[nodes] = end
 
     def busy_profile(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(times, busy), both (events, len(slots)): change times sorted per node (ends before starts
+        """(times, busy), both (len(slots), events): change times sorted per node (ends before starts
         at equal times, intervals being half-open) and the busy state just after each change."""
         t = self.table
         rows = t.rows()
-        ix = np.ix_(rows, slots)
-        power = t.power_mw[ix]
-        locking = (t.status[ix] >= LOCKING).astype(np.int64)
-        arrival = t.arrival_ns[ix]
-        key = np.concatenate((2 * arrival + 1, 2 * (arrival + t.airtime_ns[rows, None])))
-        order = np.argsort(key, axis=0, kind="stable")
-        times = np.take_along_axis(key, order, axis=0) >> 1
-        energy = np.cumsum(np.take_along_axis(np.concatenate((power, -power)), order, axis=0), axis=0)
-        locks = np.cumsum(np.take_along_axis(np.concatenate((locking, -locking)), order, axis=0), axis=0)
+        arrival = t.arrival_ns[rows][:, slots].T
+        power = t.power_mw[rows][:, slots].T
+        locking = (t.status[rows][:, slots] >= LOCKING).T.astype(np.int8)
+        key = np.hstack((2 * arrival + 1, 2 * (arrival + t.airtime_ns[rows])))
+        order = key.argsort(axis=1, kind="stable")
+        flat = (order + np.arange(0, key.size, key.shape[1])[:, None]).ravel()
+        times = (key.ravel()[flat] >> 1).reshape(key.shape)
+        energy = np.hstack((power, -power)).ravel()[flat].reshape(key.shape).cumsum(axis=1)
+        locks = np.hstack((locking, -locking)).ravel()[flat].reshape(key.shape).cumsum(axis=1)
         return times, (locks > 0) | (energy >= self.threshold_mw)
 
     def grow(self, n_slots: int) -> None:

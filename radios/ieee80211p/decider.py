@@ -148,10 +148,9 @@ class Decider:
         ok = sinr >= certain  # there both draws succeed whatever they are
         unsure = (sinr < certain).nonzero()[0]
         if unsure.size:
-            x = 10.0 * np.log10(sinr.take(unsure))
-            header = error_model.success_rate_db(k.SIGNAL_RATE_MBPS, x, k.SIGNAL_BITS)
-            payload = error_model.success_rate_db(self.rate_mbps, x, n_bits)
-            ok[unsure] = (draws.take(unsure) < header) & (draws.take(unsure + locked.size) < payload)
+            sinr_db = 10.0 * np.log10(sinr.take(unsure))
+            signal, rest = error_model.frame_success_db(self.rate_mbps, sinr_db, n_bits)
+            ok[unsure] = (draws.take(unsure) < signal) & (draws.take(unsure + locked.size) < rest)
         outcome = _SINR_OR_DECODED.take(ok.view(np.uint8))
         status[locked] = outcome
         t.status[row][r] = outcome

@@ -19,6 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from radios.ieee80211p.constants import SIGNAL_BITS, SIGNAL_RATE_MBPS
 from radios.ieee80211p.phy import mode
 
 # Distance spectra (free distance first) of the rate 1/2 mother code and its 2/3 and 3/4 puncturings:
@@ -81,6 +82,21 @@ def success_rate_db(rate_mbps: float, sinr_db: np.ndarray, n_bits: int) -> np.nd
     """Vectorised chunk success rate for an array of SINRs in dB (same model, tabulated)."""
     grid_db, y = _table(rate_mbps)
     return np.exp(-n_bits * np.exp(np.interp(sinr_db, grid_db, y)))
+
+
+@lru_cache(maxsize=16)
+def _pair_table(rate_mbps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The SIGNAL-field table (real part) and the data-rate table (imaginary part), interpolated at once."""
+    grid_db, signal = _table(SIGNAL_RATE_MBPS)
+    return grid_db, signal + 1j * _table(rate_mbps)[1]
+
+
+def frame_success_db(rate_mbps: float, sinr_db: np.ndarray, n_bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """Success rates of a frame's two chunks at SINRs in dB: the SIGNAL field (24 bits at BPSK 1/2) and
+    the n_bits that follow at the data rate; one interpolation for both."""
+    grid_db, y = _pair_table(rate_mbps)
+    both = np.interp(sinr_db, grid_db, y)
+    return np.exp(-SIGNAL_BITS * np.exp(both.real)), np.exp(-n_bits * np.exp(both.imag))
 
 
 @lru_cache(maxsize=256)

@@ -153,6 +153,10 @@ class Edca:
         """When the next queued frame's counter reaches 0 (FOREVER_NS if none)."""
         return min(self._ready.values(), default=FOREVER_NS)
 
+    def due_now(self, slot: int, ac: int, now_ns: int) -> bool:
+        """Whether the node's counter for this access category has a frame to send now."""
+        return self._ready.get((slot, ac)) == now_ns
+
     def due_slots(self, now_ns: int) -> list[int]:
         """Nodes with a queued frame whose counter reaches 0 now, in slot order."""
         return sorted({slot for (slot, _), due in self._ready.items() if due == now_ns})

@@ -15,6 +15,7 @@ delays (at most a few microseconds within a few kilometres) after it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Hashable
 
 import numpy as np
@@ -128,7 +129,7 @@ class Medium:
         self._node_at[slot] = node_id
         self._joined_ns[slot] = self.env.now
         self._alive[slot] = True
-        self._xy[slot] = np.nan if xy_m is None else xy_m
+        self._xy[slot] = np.nan if xy_m is None else _finite(xy_m)
         self._grid_dirty = True
         self.mac.reset(slot)
         self.decider.reset(slot)
@@ -162,7 +163,7 @@ class Medium:
             slots = np.fromiter((self._slot_of[int(i)] for i in node_ids), np.int64, len(node_ids))
         except KeyError as exc:
             raise ValueError(f"node {exc.args[0]} has no radio on this medium") from None
-        self._xy[slots] = xy_m
+        self._xy[slots] = _finite(xy_m)
         self._grid_dirty = True
 
     def _listen(self, slot: int, on: bool) -> None:
@@ -194,12 +195,17 @@ class Medium:
             raise RuntimeError(f"node {radio.node_id} was removed from the medium")
         if len(payload) > MAX_PAYLOAD_BYTES:
             raise ValueError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD_BYTES}-byte maximum")
+        if math.isnan(self._xy[radio._slot, 0]):
+            raise RuntimeError(f"node {radio.node_id} sends but its position was never set")
         now = self.env.now
         frame = Frame(self._next_frame_id, radio.node_id, payload, ac, now, replace_key)
         self._next_frame_id += 1
-        dropped = self.mac.enqueue(radio._slot, frame, now)
+        slot = radio._slot
+        dropped = self.mac.enqueue(slot, frame, now)
         if dropped is not None:
             self.records.drop(dropped[0], dropped[1], now)
+        elif self.mac.due_now(slot, ac, now):  # an idle medium: on air at once (no timer event needed)
+            self._transmit(slot, self.mac.begin_transmission(slot, now))
         self._schedule_timer()
         return frame
 
@@ -221,7 +227,7 @@ class Medium:
         airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
         frame.tx_start_ns = now
         withdrawn = self.decider.transmit(slot, now, airtime)
-        rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot, frame.sender)
+        rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot)
         power = self._chain.apply_random(median_mw, distance, self._fading_rng, self._tx_mw)
         last_end = now + max_delay + airtime
         row = self.table.open(frame, slot, now, airtime, rx, ids, distance, delay, power, last_end)
@@ -236,17 +242,14 @@ class Medium:
         end = self.env.timeout(last_end - now)
         end.callbacks.append(lambda _event, row=row: self._end_of_frame(row))
 
-    def _geometry(self, slot: int, node_id: int) -> Geometry:
+    def _geometry(self, slot: int) -> Geometry:
         """The nodes within range of a sender (slots and ids), their distance, propagation delay (ns) and
         median received power (mW), and the longest delay; kept until positions or nodes change."""
         if self._grid_dirty:
             self._rebuild_grid()
         geometry = self._geometries.get(slot)
         if geometry is None:
-            xy = self._xy[slot]
-            if np.isnan(xy[0]):
-                raise RuntimeError(f"node {node_id} transmits but its position was never set")
-            rx, distance = self._grid.within_range(xy, slot)
+            rx, distance = self._grid.within_range(self._xy[slot], slot)
             delay = (distance * _NS_PER_M + 0.5).astype(np.int64)
             max_delay = int(delay.max()) if delay.size else 0
             median_mw = self._tx_mw * self._chain.median_gain(distance)
@@ -316,6 +319,13 @@ class Medium:
         self._alive = np.pad(self._alive, (0, n - old))
         self._has_callback = np.pad(self._has_callback, (0, n - old))
         self._free_slots.extend(range(n - 1, old - 1, -1))
+
+
+def _finite(xy_m: object) -> np.ndarray:
+    xy = np.asarray(xy_m, float)
+    if not np.isfinite(xy).all():
+        raise ValueError(f"positions must be finite metres, got {xy_m!r}")
+    return xy
 
 
 def _generators(rng: np.random.SeedSequence | np.random.Generator, n: int) -> list[np.random.Generator]:

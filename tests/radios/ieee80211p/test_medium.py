@@ -125,9 +125,10 @@ def test_bad_use_is_refused(env: simpy.Environment) -> None:
         medium.add_radio(1)
     with pytest.raises(ValueError, match="exceeds"):
         radio.send(bytes(3000))
-    radio.send(bytes(10))
     with pytest.raises(RuntimeError, match="position was never set"):
-        env.run()
+        radio.send(bytes(10))
+    with pytest.raises(ValueError, match="finite"):
+        medium.set_positions(np.array([1]), np.array([[0.0, np.nan]]))
 
 
 def test_same_seed_same_records_bit_for_bit_and_another_seed_differs() -> None:
