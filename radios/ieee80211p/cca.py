@@ -41,25 +41,25 @@ class ChannelSensing:
         """Merge busy intervals (one per node, starting at or after now) into the summary; an interval
         after a period already over opens a new period, and the old one's duration is accounted.
         Returns where a new period opened."""
-        old_end = self.busy_end[nodes]
+        old_end = self.busy_end.take(nodes)
         opens = (start_ns > old_end) & (old_end <= now_ns)
-        n_opens = np.count_nonzero(opens)
-        if n_opens:
-            new = nodes[opens]
-            self.past_busy_ns[new] += old_end[opens] - self.busy_start[new]
-            self.idle_before[new] = old_end[opens]
-            self.busy_start[new] = start_ns[opens]
-            self.busy_end[new] = end_ns[opens]
-        if n_opens < nodes.size:
-            merge = ~opens
-            old = nodes[merge]
-            self.busy_start[old] = np.minimum(self.busy_start[old], start_ns[merge])
-            self.busy_end[old] = np.maximum(old_end[merge], end_ns[merge])
+        new = opens.nonzero()[0]
+        if new.size:
+            slots, ended = nodes.take(new), old_end.take(new)
+            self.past_busy_ns[slots] = self.past_busy_ns.take(slots) + (ended - self.busy_start.take(slots))
+            self.idle_before[slots] = ended
+            self.busy_start[slots] = start_ns.take(new)
+            self.busy_end[slots] = end_ns.take(new)
+        if new.size < nodes.size:
+            merge = (~opens).nonzero()[0]
+            slots = nodes.take(merge)
+            self.busy_start[slots] = np.minimum(self.busy_start.take(slots), start_ns.take(merge))
+            self.busy_end[slots] = np.maximum(old_end.take(merge), end_ns.take(merge))
         return opens
 
     def period(self, slot: int) -> tuple[int, int]:
         """The node's latest busy period (start, end)."""
-        return int(self.busy_start[slot]), int(self.busy_end[slot])
+        return self.busy_start.item(slot), self.busy_end.item(slot)
 
     def made_busy(self, row: int, sender: int, rx: np.ndarray, arrival_ns: np.ndarray, airtime_ns: int,
                   power_mw: np.ndarray, locks: np.ndarray, now_ns: int) -> Intervals:
@@ -69,8 +69,9 @@ class ChannelSensing:
         signals below the threshold, whatever an exact sweep finds from now on."""
         strong = power_mw >= self.threshold_mw
         strong[locks] = True
-        nodes = np.concatenate((rx[strong], (sender,)))
-        start = np.concatenate((arrival_ns[strong], (now_ns,)))
+        busy = strong.nonzero()[0]
+        nodes = np.concatenate((rx.take(busy), (sender,)))
+        start = np.concatenate((arrival_ns.take(busy), (now_ns,)))
         end = start + airtime_ns
         others = self.table.tx[row].overlapping
         weak = (~strong).nonzero()[0] if others else ()
@@ -94,13 +95,13 @@ class ChannelSensing:
             return False, busy_end
         if now_ns >= busy_start:
             return True, now_ns
-        return False, int(self.idle_before[slot])
+        return False, self.idle_before.item(slot)
 
     def busy_ns(self, slot: int, now_ns: int) -> int:
         """Busy time the node has sensed up to now."""
         busy_start, busy_end = self.period(slot)
         current = min(busy_end, now_ns) - busy_start if busy_start <= now_ns else 0
-        return int(self.past_busy_ns[slot]) + current
+        return self.past_busy_ns.item(slot) + current
 
     def start(self, slot: int) -> None:
         """A node joins: idle, nothing accounted."""
@@ -111,14 +112,14 @@ class ChannelSensing:
         """From an exact sweep: per node, the busy time from now on as one interval [start, end)
         (start = now if busy now; end = NEVER_NS where the medium stays idle)."""
         times, busy = self.busy_profile(nodes)
-        if times.size == 0:
+        if times.shape[1] == 0:
             return np.full(nodes.size, now_ns), np.full(nodes.size, NEVER_NS)
-        was_busy = np.vstack((np.zeros((1, nodes.size), bool), busy[:-1]))
+        was_busy = np.hstack((np.zeros((nodes.size, 1), bool), busy[:, :-1]))
         future = times > now_ns
-        passed = np.count_nonzero(~future, axis=0)
-        busy_now = busy[np.maximum(passed - 1, 0), np.arange(nodes.size)] & (passed > 0)
-        first = np.where(future & busy & ~was_busy, times, _MAX_NS).min(axis=0)
-        end = np.where(future & was_busy & ~busy, times, NEVER_NS).max(axis=0)
+        passed = np.count_nonzero(~future, axis=1)
+        busy_now = busy[np.arange(nodes.size), np.maximum(passed - 1, 0)] & (passed > 0)
+        first = np.where(future & busy & ~was_busy, times, _MAX_NS).min(axis=1)
+        end = np.where(future & was_busy & ~busy, times, NEVER_NS).max(axis=1)
         return np.where(busy_now, now_ns, first), end
 
     def retract(self, nodes: np.ndarray, now_ns: int) -> None:
@@ -130,19 +131,19 @@ class ChannelSensing:
         self.busy_end[nodes] = end
 
     def busy_profile(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(times, busy), both (events, len(slots)): change times sorted per node (ends before starts
+        """(times, busy), both (len(slots), events): change times sorted per node (ends before starts
         at equal times, intervals being half-open) and the busy state just after each change."""
         t = self.table
         rows = t.rows()
-        ix = np.ix_(rows, slots)
-        power = t.power_mw[ix]
-        locking = (t.status[ix] >= LOCKING).astype(np.int64)
-        arrival = t.arrival_ns[ix]
-        key = np.concatenate((2 * arrival + 1, 2 * (arrival + t.airtime_ns[rows, None])))
-        order = np.argsort(key, axis=0, kind="stable")
-        times = np.take_along_axis(key, order, axis=0) >> 1
-        energy = np.cumsum(np.take_along_axis(np.concatenate((power, -power)), order, axis=0), axis=0)
-        locks = np.cumsum(np.take_along_axis(np.concatenate((locking, -locking)), order, axis=0), axis=0)
+        arrival = t.arrival_ns[rows][:, slots].T
+        power = t.power_mw[rows][:, slots].T
+        locking = (t.status[rows][:, slots] >= LOCKING).T.astype(np.int8)
+        key = np.hstack((2 * arrival + 1, 2 * (arrival + t.airtime_ns[rows])))
+        order = key.argsort(axis=1, kind="stable")
+        flat = (order + np.arange(0, key.size, key.shape[1])[:, None]).ravel()
+        times = (key.ravel()[flat] >> 1).reshape(key.shape)
+        energy = np.hstack((power, -power)).ravel()[flat].reshape(key.shape).cumsum(axis=1)
+        locks = np.hstack((locking, -locking)).ravel()[flat].reshape(key.shape).cumsum(axis=1)
         return times, (locks > 0) | (energy >= self.threshold_mw)
 
     def grow(self, n_slots: int) -> None:

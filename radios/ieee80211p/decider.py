@@ -19,25 +19,29 @@ import numpy as np
 
 from radios.ieee80211p import constants as k
 from radios.ieee80211p import error_model
+from radios.ieee80211p.draws import DrawAhead
 from radios.ieee80211p.frames import Reason
 from radios.ieee80211p.phy import psdu_bits
 from radios.ieee80211p.signals import LOCKED, SignalTable
 
 _BUSY, _TX, _BELOW, _REMOVED = (np.int8(r) for r in (Reason.RECEIVER_BUSY, Reason.TRANSMITTING,
                                                       Reason.BELOW_SENSITIVITY, Reason.NODE_REMOVED))
-_LOCKED, _DECODED, _SINR = np.int8(LOCKED), np.int8(Reason.DECODED), np.int8(Reason.SINR)
+_LOCKED = np.int8(LOCKED)
+_LOCKED_OR_BUSY = np.array([LOCKED, Reason.RECEIVER_BUSY], np.int8)  # indexed by "already locked"
+_SINR_OR_DECODED = np.array([Reason.SINR, Reason.DECODED], np.int8)  # indexed by "decoded"
 
 
 class Decider:
     """Per-receiver lock state and the decode draw."""
 
     def __init__(self, table: SignalTable, rate_mbps: float, sensitivity_mw: float, noise_mw: float,
-                 rng: np.random.Generator) -> None:
+                 rng: DrawAhead) -> None:
         self.table = table
         self.rate_mbps = rate_mbps
         self.sensitivity_mw = sensitivity_mw
         self.noise_mw = noise_mw
         self.rng = rng
+        self._payload_models: dict[int, tuple[int, float]] = {}
         n = table.n_slots
         self.lock_start_ns = np.full(n, -1, np.int64)  # the latest lock (possibly still to come)
         self.lock_end_ns = np.full(n, -1, np.int64)
@@ -49,13 +53,15 @@ class Decider:
         """Decide a frame's status at each receiver as it goes on air, and lock the idle ones.
         Returns (indices into rx of the new locks, receivers whose lock still to come on another frame
         this one took over)."""
+        if not self.table.others_on_air(row):
+            return self._arrive_alone(row, rx, arrival_ns, airtime_ns, power_mw)
         lock_start, lock_end = self.lock_start_ns[rx], self.lock_end_ns[rx]
         locked = (lock_start <= arrival_ns) & (arrival_ns < lock_end)
         locked |= arrival_ns < self.previous_lock_end_ns[rx]
-        status = np.where(locked, _BUSY, _LOCKED)
+        status = _LOCKED_OR_BUSY.take(locked.view(np.uint8))
         status[arrival_ns < self.tx_end_ns[rx]] = _TX  # transmissions known now started at or before now
         status[power_mw < self.sensitivity_mw] = _BELOW
-        self.table.status[row, rx] = status
+        self.table.status[row][rx] = status  # (row view first: faster than 2-D indexing)
         new = (status == _LOCKED).nonzero()[0]
         r, arrival = rx[new], arrival_ns[new]
         overtaken = lock_start[new] > arrival
@@ -70,6 +76,21 @@ class Decider:
         self.lock_start_ns[r] = arrival
         self.lock_end_ns[r] = arrival + airtime_ns
         return new, taken_over
+
+    def _arrive_alone(self, row: int, rx: np.ndarray, arrival_ns: np.ndarray, airtime_ns: int,
+                      power_mw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`arrive` when no other frame is on air at its sender: no receiver is transmitting, and every
+        lock has begun (its frame's arrivals all lie within the frame's airtime), so only its end counts."""
+        lock_end = self.lock_end_ns.take(rx)
+        status = _LOCKED_OR_BUSY.take((arrival_ns < lock_end).view(np.uint8))
+        status[power_mw < self.sensitivity_mw] = _BELOW
+        self.table.status[row][rx] = status
+        new = (status == _LOCKED).nonzero()[0]
+        r, arrival = rx.take(new), arrival_ns.take(new)
+        self.previous_lock_end_ns[r] = lock_end.take(new)
+        self.lock_start_ns[r] = arrival
+        self.lock_end_ns[r] = arrival + airtime_ns
+        return new, r[:0]
 
     def transmit(self, slot: int, start_ns: int, airtime_ns: int) -> bool:
         """The node goes on air: frames it was about to hear arrive while it transmits. Returns whether
@@ -115,32 +136,36 @@ class Decider:
         (statuses over rx, indices into rx of the locked receivers, their linear SINR, indices into rx
         of the receivers that decoded it)."""
         t = self.table
-        status = t.status[row, rx]
+        status = t.status[row][rx]
         locked = (status == _LOCKED).nonzero()[0]
         if locked.size == 0:
             return status, locked, np.empty(0), locked
-        r = rx[locked]
-        arrival = arrival_ns[locked]
+        r, arrival = rx.take(locked), arrival_ns.take(locked)
         interference = self._max_interference_mw(row, r, arrival + k.PREAMBLE_NS, arrival + t.airtime_ns[row])
-        sinr = power_mw[locked] / (self.noise_mw + interference)
-        draws = self.rng.random((2, locked.size))
-        sinr_db = 10.0 * np.log10(sinr)
-        n_bits = psdu_bits(payload_bytes)
-        certain = max(error_model.certain_db(k.SIGNAL_RATE_MBPS, k.SIGNAL_BITS),
-                      error_model.certain_db(self.rate_mbps, n_bits))
-        unsure = (sinr_db < certain).nonzero()[0]  # elsewhere both draws succeed whatever they are
+        sinr = power_mw.take(locked) / (self.noise_mw + interference)
+        draws = self.rng.random(2 * locked.size)  # per receiver: one for the SIGNAL field, one for the rest
+        n_bits, certain = self._payload_model(payload_bytes)
+        ok = sinr >= certain  # there both draws succeed whatever they are
+        unsure = (sinr < certain).nonzero()[0]
         if unsure.size:
-            x = sinr_db[unsure]
-            ok = draws[0, unsure] < error_model.success_rate_db(k.SIGNAL_RATE_MBPS, x, k.SIGNAL_BITS)
-            ok &= draws[1, unsure] < error_model.success_rate_db(self.rate_mbps, x, n_bits)
-            failed = unsure[~ok]
-        else:
-            failed = unsure
-        outcome = np.full(locked.size, _DECODED)
-        outcome[failed] = _SINR
+            sinr_db = 10.0 * np.log10(sinr.take(unsure))
+            signal, rest = error_model.frame_success_db(self.rate_mbps, sinr_db, n_bits)
+            ok[unsure] = (draws.take(unsure) < signal) & (draws.take(unsure + locked.size) < rest)
+        outcome = _SINR_OR_DECODED.take(ok.view(np.uint8))
         status[locked] = outcome
-        t.status[row, r] = outcome
-        return status, locked, sinr, np.delete(locked, failed) if failed.size else locked
+        t.status[row][r] = outcome
+        return status, locked, sinr, locked.take(ok.nonzero()[0])
+
+    def _payload_model(self, payload_bytes: int) -> tuple[int, float]:
+        """Bits after the SIGNAL field, and the linear SINR from which both draws always succeed."""
+        model = self._payload_models.get(payload_bytes)
+        if model is None:
+            n_bits = psdu_bits(payload_bytes)
+            certain_db = max(error_model.certain_db(k.SIGNAL_RATE_MBPS, k.SIGNAL_BITS),
+                             error_model.certain_db(self.rate_mbps, n_bits))
+            # (a hair above it in linear terms, so that rounding the conversion cannot skip a draw)
+            model = self._payload_models[payload_bytes] = n_bits, 10.0 ** (certain_db / 10.0) * (1 + 1e-12)
+        return model
 
     def _max_interference_mw(self, row: int, r: np.ndarray, start_ns: np.ndarray,
                              end_ns: np.ndarray) -> np.ndarray | float:
@@ -154,9 +179,9 @@ class Decider:
             return 0.0
         if len(others) == 1:  # one interferer: its power wherever it meets the window
             other = others[0]
-            arrival = t.arrival_ns[other, r]
+            arrival = t.arrival_ns[other][r]
             meets = (arrival < end_ns) & (arrival + t.airtime_ns[other] > start_ns)
-            return np.where(meets, t.power_mw[other, r], 0.0)
+            return np.where(meets, t.power_mw[other][r], 0.0)
         ix = np.ix_(others, r)
         arrival, power = t.arrival_ns[ix], t.power_mw[ix]
         end = arrival + t.airtime_ns[others, None]

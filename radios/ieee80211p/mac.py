@@ -94,18 +94,17 @@ class Edca:
         """The medium will be busy over [start, end) at these nodes (start >= now): update the CCA
         summary and the counters counting there."""
         sensing = self.sensing
-        mask = self.counting[nodes]
-        if not np.count_nonzero(mask):
+        counting_at = self.counting.take(nodes).nonzero()[0]
+        if not counting_at.size:
             sensing.add(nodes, start_ns, end_ns, now_ns)
             return
-        counting = nodes[mask]
-        old_start, old_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
-        opened = sensing.add(nodes, start_ns, end_ns, now_ns)[mask].tolist()
-        new_start, new_end = sensing.busy_start[counting].tolist(), sensing.busy_end[counting].tolist()
-        changes = zip(counting.tolist(), opened, old_start, old_end, new_start, new_end, strict=True)
-        for slot, *periods in changes:
-            if periods[0] or periods[1:3] != periods[3:]:  # a new period, or the latest one changed
-                self._update(slot, now_ns, *periods)
+        counting = nodes.take(counting_at).tolist()  # a few nodes: scalar reads are cheaper from here
+        before = [sensing.period(slot) for slot in counting]
+        opened = sensing.add(nodes, start_ns, end_ns, now_ns)
+        for at, slot, old in zip(counting_at.tolist(), counting, before, strict=True):
+            new = sensing.period(slot)
+            if opened.item(at) or new != old:  # a new period, or the latest one changed
+                self._update(slot, now_ns, opened.item(at), *old, *new)
 
     def refresh(self, nodes: np.ndarray, now_ns: int) -> None:
         """Recompute the counters of these nodes after their busy summary changed."""
@@ -153,6 +152,10 @@ class Edca:
     def next_due_ns(self) -> int:
         """When the next queued frame's counter reaches 0 (FOREVER_NS if none)."""
         return min(self._ready.values(), default=FOREVER_NS)
+
+    def due_now(self, slot: int, ac: int, now_ns: int) -> bool:
+        """Whether the node's counter for this access category has a frame to send now."""
+        return self._ready.get((slot, ac)) == now_ns
 
     def due_slots(self, now_ns: int) -> list[int]:
         """Nodes with a queued frame whose counter reaches 0 now, in slot order."""

@@ -15,6 +15,7 @@ delays (at most a few microseconds within a few kilometres) after it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Hashable
 
 import numpy as np
@@ -24,6 +25,7 @@ from radios.ieee80211p.cca import ChannelSensing
 from radios.ieee80211p.config import Ieee80211pConfig
 from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
 from radios.ieee80211p.decider import Decider
+from radios.ieee80211p.draws import DrawAhead
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
 from radios.ieee80211p.mac import FOREVER_NS, Edca
 from radios.ieee80211p.phy import airtime_ns, noise_floor_dbm
@@ -32,7 +34,7 @@ from radios.ieee80211p.signals import SignalTable
 from radios.ieee80211p.spatial import SpatialGrid
 from radios.units import NS_PER_S, SPEED_OF_LIGHT_M_S, dbm_to_mw
 
-Geometry = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
+Geometry = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
 DeliveryHook = Callable[[Frame, np.ndarray, np.ndarray, np.ndarray], None]
 ReceiveCallback = Callable[[Frame, float, int], None]
 
@@ -61,12 +63,13 @@ class Radio:
     @on_receive.setter
     def on_receive(self, fn: ReceiveCallback | None) -> None:
         self._on_receive = fn
-        self._medium._has_callback[self._slot] = fn is not None
+        self._medium._listen(self._slot, fn is not None)
 
     def send(self, payload: bytes, ac: AccessCategory = AccessCategory.BE,
              replace_key: Hashable | None = None) -> Frame:
         """Queue a broadcast of these payload bytes; a queued frame with the same replace_key is replaced."""
-        return self._medium._send(self, payload, AccessCategory(ac), replace_key)
+        return self._medium._send(self, payload, ac if type(ac) is AccessCategory else AccessCategory(ac),
+                                  replace_key)
 
 
 class Medium:
@@ -77,6 +80,7 @@ class Medium:
         self.env = env
         self.config = config = config or Ieee80211pConfig()
         fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
+        fading_rng, decoding_rng = DrawAhead(fading_rng), DrawAhead(decoding_rng)
         phy = config.phy
         self._rate_mbps = phy.rate_mbps
         eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
@@ -105,6 +109,7 @@ class Medium:
         self._xy = np.full((n, 2), np.nan)
         self._alive = np.zeros(n, bool)
         self._has_callback = np.zeros(n, bool)
+        self._listeners = 0  # radios with an on_receive callback
         self._free_slots = list(range(n - 1, -1, -1))
         self._retiring: list[tuple[int, int]] = []  # (slot, first row serial it cannot appear in)
         self._past_nodes: list[tuple[int, int, int, int]] = []  # (node, joined, removed, busy), removed nodes
@@ -124,7 +129,7 @@ class Medium:
         self._node_at[slot] = node_id
         self._joined_ns[slot] = self.env.now
         self._alive[slot] = True
-        self._xy[slot] = np.nan if xy_m is None else xy_m
+        self._xy[slot] = np.nan if xy_m is None else _finite(xy_m)
         self._grid_dirty = True
         self.mac.reset(slot)
         self.decider.reset(slot)
@@ -148,7 +153,7 @@ class Medium:
         radio.removed = True
         self._radio_at[slot] = None
         self._alive[slot] = False
-        self._has_callback[slot] = False
+        self._listen(slot, False)
         self._grid_dirty = True
         self._retiring.append((slot, self.table.next_serial()))
 
@@ -158,8 +163,12 @@ class Medium:
             slots = np.fromiter((self._slot_of[int(i)] for i in node_ids), np.int64, len(node_ids))
         except KeyError as exc:
             raise ValueError(f"node {exc.args[0]} has no radio on this medium") from None
-        self._xy[slots] = xy_m
+        self._xy[slots] = _finite(xy_m)
         self._grid_dirty = True
+
+    def _listen(self, slot: int, on: bool) -> None:
+        self._listeners += int(on) - int(self._has_callback[slot])
+        self._has_callback[slot] = on
 
     def radio(self, node_id: int) -> Radio:
         radio = self._radio_at[self._slot_of[node_id]]
@@ -186,12 +195,17 @@ class Medium:
             raise RuntimeError(f"node {radio.node_id} was removed from the medium")
         if len(payload) > MAX_PAYLOAD_BYTES:
             raise ValueError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD_BYTES}-byte maximum")
+        if math.isnan(self._xy[radio._slot, 0]):
+            raise RuntimeError(f"node {radio.node_id} sends but its position was never set")
         now = self.env.now
         frame = Frame(self._next_frame_id, radio.node_id, payload, ac, now, replace_key)
         self._next_frame_id += 1
-        dropped = self.mac.enqueue(radio._slot, frame, now)
+        slot = radio._slot
+        dropped = self.mac.enqueue(slot, frame, now)
         if dropped is not None:
             self.records.drop(dropped[0], dropped[1], now)
+        elif self.mac.due_now(slot, ac, now):  # an idle medium: on air at once (no timer event needed)
+            self._transmit(slot, self.mac.begin_transmission(slot, now))
         self._schedule_timer()
         return frame
 
@@ -213,11 +227,11 @@ class Medium:
         airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
         frame.tx_start_ns = now
         withdrawn = self.decider.transmit(slot, now, airtime)
-        rx, distance, delay, median_mw, max_delay = self._geometry(slot, frame.sender)
-        arrival = delay + now
-        power = self._chain.apply_random(median_mw, distance, self._fading_rng)
+        rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot)
+        power = self._chain.apply_random(median_mw, distance, self._fading_rng, self._tx_mw)
         last_end = now + max_delay + airtime
-        row = self.table.open(frame, slot, now, airtime, rx, distance, arrival, power, last_end)
+        row = self.table.open(frame, slot, now, airtime, rx, ids, distance, delay, power, last_end)
+        arrival = self.table.tx[row].arrival_ns
         locks, taken_over = self.decider.arrive(row, rx, arrival, airtime, power)
         self.records.transmission(frame, airtime)
         self.mac.on_busy(*self.sensing.made_busy(row, slot, rx, arrival, airtime, power, locks, now), now)
@@ -228,20 +242,18 @@ class Medium:
         end = self.env.timeout(last_end - now)
         end.callbacks.append(lambda _event, row=row: self._end_of_frame(row))
 
-    def _geometry(self, slot: int, node_id: int) -> Geometry:
-        """The nodes within range of a sender, their distance, propagation delay (ns) and median received
-        power (mW), and the longest delay; kept until positions or the set of nodes change."""
+    def _geometry(self, slot: int) -> Geometry:
+        """The nodes within range of a sender (slots and ids), their distance, propagation delay (ns) and
+        median received power (mW), and the longest delay; kept until positions or nodes change."""
         if self._grid_dirty:
             self._rebuild_grid()
         geometry = self._geometries.get(slot)
         if geometry is None:
-            xy = self._xy[slot]
-            if np.isnan(xy[0]):
-                raise RuntimeError(f"node {node_id} transmits but its position was never set")
-            rx, distance = self._grid.within_range(xy, slot)
+            rx, distance = self._grid.within_range(self._xy[slot], slot)
             delay = (distance * _NS_PER_M + 0.5).astype(np.int64)
             max_delay = int(delay.max()) if delay.size else 0
-            geometry = rx, distance, delay, self._tx_mw * self._chain.median_gain(distance), max_delay
+            median_mw = self._tx_mw * self._chain.median_gain(distance)
+            geometry = rx, self._node_at[rx], distance, delay, median_mw, max_delay
             self._geometries[slot] = geometry
         return geometry
 
@@ -260,10 +272,11 @@ class Medium:
         frame, rx, arrival, power = tx.frame, tx.receivers, tx.arrival_ns, tx.power_mw
         status, locked, sinr, decoded = self.decider.decode(row, rx, arrival, power, frame.payload_bytes)
         tx.finalized = True
-        airtime = int(t.airtime_ns[row])
-        ids = self._node_at[rx]
-        self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, arrival, status, locked, sinr)
-        if decoded.size and (self.on_delivery is not None or self._has_callback.any()):
+        airtime = tx.airtime_ns
+        ids = tx.receiver_ids
+        self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, tx.delay_ns, status, locked,
+                                   sinr)
+        if decoded.size and (self.on_delivery is not None or self._listeners):
             self._deliver(frame, rx[decoded], ids[decoded], power[decoded], arrival[decoded] + airtime)
         if len(t.active) >= RELEASE_AT_ROWS:
             t.release_before(t.undecided_since_ns(self.env.now))
@@ -306,6 +319,13 @@ class Medium:
         self._alive = np.pad(self._alive, (0, n - old))
         self._has_callback = np.pad(self._has_callback, (0, n - old))
         self._free_slots.extend(range(n - 1, old - 1, -1))
+
+
+def _finite(xy_m: object) -> np.ndarray:
+    xy = np.asarray(xy_m, float)
+    if not np.isfinite(xy).all():
+        raise ValueError(f"positions must be finite metres, got {xy_m!r}")
+    return xy
 
 
 def _generators(rng: np.random.SeedSequence | np.random.Generator, n: int) -> list[np.random.Generator]:
