@@ -49,6 +49,20 @@ class Sdu:
         self.lost = False
 
 
+class _Queue(deque):
+    """One UE's packets on a link in arrival order, with the bytes they have left to send."""
+
+    __slots__ = ("left",)
+
+    def __init__(self, first: Sdu) -> None:
+        super().__init__((first,))
+        self.left = first.left
+
+    def add(self, sdu: Sdu) -> None:
+        self.append(sdu)
+        self.left += sdu.left
+
+
 class LinkEngine:
     """The TTI loop of one cell and direction; UEs expose `bits_per_rb[direction]`."""
 
@@ -65,12 +79,14 @@ class LinkEngine:
         self._on_sent = on_sent
         self._on_dropped = on_dropped
         self._pending: dict[int, list[Sdu]] = {}
-        self._backlog: dict[Hashable, deque[Sdu]] = {}
+        self._backlog: dict[Hashable, _Queue] = {}
         self._ticks: set[int] = set()
         self._last_tti = -1
         ring = HARQ_RTT_TTIS * (harq.lost - 1) + 1
+        self._ring = ring
         self._res_tti = [-1] * ring
         self._res_rb = [0] * ring
+        self._needs_served = scheduler.needs_served
 
     def submit(self, sdu: Sdu, tti: int) -> None:
         """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated)."""
@@ -103,19 +119,25 @@ class LinkEngine:
             if not self._discard_expired(self._backlog[ue], now_ns):
                 del self._backlog[ue]
 
-    def _discard_expired(self, queue: deque[Sdu], now_ns: int) -> deque[Sdu]:
+    def _discard_expired(self, queue: _Queue, now_ns: int) -> _Queue:
         """Drop from `queue` (in place) the unsent packets whose discard timer has run out."""
         limit = now_ns - self._discard_ns  # type: ignore[operator]
         # packets of a UE are queued in arrival order, so the oldest unsent one is the first or second
-        oldest = queue[0] if queue[0].left == queue[0].size or len(queue) == 1 else queue[1]
+        head = queue[0]
+        oldest = head if head.left == head.size or len(queue) == 1 else queue[1]
         if oldest.created_ns <= limit and oldest.left == oldest.size:
-            kept = [s for s in queue if s.created_ns > limit or s.left != s.size]
-            for sdu in queue:
-                if sdu.created_ns <= limit and sdu.left == sdu.size:
-                    self._on_dropped(sdu, sdu.created_ns + self._discard_ns, Outcome.DISCARDED)  # type: ignore[operator]
-            queue.clear()
-            queue.extend(kept)
+            self._drop_expired(queue, limit)
         return queue
+
+    def _drop_expired(self, queue: _Queue, limit: int) -> None:
+        """Drop the unsent packets of `queue` created at or before `limit` (the discard timer's)."""
+        kept = [s for s in queue if s.created_ns > limit or s.left != s.size]
+        for sdu in queue:
+            if sdu.created_ns <= limit and sdu.left == sdu.size:
+                queue.left -= sdu.left
+                self._on_dropped(sdu, sdu.created_ns + self._discard_ns, Outcome.DISCARDED)  # type: ignore[operator]
+        queue.clear()
+        queue.extend(kept)
 
     def _arm(self, tti: int) -> None:
         if tti not in self._ticks:
@@ -124,7 +146,8 @@ class LinkEngine:
 
     def _tick(self, _event: simpy.Event) -> None:
         n = self._env.now // TTI_NS
-        self._ticks.discard(n)
+        ticks = self._ticks
+        ticks.discard(n)
         self._last_tti = n
         backlog = self._backlog
         arrivals = self._pending.pop(n, None)
@@ -132,53 +155,54 @@ class LinkEngine:
             for sdu in arrivals:
                 queue = backlog.get(sdu.ue)
                 if queue is None:
-                    backlog[sdu.ue] = deque((sdu,))
+                    backlog[sdu.ue] = _Queue(sdu)
                 else:
-                    queue.append(sdu)
+                    queue.add(sdu)
         if not backlog:
             return
         now = n * TTI_NS
-        if self._outages and self._outages.down_at(now):
+        outages = self._outages
+        if outages and outages.down_at(now):
             for queue in backlog.values():
                 for sdu in queue:
-                    t_down = self._outages.first_down_in(sdu.created_ns, now)
+                    t_down = outages.first_down_in(sdu.created_ns, now)
                     self._on_dropped(sdu, now if t_down is None else t_down, Outcome.BASE_STATION_DOWN)
             backlog.clear()
             return
-        slot = n % len(self._res_tti)
+        slot = n % self._ring
         free = self._n_rb - (self._res_rb[slot] if self._res_tti[slot] == n else 0)
         if free > 0:
             self._serve(n, free)
-        if backlog:
-            self._arm(n + 1)
+        if backlog and n + 1 not in ticks:  # as _arm(n + 1)
+            ticks.add(n + 1)
+            self._env.timeout(TTI_NS).callbacks.append(self._tick)
 
     def _rate_of(self, ue: Hashable) -> int:
         return ue.bits_per_rb[self._dir]  # type: ignore[attr-defined]
 
-    def _reserve(self, tti: int, rbs: int) -> None:
-        slot = tti % len(self._res_tti)
-        if self._res_tti[slot] != tti:
-            self._res_tti[slot] = tti
-            self._res_rb[slot] = 0
-        self._res_rb[slot] += rbs
-
     def _serve(self, n: int, free: int) -> None:
         """Hand out the `free` RBs of TTI n in scheduler order."""
-        now = n * TTI_NS
         backlog = self._backlog
-        discard = self._discard_ns
+        direction = self._dir
+        limit = None if self._discard_ns is None else n * TTI_NS - self._discard_ns
         harq = self._harq
         lost_k = harq.lost
         scheduler = self._scheduler
+        on_sent = self._on_sent
         served: list[Hashable] = []
         emptied: list[Hashable] = []
         for ue in scheduler.order(backlog, self._rate_of, n):
             queue = backlog[ue]
-            if discard is not None and not self._discard_expired(queue, now):
-                emptied.append(ue)
-                continue
-            bits = ue.bits_per_rb[self._dir]
-            need = rbs_needed(sum(s.left for s in queue), bits)
+            if limit is not None:  # the discard timer, as _discard_expired
+                head = queue[0]
+                oldest = head if head.left == head.size or len(queue) == 1 else queue[1]
+                if oldest.created_ns <= limit and oldest.left == oldest.size:
+                    self._drop_expired(queue, limit)
+                    if not queue:
+                        emptied.append(ue)
+                        continue
+            bits = ue.bits_per_rb[direction]
+            need = rbs_needed(queue.left, bits)
             give = need if need < free else free
             cap = tb_payload_bytes(give, bits)
             if cap == 0:
@@ -187,9 +211,10 @@ class LinkEngine:
             k = harq.next()
             lost = k == lost_k
             retx = k - 1 if lost else k
-            for j in range(1, retx + 1):
-                self._reserve(n + HARQ_RTT_TTIS * j, give)
+            if retx:
+                self._reserve(n, retx, give)
             done = n + HARQ_RTT_TTIS * retx + 1
+            queue.left -= cap
             while queue:
                 sdu = queue[0]
                 take = sdu.left if sdu.left < cap else cap
@@ -204,10 +229,12 @@ class LinkEngine:
                 if sdu.left:
                     break
                 queue.popleft()
-                self._on_sent(sdu)
+                on_sent(sdu)
                 if not cap:
                     break
-            scheduler.served(ue, give * bits, n)
+            queue.left += cap  # what the transport block could carry beyond the buffer
+            if self._needs_served:
+                scheduler.served(ue, give * bits, n)
             (served if queue else emptied).append(ue)
             if not free:
                 break
@@ -216,3 +243,14 @@ class LinkEngine:
         if scheduler.rotates:
             for ue in served:
                 backlog[ue] = backlog.pop(ue)
+
+    def _reserve(self, n: int, retx: int, rbs: int) -> None:
+        """Reserve `rbs` RBs for each of the `retx` retransmissions of a transport block sent in TTI n."""
+        res_tti, res_rb, ring = self._res_tti, self._res_rb, self._ring
+        for j in range(1, retx + 1):
+            tti = n + HARQ_RTT_TTIS * j
+            slot = tti % ring
+            if res_tti[slot] != tti:
+                res_tti[slot] = tti
+                res_rb[slot] = 0
+            res_rb[slot] += rbs

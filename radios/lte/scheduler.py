@@ -19,7 +19,8 @@ import numpy as np
 class RoundRobin:
     """Least recently served first."""
 
-    rotates = True
+    rotates = True  # the engine moves each served UE to the back of the backlog
+    needs_served = False  # `served` does nothing: the engine may skip it
 
     def order(self, backlog: dict, rate_of: Callable[[Hashable], int], n: int) -> Iterable[Hashable]:
         """The backlog in ring order (rates unused)."""
@@ -36,6 +37,7 @@ class ProportionalFair:
     """Achievable rate over averaged served rate, largest first."""
 
     rotates = False
+    needs_served = True
 
     def __init__(self, window_ttis: int) -> None:
         self._beta = 1.0 - 1.0 / window_ttis
