@@ -1,12 +1,14 @@
 """Compact row-major records: one flat `array('q')` per table, appended a row at a time, updated in place.
 
-A row is appended with one C-level `extend`, a field updated by index (`row * width + column`);
+A row is appended as one packed `struct` (a single copy, where `extend` converts field by field), a
+block of rows from a numpy array with one copy, a field updated by index (`row * width + column`);
 `to_columns()` returns a dict of numpy arrays that `pandas.DataFrame(...)` takes as it is (the radios
 do not import pandas). Times not reached are -1; an `outcome` column becomes its labels.
 """
 
 from __future__ import annotations
 
+import struct
 from array import array
 from collections.abc import Iterable
 
@@ -24,6 +26,7 @@ class Table:
         self.names = names
         self.width = len(names)
         self.data = array("q")
+        self._pack = struct.Struct(f"={self.width}q").pack
 
     def __len__(self) -> int:
         return len(self.data) // self.width
@@ -37,7 +40,7 @@ class Table:
         if len(values) != self.width:
             raise ValueError(f"a row has {self.width} fields, got {len(values)}")
         row = len(self.data) // self.width
-        self.data.extend(values)
+        self.data.frombytes(self._pack(*values))
         return row
 
     def extend(self, flat_rows: Iterable[int]) -> None:
@@ -48,16 +51,23 @@ class Table:
             del self.data[before:]
             raise ValueError(f"rows of {self.width} fields expected")
 
+    def extend_rows(self, rows: np.ndarray) -> None:
+        """Append the rows of an (n, width) integer array."""
+        if rows.ndim != 2 or rows.shape[1] != self.width:
+            raise ValueError(f"rows of {self.width} fields expected, got shape {rows.shape}")
+        if rows.size:
+            self.data.frombytes(memoryview(np.ascontiguousarray(rows, dtype=np.int64)).cast("B"))
+
     def get(self, row: int, name: str) -> int:
         """One field (for tests and reports; the hot paths index `data` directly)."""
         return self.data[row * self.width + self.index(name)]
 
     def to_columns(self) -> dict[str, np.ndarray]:
         """A copy as a dict of numpy columns."""
-        rows = np.frombuffer(self.data, dtype=np.int64).reshape(-1, self.width).copy() if self.data \
+        rows = np.frombuffer(self.data, dtype=np.int64).reshape(-1, self.width) if self.data \
             else np.empty((0, self.width), dtype=np.int64)
         out: dict[str, np.ndarray] = {}
         for i, name in enumerate(self.names):
-            column = np.ascontiguousarray(rows[:, i])
+            column = rows[:, i].copy()  # one strided copy, contiguous and independent of `data`
             out[name] = np.asarray(OUTCOME_LABELS, dtype=object)[column] if name == "outcome" else column
         return out

@@ -24,6 +24,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import chain
+from operator import itemgetter
 from typing import NamedTuple
 
 from radios.config import check_int, check_positive
@@ -41,6 +43,9 @@ class StoredMessage(NamedTuple):
     push_ns: int
     server_ns: int
     payload: bytes
+
+
+_push_ns = itemgetter(1)  # StoredMessage.push_ns, for C-level min()
 
 
 @dataclass(frozen=True)
@@ -68,19 +73,21 @@ class RelayConfig:
 class PullResponse:
     """A pull's answer: the requested tiles' snapshots at serve time, minus the requester's message."""
 
-    __slots__ = ("_parts", "_requester", "count", "size_bytes")
+    __slots__ = ("_mine", "_parts", "count", "size_bytes")
 
-    def __init__(self, parts: list[tuple[StoredMessage, ...]], requester: int, count: int,
+    def __init__(self, parts: list[tuple[StoredMessage, ...]], mine: StoredMessage | None, count: int,
                  size_bytes: int) -> None:
         self._parts = parts
-        self._requester = requester
+        self._mine = mine  # the requester's own message if one of the parts holds it
         self.count = count
         self.size_bytes = size_bytes
 
     def messages(self) -> list[StoredMessage]:
         """The carried messages (every fresh one of the area but the requester's)."""
-        me = self._requester
-        return [m for part in self._parts for m in part if m.sender != me]
+        out = list(chain.from_iterable(self._parts))
+        if self._mine is not None:
+            out.remove(self._mine)  # a sender has one message in the whole store: this one
+        return out
 
 
 class _Tile:
@@ -114,7 +121,7 @@ class _Tile:
                     self.take(m.sender)
                     forget(m.sender)
             self.snapshot = tuple(self.entries.values())
-            self.oldest_push_ns = min((m.push_ns for m in self.snapshot), default=horizon_ns)
+            self.oldest_push_ns = min(map(_push_ns, self.snapshot), default=horizon_ns)
         return self.snapshot
 
 
@@ -184,14 +191,16 @@ class RelayServer:
                 parts.append(part)
                 count += len(part)
                 payload += place.payload_bytes
-        mine = self._latest.get(requester)
-        if mine is not None:
-            (mx, my), message = mine
+        latest = self._latest.get(requester)
+        mine = None
+        if latest is not None:
+            (mx, my), message = latest
             if abs(mx - tile[0]) <= self._rings and abs(my - tile[1]) <= self._rings:
+                mine = message
                 count -= 1
                 payload -= len(message.payload)
         size = self.config.response_header_bytes + payload + self.config.message_header_bytes * count
-        return PullResponse(parts, requester, count, size)
+        return PullResponse(parts, mine, count, size)
 
     def _up(self, now_ns: int) -> bool:
         """False while down; on the first access after an outage, forget everything (restart)."""

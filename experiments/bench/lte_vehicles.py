@@ -6,7 +6,8 @@ are not needed): `--vehicles` vehicles drive an `--road-m` road through one cell
 enter at the start (`add_ue`, new ids), every position is pushed (`set_positions`), the deliveries
 collected by `on_deliveries` since the last step are drained, and each vehicle is given a timeout at
 its own fixed offset within the step at which it pushes a `--bytes` frame and pulls. Prints the median
-wall time of `--repeats` runs and the outcome counts of the last; `--profile` adds the split of one
+wall time of `--repeats` runs (each reading the three record tables at the end, as a co-simulation
+run does for its metrics) and the outcome counts of the last; `--profile` adds the split of one
 more run's time (cProfile self time) between LTE, SimPy and the rest (this driver, numpy, ...).
 """
 
@@ -147,11 +148,20 @@ GROUPS = (
 )
 
 
+def run_and_read(load: VehicleLoad, seed: int) -> VehicleRun:
+    """One run, then its push, pull and delivery tables (the timed unit of the benchmark)."""
+    done = run_vehicles(load, seed)
+    done.net.push_table()
+    done.net.pull_table()
+    done.net.delivery_table()
+    return done
+
+
 def profile_split(load: VehicleLoad, seed: int) -> dict[str, float]:
     """Self seconds per group (and "other") of one profiled run."""
     profiler = cProfile.Profile()
     profiler.enable()
-    run_vehicles(load, seed)
+    run_and_read(load, seed)
     profiler.disable()
     totals = {name: 0.0 for name, _ in GROUPS} | {"other": 0.0}
     for (path, _, _), (_, _, self_s, _, _) in pstats.Stats(profiler).stats.items():  # type: ignore[attr-defined]
@@ -175,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     last: list[VehicleRun] = []
 
     def once() -> None:
-        last[:] = [run_vehicles(load, int(args.seed))]
+        last[:] = [run_and_read(load, int(args.seed))]
 
     wall_s, samples = median_wall_s(once, int(args.repeats))
     print(f"LTE vehicle load: {load.vehicles} vehicles on {load.road_m:g} m, {load.frame_bytes} B push + pull "

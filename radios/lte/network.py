@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 import simpy
 
+from radios.lte import deliveries
 from radios.lte.backhaul import Backhaul, mean_delay_ms
 from radios.lte.cells import NO_CELL, Cells
 from radios.lte.config import LteConfig
@@ -49,8 +50,7 @@ _COMMON = ("node", "cell", "outcome", "end_ns", "enb_ns", "ul_retx")
 PUSH_COLUMNS = (*_COMMON, "push_ns", "size_bytes", "server_ns")
 PULL_COLUMNS = (*_COMMON, "pull_ns", "served_ns", "dl_enb_ns", "delivered_ns", "dl_retx", "n_messages",
                 "response_bytes")
-DELIVERY_COLUMNS = ("receiver", "sender", "pull_id", "push_ns", "server_ns", "served_ns", "pull_ns",
-                    "delivered_ns")
+DELIVERY_COLUMNS = deliveries.COLUMNS
 _OUTCOME, _END, _ENB, _UL_RETX = 2, 3, 4, 5
 _SERVER = PUSH_COLUMNS.index("server_ns")
 _PULL_NS, _SERVED, _DL_ENB, _DELIVERED, _DL_RETX, _N_MESSAGES, _RESPONSE_BYTES = range(6, 13)
@@ -163,7 +163,7 @@ class LteNetwork:
         self._dl_last_ns = [0] * len(self._cells)
         self.pushes = Table(*PUSH_COLUMNS)
         self.pulls = Table(*PULL_COLUMNS)
-        self.deliveries = Table(*DELIVERY_COLUMNS)
+        self._delivered = deliveries.DeliveryRows()
         self._tables = (self.pushes, self.pulls)
 
     # -- membership and positions -------------------------------------------------------------
@@ -362,8 +362,7 @@ class LteNetwork:
             response: PullResponse = sdu.data  # type: ignore[assignment]
             messages = response.messages()
             node = ue.node_id
-            self.deliveries.extend([field for m in messages for field in (
-                node, m.sender, rec, m.push_ns, m.server_ns, served_ns, pull_ns, now)])
+            self._delivered.add(node, rec, served_ns, pull_ns, now, tuple(messages))
             delivery = PullDelivery(node, rec, pull_ns, served_ns, now, messages)
             if ue.on_delivery is not None:
                 ue.on_delivery(delivery)
@@ -372,6 +371,11 @@ class LteNetwork:
             self.on_deliveries(delivered)
 
     # -- records ----------------------------------------------------------------------------------
+    @property
+    def deliveries(self) -> Table:
+        """One row per delivered message (`DELIVERY_COLUMNS`)."""
+        return self._delivered.table
+
     def _expire(self) -> None:
         for engine in (*self._ul, *self._dl):
             engine.expire(self.env.now)

@@ -101,3 +101,14 @@ def test_serve_matches_a_brute_force_filter(stores, requester, tile, rings):
                       if s != requester and now - p <= S and abs(x - tile[0]) <= rings
                       and abs(y - tile[1]) <= rings)
     assert _senders(server, requester, tile, now) == expected
+
+
+def test_a_response_carries_the_area_in_tile_order_without_the_requester():
+    server = RelayServer()
+    for sender, tile in [(1, (0, 0)), (2, (0, 0)), (3, (1, 0)), (4, (0, 0))]:
+        server.store(sender, tile, 10 * sender, 100, b"m")
+    order = [m.sender for m in server.serve(2, (0, 0), 200).messages()]
+    assert order == [1, 4, 3]  # tile (0, 0) in arrival order, then tile (1, 0); 2's own left out
+    assert [m.sender for m in server.serve(9, (0, 0), 200).messages()] == [1, 2, 4, 3]
+    server.store(2, (5, 5), 60, 210, b"m")  # 2 moved out of the area: nothing to leave out
+    assert [m.sender for m in server.serve(2, (0, 0), 220).messages()] == [1, 4, 3]
