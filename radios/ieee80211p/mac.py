@@ -49,7 +49,7 @@ class Edca:
                  sensing: ChannelSensing) -> None:
         self.capacity = config.queue_length
         self.rng = rng
-        self._uniform: list[float] = []  # a batch of draws from rng, used in order
+        self._uniform: list[float] = []  # a batch of uniform draws from rng, used one by one
         self.sensing = sensing
         self._counters: list[list[Counter]] = [[] for _ in range(n_slots)]
         self._active: list[list[Counter]] = [[] for _ in range(n_slots)]  # the counting counters
@@ -108,10 +108,9 @@ class Edca:
 
     def refresh(self, nodes: np.ndarray, now_ns: int) -> None:
         """Recompute the counters of these nodes after their busy summary changed."""
-        s = self.sensing
         for slot in nodes[self.counting[nodes]].tolist():
-            busy_start, busy_end = int(s.busy_start[slot]), int(s.busy_end[slot])
-            self._update(slot, now_ns, False, busy_start, busy_end, busy_start, busy_end)
+            period = self.sensing.period(slot)
+            self._update(slot, now_ns, False, *period, *period)
 
     def _update(self, slot: int, now_ns: int, opened: bool, old_start: int, old_end: int, busy_start: int,
                 busy_end: int) -> None:

@@ -219,7 +219,7 @@ class Medium:
         now = self.env.now
         self._timers.pop()
         for slot in self.mac.due_slots(now):
-            self._transmit(int(slot), self.mac.begin_transmission(int(slot), now))
+            self._transmit(slot, self.mac.begin_transmission(slot, now))
         self._schedule_timer()
 
     def _transmit(self, slot: int, frame: Frame) -> None:
