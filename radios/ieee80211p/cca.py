@@ -44,12 +44,16 @@ class ChannelSensing:
         old_end = self.busy_end.take(nodes)
         opens = (start_ns > old_end) & (old_end <= now_ns)
         new = opens.nonzero()[0]
-        if new.size:
+        if new.size == nodes.size:  # the common case: the medium was idle everywhere
+            slots, ended, start, end = nodes, old_end, start_ns, end_ns
+        elif new.size:
             slots, ended = nodes.take(new), old_end.take(new)
+            start, end = start_ns.take(new), end_ns.take(new)
+        if new.size:
             self.past_busy_ns[slots] = self.past_busy_ns.take(slots) + (ended - self.busy_start.take(slots))
             self.idle_before[slots] = ended
-            self.busy_start[slots] = start_ns.take(new)
-            self.busy_end[slots] = end_ns.take(new)
+            self.busy_start[slots] = start
+            self.busy_end[slots] = end
         if new.size < nodes.size:
             merge = (~opens).nonzero()[0]
             slots = nodes.take(merge)

@@ -94,7 +94,11 @@ class SignalTable:
     def others_on_air(self, row: int) -> bool:
         """Whether a frame other than `row`'s is still on air at its sender when `row`'s starts."""
         start = self.tx[row].start_ns
-        return any(t.start_ns + t.airtime_ns > start for r in self.active if r != row and (t := self.tx[r]))
+        for other in self.active:
+            tx = self.tx[other]
+            if other != row and tx.start_ns + tx.airtime_ns > start:
+                return True
+        return False
 
     def release_before(self, frontier_ns: int) -> None:
         """Release the finalized rows whose signals ended everywhere at or before frontier_ns."""
