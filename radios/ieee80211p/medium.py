@@ -11,6 +11,11 @@ with every receiver that decoded it, then `radio.on_receive(frame, rx_power_dbm,
 those receivers that set one (time_ns is that receiver's own end of reception). So no receiver learns of
 a frame before its exact end of reception; a receiver may learn of it up to the spread of propagation
 delays (at most a few microseconds within a few kilometres) after it.
+
+Nodes. A node that joins hears, and senses, only the frames that go on air after it joined; a frame's
+received powers and delays are fixed by the positions when it goes on air. Records (`medium.records`)
+hold every transmission, every (frame, in-range receiver) outcome and every dropped frame;
+`channel_busy_ratio()` gives each node's sensed busy time.
 """
 
 from __future__ import annotations
