@@ -38,7 +38,7 @@ class DrawAhead:
         self.rng = rng
         self._uniform = _Block(rng.random)
         self._normal = _Block(rng.standard_normal)
-        self._gamma: dict[float, _Block] = {}
+        self._gamma: dict[tuple[float, float], _Block] = {}
 
     def random(self, n: int) -> np.ndarray:
         """n uniform draws in [0, 1)."""
@@ -48,11 +48,11 @@ class DrawAhead:
         """n Normal(0, 1) draws."""
         return self._normal.take(n)
 
-    def standard_gamma(self, shape: float | np.ndarray, n: int) -> np.ndarray:
-        """n Gamma(shape, 1) draws; an array of shapes (one per draw) is drawn directly."""
+    def gamma(self, shape: float | np.ndarray, scale: float | np.ndarray, n: int) -> np.ndarray:
+        """n Gamma(shape, scale) draws; arrays of shapes and scales (one per draw) are drawn directly."""
         if isinstance(shape, np.ndarray):
-            return self.rng.standard_gamma(shape)
-        block = self._gamma.get(shape)
+            return self.rng.gamma(shape, scale)
+        block = self._gamma.get((shape, scale))
         if block is None:
-            block = self._gamma[shape] = _Block(lambda k: self.rng.standard_gamma(shape, k))
+            block = self._gamma[shape, scale] = _Block(lambda k: self.rng.gamma(shape, scale, k))
         return block.take(n)

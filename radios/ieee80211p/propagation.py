@@ -104,9 +104,9 @@ class NakagamiFading:
 
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         if not self.m_by_distance:
-            return rng.standard_gamma(self.m, distance_m.size) * (1.0 / self.m)
+            return rng.gamma(self.m, 1.0 / self.m, distance_m.size)
         m = np.where(distance_m < self.NEAR_LIMIT_M, self.NEAR_M, self.FAR_M)
-        return rng.standard_gamma(m, m.size) / m
+        return rng.gamma(m, 1.0 / m, m.size)
 
 
 @dataclass(frozen=True)
