@@ -51,7 +51,7 @@ def simulate(s):
     radio_config = config(exponent=s["exponent"], nakagami_m=s["fading"])
     medium = Medium(env, np.random.SeedSequence(s["seed"]), radio_config)
     radios = [medium.add_radio(i, (x, 0.0)) for i, x in enumerate(s["xs"])]
-    frames, deliveries, removed = [], [], {}
+    frames, deliveries, removed, sent_before = [], [], {}, {}
 
     def on_delivery(frame, ids, _power_dbm, rx_end_ns):
         deliveries.append((frame.frame_id, ids.tolist(), rx_end_ns.tolist(), env.now))
@@ -72,9 +72,10 @@ def simulate(s):
             yield env.timeout(at)
             medium.remove_radio(node)
             removed[node] = env.now
+            sent_before[node] = len(medium.records.transmissions()["frame_id"])
         env.process(leave())
     env.run()
-    return medium, frames, deliveries, removed
+    return medium, frames, deliveries, removed, sent_before
 
 
 def busy_intervals(signals, own_tx):
@@ -102,7 +103,7 @@ def busy_intervals(signals, own_tx):
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
 def test_the_medium_agrees_with_per_node_brute_force(s) -> None:
-    medium, frames, deliveries, removed = simulate(s)
+    medium, frames, deliveries, removed, sent_before = simulate(s)
     tx = medium.records.transmissions()
     rx = medium.records.receptions()
     drops = medium.records.drops()
@@ -121,11 +122,11 @@ def test_the_medium_agrees_with_per_node_brute_force(s) -> None:
         intervals.sort()
         assert all(a[1] <= b[0] for a, b in itertools.pairwise(intervals))
 
-    # every in-range node alive when a frame went on air has exactly one outcome for it, never early
+    # every in-range node present when a frame went on air has exactly one outcome for it, never early
     for i, frame in enumerate(tx["frame_id"].tolist()):
         sender, start = int(tx["sender"][i]), int(tx["tx_start_ns"][i])
         expected = {n for n in range(len(xs)) if n != sender and abs(xs[n] - xs[sender]) <= medium.range_m
-                    and removed.get(n, math.inf) > start}
+                    and sent_before.get(n, math.inf) > i}
         mine = rx["frame_id"] == frame
         assert sorted(rx["receiver"][mine].tolist()) == sorted(expected)
         for n, rx_start, rx_end in zip(rx["receiver"][mine].tolist(), rx["rx_start_ns"][mine].tolist(),
