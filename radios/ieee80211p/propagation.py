@@ -35,6 +35,11 @@ def wavelength_m(carrier_hz: float) -> float:
     return SPEED_OF_LIGHT_M_S / carrier_hz
 
 
+def _inverse_power(x: np.ndarray, exponent: float) -> np.ndarray:
+    """x ** -exponent, without the general power function for the usual exponent 2."""
+    return 1.0 / (x * x) if exponent == 2.0 else x**-exponent
+
+
 @dataclass(frozen=True)
 class FreeSpace:
     """Friis free-space gain (lambda / 4 pi)^2 / d^alpha; alpha = 2 is Friis (1946), other values are
@@ -46,7 +51,7 @@ class FreeSpace:
 
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         scale = (wavelength_m(self.carrier_hz) / (4.0 * math.pi)) ** 2
-        return scale * np.maximum(distance_m, MIN_DISTANCE_M) ** -self.alpha
+        return scale * _inverse_power(np.maximum(distance_m, MIN_DISTANCE_M), self.alpha)
 
 
 @dataclass(frozen=True)
@@ -61,7 +66,7 @@ class LogDistance:
 
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         ratio = np.maximum(distance_m, self.ref_distance_m) / self.ref_distance_m
-        return 10.0 ** (-self.ref_loss_db / 10.0) * ratio**-self.exponent
+        return 10.0 ** (-self.ref_loss_db / 10.0) * _inverse_power(ratio, self.exponent)
 
 
 @dataclass(frozen=True)
