@@ -74,8 +74,9 @@ class ChannelSensing:
         strong = power_mw >= self.threshold_mw
         strong[locks] = True
         busy = strong.nonzero()[0]
-        nodes = np.concatenate((rx.take(busy), (sender,)))
-        start = np.concatenate((arrival_ns.take(busy), (now_ns,)))
+        nodes, start = np.empty(busy.size + 1, np.int64), np.empty(busy.size + 1, np.int64)
+        nodes[:-1], nodes[-1] = rx[busy], sender
+        start[:-1], start[-1] = arrival_ns[busy], now_ns
         end = start + airtime_ns
         others = self.table.tx[row].overlapping
         weak = (~strong).nonzero()[0] if others else ()

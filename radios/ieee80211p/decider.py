@@ -133,28 +133,27 @@ class Decider:
     def decode(self, row: int, rx: np.ndarray, arrival_ns: np.ndarray, power_mw: np.ndarray,
                payload_bytes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """At the frame's end: the minimum SINR at its locked receivers and the NIST draws. Returns
-        (statuses over rx, indices into rx of the locked receivers, their linear SINR, indices into rx
-        of the receivers that decoded it)."""
+        (statuses over rx, indices into rx of the locked receivers, their linear SINR, which of those
+        decoded it)."""
         t = self.table
         status = t.status[row][rx]
         locked = (status == _LOCKED).nonzero()[0]
         if locked.size == 0:
-            return status, locked, np.empty(0), locked
-        r, arrival = rx.take(locked), arrival_ns.take(locked)
-        interference = self._max_interference_mw(row, r, arrival + k.PREAMBLE_NS, arrival + t.airtime_ns[row])
+            return status, locked, np.empty(0), np.empty(0, bool)
+        r = rx.take(locked)
+        interference = self._max_interference_mw(row, r, arrival_ns.take(locked))
         sinr = power_mw.take(locked) / (self.noise_mw + interference)
         draws = self.rng.random(2 * locked.size)  # per receiver: one for the SIGNAL field, one for the rest
         n_bits, certain = self._payload_model(payload_bytes)
         ok = sinr >= certain  # there both draws succeed whatever they are
         unsure = (sinr < certain).nonzero()[0]
         if unsure.size:
-            sinr_db = 10.0 * np.log10(sinr.take(unsure))
-            signal, rest = error_model.frame_success_db(self.rate_mbps, sinr_db, n_bits)
+            signal, rest = error_model.frame_success(self.rate_mbps, sinr.take(unsure), n_bits)
             ok[unsure] = (draws.take(unsure) < signal) & (draws.take(unsure + locked.size) < rest)
         outcome = _SINR_OR_DECODED.take(ok.view(np.uint8))
         status[locked] = outcome
         t.status[row][r] = outcome
-        return status, locked, sinr, locked.take(ok.nonzero()[0])
+        return status, locked, sinr, ok
 
     def _payload_model(self, payload_bytes: int) -> tuple[int, float]:
         """Bits after the SIGNAL field, and the linear SINR from which both draws always succeed."""
@@ -167,16 +166,16 @@ class Decider:
             model = self._payload_models[payload_bytes] = n_bits, 10.0 ** (certain_db / 10.0) * (1 + 1e-12)
         return model
 
-    def _max_interference_mw(self, row: int, r: np.ndarray, start_ns: np.ndarray,
-                             end_ns: np.ndarray) -> np.ndarray | float:
-        """Maximum over [start_ns, end_ns) at each receiver of the summed power of the other signals;
-        it is reached at the window's start or at some other signal's arrival inside the window."""
+    def _max_interference_mw(self, row: int, r: np.ndarray, arrival_ns: np.ndarray) -> np.ndarray | float:
+        """Maximum at each receiver, over the frame after its preamble, of the summed power of the other
+        signals; it is reached at the window's start or at some other signal's arrival inside it."""
         t = self.table
         tx = t.tx[row]
         assert tx is not None
         others = tx.overlapping
         if not others:
             return 0.0
+        start_ns, end_ns = arrival_ns + k.PREAMBLE_NS, arrival_ns + tx.airtime_ns
         if len(others) == 1:  # one interferer: its power wherever it meets the window
             other = others[0]
             arrival = t.arrival_ns[other][r]

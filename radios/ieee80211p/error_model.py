@@ -86,16 +86,17 @@ def success_rate_db(rate_mbps: float, sinr_db: np.ndarray, n_bits: int) -> np.nd
 
 @lru_cache(maxsize=16)
 def _pair_table(rate_mbps: float) -> tuple[np.ndarray, np.ndarray]:
-    """The SIGNAL-field table (real part) and the data-rate table (imaginary part), interpolated at once."""
+    """The grid in log10(SINR), the SIGNAL-field table as the real part and the data-rate table as the
+    imaginary part, so that one interpolation serves both."""
     grid_db, signal = _table(SIGNAL_RATE_MBPS)
-    return grid_db, signal + 1j * _table(rate_mbps)[1]
+    return grid_db / 10.0, signal + 1j * _table(rate_mbps)[1]
 
 
-def frame_success_db(rate_mbps: float, sinr_db: np.ndarray, n_bits: int) -> tuple[np.ndarray, np.ndarray]:
-    """Success rates of a frame's two chunks at SINRs in dB: the SIGNAL field (24 bits at BPSK 1/2) and
-    the n_bits that follow at the data rate; one interpolation for both."""
-    grid_db, y = _pair_table(rate_mbps)
-    both = np.interp(sinr_db, grid_db, y)
+def frame_success(rate_mbps: float, sinr: np.ndarray, n_bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """Success rates of a frame's two chunks at linear SINRs: the SIGNAL field (24 bits at BPSK 1/2) and
+    the n_bits that follow at the data rate (same tables as `success_rate_db`)."""
+    grid_lg, y = _pair_table(rate_mbps)
+    both = np.interp(np.log10(sinr), grid_lg, y)
     return np.exp(-SIGNAL_BITS * np.exp(both.real)), np.exp(-n_bits * np.exp(both.imag))
 
 

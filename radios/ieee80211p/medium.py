@@ -229,7 +229,7 @@ class Medium:
 
     def _transmit(self, slot: int, frame: Frame) -> None:
         now = self.env.now
-        airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
+        airtime = airtime_ns(len(frame.payload), self._rate_mbps)
         frame.tx_start_ns = now
         withdrawn = self.decider.transmit(slot, now, airtime)
         rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot)
@@ -275,13 +275,14 @@ class Medium:
         tx = t.tx[row]
         assert tx is not None
         frame, rx, arrival, power = tx.frame, tx.receivers, tx.arrival_ns, tx.power_mw
-        status, locked, sinr, decoded = self.decider.decode(row, rx, arrival, power, frame.payload_bytes)
+        status, locked, sinr, ok = self.decider.decode(row, rx, arrival, power, len(frame.payload))
         tx.finalized = True
         airtime = tx.airtime_ns
         ids = tx.receiver_ids
         self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, tx.delay_ns, status, locked,
                                    sinr)
-        if decoded.size and (self.on_delivery is not None or self._listeners):
+        if (self.on_delivery is not None or self._listeners) and ok.any():
+            decoded = locked[ok]
             self._deliver(frame, rx[decoded], ids[decoded], power[decoded], arrival[decoded] + airtime)
         if len(t.active) >= RELEASE_AT_ROWS:
             t.release_before(t.undecided_since_ns(self.env.now))

@@ -65,6 +65,6 @@ def test_certain_db_is_where_the_rate_becomes_exactly_one(rate: float) -> None:
 @pytest.mark.parametrize("rate", RATES)
 def test_frame_success_is_the_signal_field_then_the_rest(rate: float) -> None:
     sinr_db = np.linspace(-5.0, 35.0, 300)
-    signal, rest = em.frame_success_db(rate, sinr_db, 1910)
-    assert signal == pytest.approx(em.success_rate_db(3.0, sinr_db, 24), abs=1e-12)
-    assert rest == pytest.approx(em.success_rate_db(rate, sinr_db, 1910), abs=1e-12)
+    signal, rest = em.frame_success(rate, 10 ** (sinr_db / 10), 1910)
+    assert signal == pytest.approx(em.success_rate_db(3.0, sinr_db, 24), abs=1e-9)
+    assert rest == pytest.approx(em.success_rate_db(rate, sinr_db, 1910), abs=1e-9)
