@@ -38,11 +38,12 @@ class ChannelSensing:
         self.past_busy_ns = np.zeros(n, np.int64)  # busy time of the periods before the latest
 
     def add(self, nodes: np.ndarray, start_ns: np.ndarray, end_ns: np.ndarray, now_ns: int) -> np.ndarray:
-        """Merge busy intervals (one per node, starting at or after now) into the summary; an interval
-        after a period already over opens a new period, and the old one's duration is accounted.
-        Returns where a new period opened."""
+        """Merge busy intervals (one per node, starting at or after now) into the summary; one at a node
+        whose latest period ended before now opens a new period, and the old one's duration is accounted
+        (a period ending now merges: the gap to the interval lies in the future). Returns where a new
+        period opened."""
         old_end = self.busy_end.take(nodes)
-        opens = (start_ns > old_end) & (old_end <= now_ns)
+        opens = old_end < now_ns
         new = opens.nonzero()[0]
         if new.size == nodes.size:  # the common case: the medium was idle everywhere
             slots, ended, start, end = nodes, old_end, start_ns, end_ns

@@ -140,19 +140,17 @@ class Decider:
         locked = (status == _LOCKED).nonzero()[0]
         if locked.size == 0:
             return status, locked, np.empty(0), np.empty(0, bool)
-        r = rx.take(locked)
-        interference = self._max_interference_mw(row, r, arrival_ns.take(locked))
+        interference = self._max_interference_mw(row, rx, locked, arrival_ns)
         sinr = power_mw.take(locked) / (self.noise_mw + interference)
-        draws = self.rng.random(2 * locked.size)  # per receiver: one for the SIGNAL field, one for the rest
+        draws = self.rng.standard_gumbel(2 * locked.size)  # per receiver: SIGNAL field, then the rest
         n_bits, certain = self._payload_model(payload_bytes)
         ok = sinr >= certain  # there both draws succeed whatever they are
         unsure = (sinr < certain).nonzero()[0]
         if unsure.size:
-            signal, rest = error_model.frame_success(self.rate_mbps, sinr.take(unsure), n_bits)
-            ok[unsure] = (draws.take(unsure) < signal) & (draws.take(unsure + locked.size) < rest)
-        outcome = _SINR_OR_DECODED.take(ok.view(np.uint8))
-        status[locked] = outcome
-        t.status[row][r] = outcome
+            ok[unsure] = error_model.frame_draws_pass(self.rate_mbps, sinr.take(unsure), n_bits,
+                                                      draws.take(unsure), draws.take(unsure + locked.size))
+        status[locked] = _SINR_OR_DECODED.take(ok.view(np.uint8))
+        t.status[row][rx] = status
         return status, locked, sinr, ok
 
     def _payload_model(self, payload_bytes: int) -> tuple[int, float]:
@@ -166,15 +164,17 @@ class Decider:
             model = self._payload_models[payload_bytes] = n_bits, 10.0 ** (certain_db / 10.0) * (1 + 1e-12)
         return model
 
-    def _max_interference_mw(self, row: int, r: np.ndarray, arrival_ns: np.ndarray) -> np.ndarray | float:
-        """Maximum at each receiver, over the frame after its preamble, of the summed power of the other
-        signals; it is reached at the window's start or at some other signal's arrival inside it."""
+    def _max_interference_mw(self, row: int, rx: np.ndarray, locked: np.ndarray,
+                             arrival_ns: np.ndarray) -> np.ndarray | float:
+        """Maximum at each locked receiver, over the frame after its preamble, of the summed power of the
+        other signals; it is reached at the window's start or at some other signal's arrival inside it."""
         t = self.table
         tx = t.tx[row]
         assert tx is not None
         others = tx.overlapping
         if not others:
             return 0.0
+        r, arrival_ns = rx.take(locked), arrival_ns.take(locked)
         start_ns, end_ns = arrival_ns + k.PREAMBLE_NS, arrival_ns + tx.airtime_ns
         if len(others) == 1:  # one interferer: its power wherever it meets the window
             other = others[0]

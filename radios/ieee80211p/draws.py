@@ -32,17 +32,18 @@ class _Block:
 
 
 class DrawAhead:
-    """The few `numpy.random.Generator` draws the radio uses (flat sizes), served from pre-drawn blocks."""
+    """The draws the radio uses (flat sizes), served from pre-drawn blocks: `gamma` and `standard_normal`
+    as `numpy.random.Generator` has them, and standard Gumbel draws."""
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng = rng
-        self._uniform = _Block(rng.random)
+        self._gumbel = _Block(lambda k: rng.gumbel(size=k))
         self._normal = _Block(rng.standard_normal)
         self._gamma: dict[tuple[float, float], _Block] = {}
 
-    def random(self, n: int) -> np.ndarray:
-        """n uniform draws in [0, 1)."""
-        return self._uniform.take(n)
+    def standard_gumbel(self, n: int) -> np.ndarray:
+        """n standard Gumbel draws, -log(-log(u)) for uniform u."""
+        return self._gumbel.take(n)
 
     def standard_normal(self, n: int) -> np.ndarray:
         """n Normal(0, 1) draws."""

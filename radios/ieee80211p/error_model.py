@@ -100,6 +100,17 @@ def frame_success(rate_mbps: float, sinr: np.ndarray, n_bits: int) -> tuple[np.n
     return np.exp(-SIGNAL_BITS * np.exp(both.real)), np.exp(-n_bits * np.exp(both.imag))
 
 
+def frame_draws_pass(rate_mbps: float, sinr: np.ndarray, n_bits: int, gumbel_signal: np.ndarray,
+                     gumbel_rest: np.ndarray) -> np.ndarray:
+    """Whether both chunks of a frame survive their draw, the draws given as standard Gumbel variates g.
+    A uniform draw u passes a success rate exp(-n e^y) iff u < exp(-n e^y); with g = -log(-log u) that is
+    y + g < -log n, which needs no exponential (`frame_success` gives the rates themselves)."""
+    grid_lg, y = _pair_table(rate_mbps)
+    both = np.interp(np.log10(sinr), grid_lg, y)
+    signal = both.real + gumbel_signal < -math.log(SIGNAL_BITS)
+    return signal & (both.imag + gumbel_rest < -math.log(n_bits))
+
+
 @lru_cache(maxsize=256)
 def certain_db(rate_mbps: float, n_bits: int) -> float:
     """The SINR (dB) from which `success_rate_db` is exactly 1.0 in floating point (the tabulated rate is

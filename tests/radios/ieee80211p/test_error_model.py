@@ -68,3 +68,16 @@ def test_frame_success_is_the_signal_field_then_the_rest(rate: float) -> None:
     signal, rest = em.frame_success(rate, 10 ** (sinr_db / 10), 1910)
     assert signal == pytest.approx(em.success_rate_db(3.0, sinr_db, 24), abs=1e-9)
     assert rest == pytest.approx(em.success_rate_db(rate, sinr_db, 1910), abs=1e-9)
+
+
+@pytest.mark.parametrize("rate", RATES)
+def test_gumbel_draws_pass_exactly_when_the_uniform_draws_would(rate: float) -> None:
+    rng = np.random.default_rng(int(rate * 2))
+    sinr = 10 ** (rng.uniform(0.0, 25.0, 5000) / 10)
+    u_signal, u_rest = rng.random(5000), rng.random(5000)
+    signal, rest = em.frame_success(rate, sinr, 1910)
+    passes = em.frame_draws_pass(rate, sinr, 1910, -np.log(-np.log(u_signal)), -np.log(-np.log(u_rest)))
+    uniform = (u_signal < signal) & (u_rest < rest)
+    near_a_boundary = (np.abs(u_signal - signal) < 1e-9) | (np.abs(u_rest - rest) < 1e-9)
+    assert np.array_equal(passes[~near_a_boundary], uniform[~near_a_boundary])
+    assert 0 < uniform.sum() < uniform.size  # both outcomes occur
