@@ -4,7 +4,8 @@ At a frame's arrival a receiver that is neither transmitting nor locked locks on
 or above the sensitivity; later overlapping frames are interference only (no capture). At the frame's
 end the receiver takes the minimum SINR over the frame after its preamble (exact: the interference is
 piecewise constant and only rises when another signal arrives) and draws success with the NIST model,
-one draw for the SIGNAL field (24 bits at BPSK 1/2) and one for the rest at the data rate.
+one draw for the SIGNAL field (24 bits at BPSK 1/2) and one for the rest at the data rate (none where
+both success rates are exactly 1 in floating point: the outcome is certain).
 
 Frames are decided when they go on air, a little before they reach distant receivers. So a frame decided
 later may still arrive first at some receiver (it then takes the lock over), and a receiver may start
@@ -142,13 +143,13 @@ class Decider:
             return status, locked, np.empty(0), np.empty(0, bool)
         interference = self._max_interference_mw(row, rx, locked, arrival_ns)
         sinr = power_mw.take(locked) / (self.noise_mw + interference)
-        draws = self.rng.standard_gumbel(2 * locked.size)  # per receiver: SIGNAL field, then the rest
         n_bits, certain = self._payload_model(payload_bytes)
-        ok = sinr >= certain  # there both draws succeed whatever they are
+        ok = sinr >= certain  # there both draws would succeed whatever they are: none is needed
         unsure = (sinr < certain).nonzero()[0]
         if unsure.size:
+            draws = self.rng.standard_gumbel(2 * unsure.size)  # per receiver: SIGNAL field, then the rest
             ok[unsure] = error_model.frame_draws_pass(self.rate_mbps, sinr.take(unsure), n_bits,
-                                                      draws.take(unsure), draws.take(unsure + locked.size))
+                                                      draws[:unsure.size], draws[unsure.size:])
         status[locked] = _SINR_OR_DECODED.take(ok.view(np.uint8))
         t.status[row][rx] = status
         return status, locked, sinr, ok
