@@ -56,8 +56,8 @@ class Records:
             *self._pending, strict=True)
         self._pending = []
         reason_col = np.concatenate(reason, dtype=np.int8)
-        self._outcomes += np.bincount(reason_col, minlength=self._outcomes.size)
         if not self.keep_receptions:
+            self._outcomes += np.bincount(reason_col, minlength=self._outcomes.size)
             return
         sizes = np.array([r.size for r in receivers])
         offsets = np.cumsum(sizes) - sizes
@@ -103,7 +103,10 @@ class Records:
     def outcome_counts(self) -> dict[str, int]:
         """How many (frame, in-range receiver) pairs ended with each reception outcome."""
         self._compact()
-        return {r.name: int(self._outcomes[r]) for r in RECEPTION_REASONS}
+        counts = self._outcomes.copy()
+        for block in self._blocks:
+            counts += np.bincount(block["reason"], minlength=counts.size)
+        return {r.name: int(counts[r]) for r in RECEPTION_REASONS}
 
 
 def _columns(names: tuple[str, ...], rows: list[tuple[int, ...]]) -> dict[str, np.ndarray]:
