@@ -16,6 +16,7 @@ from experiments.bench import median_wall_s
 from experiments.cli import ArgumentParser, number
 from experiments.radio import simulate
 from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
+from radios.ieee80211p.medium import Medium
 
 TARGETS_S = {100: 2.0, 200: 6.0}
 LENGTH_M, INTERVAL_S, PAYLOAD_BYTES = 1000.0, 0.1, 200
@@ -31,15 +32,15 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"log-distance n=2 + Nakagami m=3, {args.duration:g} s simulated, median of {args.repeats}")
     for nodes, target_s in TARGETS_S.items():
         xs = np.linspace(0.0, LENGTH_M, nodes)
-        frames: list[int] = []
+        last: list[Medium] = []
 
-        def run(xs: np.ndarray = xs, frames: list[int] = frames) -> None:
-            medium = simulate(config, xs, np.arange(xs.size), args.duration, INTERVAL_S, PAYLOAD_BYTES, 1)
-            frames.append(medium.records.transmissions()["frame_id"].size)
+        def run(xs: np.ndarray = xs, last: list[Medium] = last) -> None:
+            last[:] = [simulate(config, xs, np.arange(xs.size), args.duration, INTERVAL_S, PAYLOAD_BYTES, 1)]
 
         median_s, samples = median_wall_s(run, args.repeats)
+        frames = last[0].records.transmissions()["frame_id"].size
         verdict = "met" if median_s <= target_s * args.duration / 20.0 else "MISSED"
         runs = " ".join(f"{s:.2f}" for s in samples)
-        print(f"nodes={nodes} frames={frames[0]} median_wall_s={median_s:.2f} target_s={target_s:g} "
-              f"({verdict}) us_per_frame={median_s / frames[0] * 1e6:.0f} runs_s={runs}")
+        print(f"nodes={nodes} frames={frames} median_wall_s={median_s:.2f} target_s={target_s:g} "
+              f"({verdict}) us_per_frame={median_s / frames * 1e6:.0f} runs_s={runs}")
     return 0
