@@ -39,8 +39,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         median_s, samples = median_wall_s(run, args.repeats)
         frames = last[0].records.transmissions()["frame_id"].size
-        verdict = "met" if median_s <= target_s * args.duration / 20.0 else "MISSED"
+        target_s *= args.duration / 20.0  # the targets are for 20 s simulated
         runs = " ".join(f"{s:.2f}" for s in samples)
         print(f"nodes={nodes} frames={frames} median_wall_s={median_s:.2f} target_s={target_s:g} "
-              f"({verdict}) us_per_frame={median_s / frames * 1e6:.0f} runs_s={runs}")
+              f"({'met' if median_s <= target_s else 'MISSED'}) us_per_frame={median_s / frames * 1e6:.0f} "
+              f"runs_s={runs}")
     return 0
