@@ -32,14 +32,21 @@ class _Block:
 
 
 class DrawAhead:
-    """The draws the radio uses (flat sizes), served from pre-drawn blocks: `gamma` and `standard_normal`
-    as `numpy.random.Generator` has them, and standard Gumbel draws."""
+    """The draws the radio uses, served from pre-drawn blocks: `gamma` and `standard_normal` (flat sizes)
+    as `numpy.random.Generator` has them, standard Gumbel draws, and scalar uniform draws."""
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng = rng
+        self._uniforms: list[float] = []  # scalar uniform draws, in reverse order of use
         self._gumbel = _Block(lambda k: rng.gumbel(size=k))
         self._normal = _Block(rng.standard_normal)
         self._gamma: dict[tuple[float, float], _Block] = {}
+
+    def uniform(self) -> float:
+        """One uniform draw in [0, 1), as a Python float (the MAC's backoffs)."""
+        if not self._uniforms:
+            self._uniforms = self.rng.random(4096).tolist()[::-1]
+        return self._uniforms.pop()
 
     def standard_gumbel(self, n: int) -> np.ndarray:
         """n standard Gumbel draws, -log(-log(u)) for uniform u."""

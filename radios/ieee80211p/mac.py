@@ -20,6 +20,7 @@ from radios.ieee80211p import constants as k
 from radios.ieee80211p.backoff import carry_over, due_ns
 from radios.ieee80211p.cca import ChannelSensing
 from radios.ieee80211p.config import MacConfig
+from radios.ieee80211p.draws import DrawAhead
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
 
 FOREVER_NS = np.iinfo(np.int64).max // 4
@@ -45,11 +46,9 @@ class Counter:
 class Edca:
     """Queues and channel access of every node, indexed by node slot."""
 
-    def __init__(self, config: MacConfig, n_slots: int, rng: np.random.Generator,
-                 sensing: ChannelSensing) -> None:
+    def __init__(self, config: MacConfig, n_slots: int, rng: DrawAhead, sensing: ChannelSensing) -> None:
         self.capacity = config.queue_length
         self.rng = rng
-        self._uniform: list[float] = []  # a batch of uniform draws from rng, used one by one
         self.sensing = sensing
         self._counters: list[list[Counter]] = [[] for _ in range(n_slots)]
         self._active: list[list[Counter]] = [[] for _ in range(n_slots)]  # the counting counters
@@ -175,9 +174,7 @@ class Edca:
 
     def _draw(self, cw: int) -> int:
         """A backoff uniform in [0, cw] slots."""
-        if not self._uniform:
-            self._uniform = self.rng.random(1024).tolist()[::-1]
-        return int(self._uniform.pop() * (cw + 1))
+        return int(self.rng.uniform() * (cw + 1))
 
     def _restart(self, slot: int, c: Counter, now_ns: int) -> None:
         self._count(slot, c)

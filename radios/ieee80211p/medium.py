@@ -84,8 +84,7 @@ class Medium:
                  config: Ieee80211pConfig | None = None, initial_nodes: int = 64) -> None:
         self.env = env
         self.config = config = config or Ieee80211pConfig()
-        fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
-        fading_rng, decoding_rng = DrawAhead(fading_rng), DrawAhead(decoding_rng)
+        fading_rng, decoding_rng, backoff_rng = (DrawAhead(g) for g in _generators(rng, 3))
         phy = config.phy
         self._rate_mbps = phy.rate_mbps
         eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
