@@ -38,18 +38,23 @@ class ChannelSensing:
         self.past_busy_ns = np.zeros(n, np.int64)  # busy time of the periods before the latest
 
     def add(self, nodes: np.ndarray, start_ns: np.ndarray, end_ns: np.ndarray, now_ns: int) -> np.ndarray:
-        """Merge busy intervals (one per node, starting at or after now) into the summary; an interval
-        after a period already over opens a new period, and the old one's duration is accounted.
-        Returns where a new period opened."""
+        """Merge busy intervals (one per node, starting at or after now) into the summary; one at a node
+        whose latest period ended before now opens a new period, and the old one's duration is accounted
+        (a period ending now merges: the gap to the interval lies in the future). Returns where a new
+        period opened."""
         old_end = self.busy_end.take(nodes)
-        opens = (start_ns > old_end) & (old_end <= now_ns)
+        opens = old_end < now_ns
         new = opens.nonzero()[0]
-        if new.size:
+        if new.size == nodes.size:  # the common case: the medium was idle everywhere
+            slots, ended, start, end = nodes, old_end, start_ns, end_ns
+        elif new.size:
             slots, ended = nodes.take(new), old_end.take(new)
+            start, end = start_ns.take(new), end_ns.take(new)
+        if new.size:
             self.past_busy_ns[slots] = self.past_busy_ns.take(slots) + (ended - self.busy_start.take(slots))
             self.idle_before[slots] = ended
-            self.busy_start[slots] = start_ns.take(new)
-            self.busy_end[slots] = end_ns.take(new)
+            self.busy_start[slots] = start
+            self.busy_end[slots] = end
         if new.size < nodes.size:
             merge = (~opens).nonzero()[0]
             slots = nodes.take(merge)
@@ -70,8 +75,9 @@ class ChannelSensing:
         strong = power_mw >= self.threshold_mw
         strong[locks] = True
         busy = strong.nonzero()[0]
-        nodes = np.concatenate((rx.take(busy), (sender,)))
-        start = np.concatenate((arrival_ns.take(busy), (now_ns,)))
+        nodes, start = np.empty(busy.size + 1, np.int64), np.empty(busy.size + 1, np.int64)
+        nodes[:-1], nodes[-1] = rx[busy], sender
+        start[:-1], start[-1] = arrival_ns[busy], now_ns
         end = start + airtime_ns
         others = self.table.tx[row].overlapping
         weak = (~strong).nonzero()[0] if others else ()

@@ -32,27 +32,35 @@ class _Block:
 
 
 class DrawAhead:
-    """The few `numpy.random.Generator` draws the radio uses (flat sizes), served from pre-drawn blocks."""
+    """The draws the radio uses, served from pre-drawn blocks: `gamma` and `standard_normal` (flat sizes)
+    as `numpy.random.Generator` has them, standard Gumbel draws, and scalar uniform draws."""
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng = rng
-        self._uniform = _Block(rng.random)
+        self._uniforms: list[float] = []  # scalar uniform draws, in reverse order of use
+        self._gumbel = _Block(lambda k: rng.gumbel(size=k))
         self._normal = _Block(rng.standard_normal)
-        self._gamma: dict[float, _Block] = {}
+        self._gamma: dict[tuple[float, float], _Block] = {}
 
-    def random(self, n: int) -> np.ndarray:
-        """n uniform draws in [0, 1)."""
-        return self._uniform.take(n)
+    def uniform(self) -> float:
+        """One uniform draw in [0, 1), as a Python float (the MAC's backoffs)."""
+        if not self._uniforms:
+            self._uniforms = self.rng.random(4096).tolist()[::-1]
+        return self._uniforms.pop()
+
+    def standard_gumbel(self, n: int) -> np.ndarray:
+        """n standard Gumbel draws, -log(-log(u)) for uniform u."""
+        return self._gumbel.take(n)
 
     def standard_normal(self, n: int) -> np.ndarray:
         """n Normal(0, 1) draws."""
         return self._normal.take(n)
 
-    def standard_gamma(self, shape: float | np.ndarray, n: int) -> np.ndarray:
-        """n Gamma(shape, 1) draws; an array of shapes (one per draw) is drawn directly."""
+    def gamma(self, shape: float | np.ndarray, scale: float | np.ndarray, n: int) -> np.ndarray:
+        """n Gamma(shape, scale) draws; arrays of shapes and scales (one per draw) are drawn directly."""
         if isinstance(shape, np.ndarray):
-            return self.rng.standard_gamma(shape)
-        block = self._gamma.get(shape)
+            return self.rng.gamma(shape, scale)
+        block = self._gamma.get((shape, scale))
         if block is None:
-            block = self._gamma[shape] = _Block(lambda k: self.rng.standard_gamma(shape, k))
+            block = self._gamma[shape, scale] = _Block(lambda k: self.rng.gamma(shape, scale, k))
         return block.take(n)

@@ -11,6 +11,11 @@ with every receiver that decoded it, then `radio.on_receive(frame, rx_power_dbm,
 those receivers that set one (time_ns is that receiver's own end of reception). So no receiver learns of
 a frame before its exact end of reception; a receiver may learn of it up to the spread of propagation
 delays (at most a few microseconds within a few kilometres) after it.
+
+Nodes. A node that joins hears, and senses, only the frames that go on air after it joined; a frame's
+received powers and delays are fixed by the positions when it goes on air. Records (`medium.records`)
+hold every transmission, every (frame, in-range receiver) outcome and every dropped frame;
+`channel_busy_ratio()` gives each node's sensed busy time.
 """
 
 from __future__ import annotations
@@ -79,8 +84,7 @@ class Medium:
                  config: Ieee80211pConfig | None = None, initial_nodes: int = 64) -> None:
         self.env = env
         self.config = config = config or Ieee80211pConfig()
-        fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
-        fading_rng, decoding_rng = DrawAhead(fading_rng), DrawAhead(decoding_rng)
+        fading_rng, decoding_rng, backoff_rng = (DrawAhead(g) for g in _generators(rng, 3))
         phy = config.phy
         self._rate_mbps = phy.rate_mbps
         eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
@@ -219,12 +223,12 @@ class Medium:
         now = self.env.now
         self._timers.pop()
         for slot in self.mac.due_slots(now):
-            self._transmit(int(slot), self.mac.begin_transmission(int(slot), now))
+            self._transmit(slot, self.mac.begin_transmission(slot, now))
         self._schedule_timer()
 
     def _transmit(self, slot: int, frame: Frame) -> None:
         now = self.env.now
-        airtime = airtime_ns(frame.payload_bytes, self._rate_mbps)
+        airtime = airtime_ns(len(frame.payload), self._rate_mbps)
         frame.tx_start_ns = now
         withdrawn = self.decider.transmit(slot, now, airtime)
         rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot)
@@ -270,13 +274,14 @@ class Medium:
         tx = t.tx[row]
         assert tx is not None
         frame, rx, arrival, power = tx.frame, tx.receivers, tx.arrival_ns, tx.power_mw
-        status, locked, sinr, decoded = self.decider.decode(row, rx, arrival, power, frame.payload_bytes)
+        status, locked, sinr, ok = self.decider.decode(row, rx, arrival, power, len(frame.payload))
         tx.finalized = True
         airtime = tx.airtime_ns
         ids = tx.receiver_ids
         self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, tx.delay_ns, status, locked,
                                    sinr)
-        if decoded.size and (self.on_delivery is not None or self._listeners):
+        if (self.on_delivery is not None or self._listeners) and ok.any():
+            decoded = locked[ok]
             self._deliver(frame, rx[decoded], ids[decoded], power[decoded], arrival[decoded] + airtime)
         if len(t.active) >= RELEASE_AT_ROWS:
             t.release_before(t.undecided_since_ns(self.env.now))
