@@ -133,6 +133,8 @@ class RelayServer:
         self._ttl_ns = s_to_ns(self.config.ttl_s)
         self._outages = Outages(outage_intervals_ns("outages_s", self.config.outages_s))
         self._rings = self.config.neighbour_rings
+        self._response_header_bytes = self.config.response_header_bytes
+        self._message_header_bytes = self.config.message_header_bytes
         rings = range(-self._rings, self._rings + 1)
         self._offsets = [(dx, dy) for dx in rings for dy in rings]
         self._tiles: dict[Tile, _Tile] = {}
@@ -187,7 +189,9 @@ class RelayServer:
         for key in area:
             place = tiles.get(key)
             if place is not None and place.entries:
-                part = place.view(horizon, forget)
+                part = place.snapshot
+                if part is None or place.oldest_push_ns < horizon:  # as place.view(), which is valid
+                    part = place.view(horizon, forget)
                 parts.append(part)
                 count += len(part)
                 payload += place.payload_bytes
@@ -199,7 +203,7 @@ class RelayServer:
                 mine = message
                 count -= 1
                 payload -= len(message.payload)
-        size = self.config.response_header_bytes + payload + self.config.message_header_bytes * count
+        size = self._response_header_bytes + payload + self._message_header_bytes * count
         return PullResponse(parts, mine, count, size)
 
     def _up(self, now_ns: int) -> bool:

@@ -50,17 +50,11 @@ class Sdu:
 
 
 class _Queue(deque):
-    """One UE's packets on a link in arrival order, with the bytes they have left to send."""
+    """One UE's packets on a link in arrival order; `left`: the bytes they have left to send (set by
+    whoever creates the queue: deque's own constructor is kept, it is on the hot path)."""
 
     __slots__ = ("left",)
-
-    def __init__(self, first: Sdu) -> None:
-        super().__init__((first,))
-        self.left = first.left
-
-    def add(self, sdu: Sdu) -> None:
-        self.append(sdu)
-        self.left += sdu.left
+    left: int
 
 
 class LinkEngine:
@@ -87,6 +81,7 @@ class LinkEngine:
         self._res_tti = [-1] * ring
         self._res_rb = [0] * ring
         self._needs_served = scheduler.needs_served
+        self._on_tick = self._tick  # one bound method for every tick's callback
 
     def submit(self, sdu: Sdu, tti: int) -> None:
         """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated)."""
@@ -95,7 +90,9 @@ class LinkEngine:
         waiting = self._pending.get(tti)
         if waiting is None:
             self._pending[tti] = [sdu]
-            self._arm(tti)
+            if tti not in self._ticks:  # as _arm(tti)
+                self._ticks.add(tti)
+                self._env.timeout(tti * TTI_NS - self._env.now).callbacks.append(self._on_tick)
         else:
             waiting.append(sdu)
 
@@ -142,7 +139,7 @@ class LinkEngine:
     def _arm(self, tti: int) -> None:
         if tti not in self._ticks:
             self._ticks.add(tti)
-            self._env.timeout(tti * TTI_NS - self._env.now).callbacks.append(self._tick)
+            self._env.timeout(tti * TTI_NS - self._env.now).callbacks.append(self._on_tick)
 
     def _tick(self, _event: simpy.Event) -> None:
         n = self._env.now // TTI_NS
@@ -155,9 +152,11 @@ class LinkEngine:
             for sdu in arrivals:
                 queue = backlog.get(sdu.ue)
                 if queue is None:
-                    backlog[sdu.ue] = _Queue(sdu)
+                    queue = backlog[sdu.ue] = _Queue((sdu,))
+                    queue.left = sdu.left
                 else:
-                    queue.add(sdu)
+                    queue.append(sdu)
+                    queue.left += sdu.left
         if not backlog:
             return
         now = n * TTI_NS
@@ -175,7 +174,7 @@ class LinkEngine:
             self._serve(n, free)
         if backlog and n + 1 not in ticks:  # as _arm(n + 1)
             ticks.add(n + 1)
-            self._env.timeout(TTI_NS).callbacks.append(self._tick)
+            self._env.timeout(TTI_NS).callbacks.append(self._on_tick)
 
     def _rate_of(self, ue: Hashable) -> int:
         return ue.bits_per_rb[self._dir]  # type: ignore[attr-defined]
@@ -214,25 +213,20 @@ class LinkEngine:
             if retx:
                 self._reserve(n, retx, give)
             done = n + HARQ_RTT_TTIS * retx + 1
-            queue.left -= cap
-            while queue:
-                sdu = queue[0]
-                take = sdu.left if sdu.left < cap else cap
-                sdu.left -= take
-                cap -= take
-                if done > sdu.done_tti:
-                    sdu.done_tti = done
-                if retx > sdu.retx:
-                    sdu.retx = retx
-                if lost:
-                    sdu.lost = True
-                if sdu.left:
-                    break
-                queue.popleft()
-                on_sent(sdu)
-                if not cap:
-                    break
-            queue.left += cap  # what the transport block could carry beyond the buffer
+            if give == need:  # the block carries the whole buffer: every packet is sent
+                for sdu in queue:
+                    sdu.left = 0
+                    if done > sdu.done_tti:
+                        sdu.done_tti = done
+                    if retx > sdu.retx:
+                        sdu.retx = retx
+                    if lost:
+                        sdu.lost = True
+                    on_sent(sdu)
+                queue.clear()
+                queue.left = 0
+            else:
+                self._segment(queue, cap, done, retx, lost)
             if self._needs_served:
                 scheduler.served(ue, give * bits, n)
             (served if queue else emptied).append(ue)
@@ -243,6 +237,28 @@ class LinkEngine:
         if scheduler.rotates:
             for ue in served:
                 backlog[ue] = backlog.pop(ue)
+
+    def _segment(self, queue: _Queue, cap: int, done: int, retx: int, lost: bool) -> None:
+        """Fill a transport block of `cap` bytes from the head of `queue` (which holds more, so the
+        block is used up)."""
+        queue.left -= cap
+        while queue:
+            sdu = queue[0]
+            take = sdu.left if sdu.left < cap else cap
+            sdu.left -= take
+            cap -= take
+            if done > sdu.done_tti:
+                sdu.done_tti = done
+            if retx > sdu.retx:
+                sdu.retx = retx
+            if lost:
+                sdu.lost = True
+            if sdu.left:
+                break
+            queue.popleft()
+            self._on_sent(sdu)
+            if not cap:
+                break
 
     def _reserve(self, n: int, retx: int, rbs: int) -> None:
         """Reserve `rbs` RBs for each of the `retx` retransmissions of a transport block sent in TTI n."""

@@ -165,6 +165,8 @@ class LteNetwork:
         self.pulls = Table(*PULL_COLUMNS)
         self._delivered = deliveries.DeliveryRows()
         self._tables = (self.pushes, self.pulls)
+        self._on_server_arrival = self._at_server  # bound once: one per uplink packet otherwise
+        self._on_decoded = self._deliver
 
     # -- membership and positions -------------------------------------------------------------
     def add_ue(self, node_id: int, on_delivery: Callable[[PullDelivery], None] | None = None) -> LteInterface:
@@ -261,7 +263,7 @@ class LteNetwork:
             self._ul_dropped(sdu, enb_ns, Outcome.HARQ_EXHAUSTED)
             return
         arrival = enb_ns + self.backhaul.next()
-        self.env.timeout(arrival - self.env.now, sdu).callbacks.append(self._at_server)
+        self.env.timeout(arrival - self.env.now, sdu).callbacks.append(self._on_server_arrival)
 
     def _at_server(self, event: simpy.Event) -> None:
         sdu: Sdu = event.value
@@ -322,8 +324,10 @@ class LteNetwork:
         self.pulls.data[base + _END] = t_ns
 
     def _dl_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
-        self.pulls.data[sdu.rec * self.pulls.width + _DL_RETX] = sdu.retx
-        self._pull_ended(sdu.rec, t_ns, outcome)
+        data, base = self.pulls.data, sdu.rec * self.pulls.width
+        data[base + _DL_RETX] = sdu.retx
+        data[base + _OUTCOME] = outcome
+        data[base + _END] = t_ns
 
     def _dl_sent(self, sdu: Sdu) -> None:
         t = sdu.done_tti * TTI_NS + self._decode_ns
@@ -333,7 +337,7 @@ class LteNetwork:
         batch = self._batches.get(t)
         if batch is None:
             self._batches[t] = [sdu]
-            self.env.timeout(t - self.env.now).callbacks.append(self._deliver)
+            self.env.timeout(t - self.env.now).callbacks.append(self._on_decoded)
         else:
             batch.append(sdu)
 

@@ -17,6 +17,7 @@ from radios.lte import constants as c
 UPLINK = 0
 DOWNLINK = 1
 _DATA_RES = (c.UL_DATA_RES_PER_RB, c.DL_DATA_RES_PER_RB)
+_CRC_BITS = c.TB_CRC_BITS
 
 
 def bits_per_rb(direction: int, cqi: int) -> int:
@@ -26,12 +27,13 @@ def bits_per_rb(direction: int, cqi: int) -> int:
 
 def rbs_needed(payload_bytes: int, bits_per_rb_: int) -> int:
     """RBs of one transport block that carry `payload_bytes` plus the TB CRC."""
-    return -(-(payload_bytes * 8 + c.TB_CRC_BITS) // bits_per_rb_)
+    return -(-(payload_bytes * 8 + _CRC_BITS) // bits_per_rb_)
 
 
 def tb_payload_bytes(n_rb: int, bits_per_rb_: int) -> int:
     """Payload bytes a transport block of `n_rb` RBs carries (0 if the CRC does not fit)."""
-    return max(0, (n_rb * bits_per_rb_ - c.TB_CRC_BITS) // 8)
+    bits = n_rb * bits_per_rb_ - _CRC_BITS
+    return bits // 8 if bits > 0 else 0
 
 
 class CqiByDistance:
