@@ -34,11 +34,12 @@ class Outages:
     def __init__(self, intervals_ns: Iterable[tuple[int, int]] = ()) -> None:
         self._starts: list[int] = []
         self._ends: list[int] = []
+        self.any = False  # as bool(self), as a plain attribute for the per-packet checks
         for start, end in intervals_ns:
             self.add(start, end)
 
     def __bool__(self) -> bool:
-        return bool(self._starts)
+        return self.any
 
     def add(self, start_ns: int, end_ns: int) -> None:
         """Add the outage [start_ns, end_ns), merging it with the ones it touches."""
@@ -53,6 +54,7 @@ class Outages:
                 merged.append((s, e))
         self._starts = [s for s, _ in merged]
         self._ends = [e for _, e in merged]
+        self.any = True
 
     def down_at(self, t_ns: int) -> bool:
         """True if t_ns falls inside an outage."""

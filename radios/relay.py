@@ -138,7 +138,8 @@ class RelayServer:
         rings = range(-self._rings, self._rings + 1)
         self._offsets = [(dx, dy) for dx in rings for dy in rings]
         self._tiles: dict[Tile, _Tile] = {}
-        self._areas: dict[Tile, list[Tile]] = {}  # a tile -> the tiles a pull from it covers
+        self._layout = 0  # counts the tiles made and deleted: the areas below hold while it stays
+        self._areas: dict[Tile, tuple[int, list[_Tile]]] = {}  # a tile -> its pull area's tiles in use
         self._latest: dict[int, tuple[Tile, StoredMessage]] = {}
         self._restarted_at = -1
         self._next_sweep_ns = self._ttl_ns
@@ -169,6 +170,7 @@ class RelayServer:
         place = self._tiles.get(tile)
         if place is None:
             place = self._tiles[tile] = _Tile()
+            self._layout += 1
         message = StoredMessage(sender, push_ns, now_ns, payload)
         place.put(message)
         self._latest[sender] = (tile, message)
@@ -179,16 +181,16 @@ class RelayServer:
         if not self._up(now_ns):
             return None
         horizon = now_ns - self._ttl_ns
-        tiles = self._tiles
         forget = self._latest.__delitem__
         area = self._areas.get(tile)
-        if area is None:
-            area = self._areas[tile] = [(tile[0] + dx, tile[1] + dy) for dx, dy in self._offsets]
+        if area is None or area[0] != self._layout:
+            tiles = self._tiles
+            keys = [(tile[0] + dx, tile[1] + dy) for dx, dy in self._offsets]
+            area = self._areas[tile] = (self._layout, [tiles[key] for key in keys if key in tiles])
         parts = []
         count = payload = 0
-        for key in area:
-            place = tiles.get(key)
-            if place is not None and place.entries:
+        for place in area[1]:
+            if place.entries:
                 part = place.snapshot
                 if part is None or place.oldest_push_ns < horizon:  # as place.view(), which is valid
                     part = place.view(horizon, forget)
@@ -208,12 +210,13 @@ class RelayServer:
 
     def _up(self, now_ns: int) -> bool:
         """False while down; on the first access after an outage, forget everything (restart)."""
-        if self._outages:
+        if self._outages.any:
             if self._outages.down_at(now_ns):
                 return False
             start = self._outages.last_start_at_or_before(now_ns)
             if start is not None and start > self._restarted_at:
                 self._tiles.clear()
+                self._layout += 1
                 self._latest.clear()
                 self._restarted_at = start
         if now_ns >= self._next_sweep_ns:
@@ -229,3 +232,4 @@ class RelayServer:
                 del self._latest[sender]
             if not place.entries:
                 del self._tiles[key]
+                self._layout += 1

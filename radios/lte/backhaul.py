@@ -30,12 +30,13 @@ class Backhaul:
 
     def next(self) -> int:
         """The one-way delay of the next packet."""
+        if self._stock:
+            return self._stock.pop()
         if self._jitter == "none":
             return self._delay_ns
-        if not self._stock:
-            if self._jitter == "uniform":
-                draws = self._rng.random(_BLOCK) * self._jitter_ns
-            else:
-                draws = self._rng.exponential(self._jitter_ns, _BLOCK)
-            self._stock = (self._delay_ns + np.rint(draws).astype(np.int64))[::-1].tolist()
+        if self._jitter == "uniform":
+            draws = self._rng.random(_BLOCK) * self._jitter_ns
+        else:
+            draws = self._rng.exponential(self._jitter_ns, _BLOCK)
+        self._stock = (self._delay_ns + np.rint(draws).astype(np.int64))[::-1].tolist()
         return self._stock.pop()

@@ -22,11 +22,7 @@ class HarqDraws:
         self._bler = bler
         self._max_retx = max_retx
         self._stock: list[int] = []
-
-    @property
-    def lost(self) -> int:
-        """The value `next()` returns for a block that exhausted its retransmissions."""
-        return self._max_retx + 1
+        self.lost = max_retx + 1  # what `next()` returns for a block that exhausted its retransmissions
 
     def next(self) -> int:
         """The outcome of the next transport block."""

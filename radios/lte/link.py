@@ -23,9 +23,8 @@ from collections.abc import Callable, Hashable
 
 import simpy
 
-from radios.lte.constants import HARQ_RTT_TTIS, TTI_NS
+from radios.lte.constants import HARQ_RTT_TTIS, TB_CRC_BITS, TTI_NS
 from radios.lte.harq import HarqDraws
-from radios.lte.phy import rbs_needed, tb_payload_bytes
 from radios.lte.scheduler import ProportionalFair, RoundRobin
 from radios.outages import Outages
 from radios.outcomes import Outcome
@@ -83,8 +82,9 @@ class LinkEngine:
         self._needs_served = scheduler.needs_served
         self._on_tick = self._tick  # one bound method for every tick's callback
 
-    def submit(self, sdu: Sdu, tti: int) -> None:
-        """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated)."""
+    def submit(self, sdu: Sdu, tti: int, now_ns: int) -> None:
+        """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated); `now_ns` is
+        the current time."""
         if tti <= self._last_tti:
             tti = self._last_tti + 1
         waiting = self._pending.get(tti)
@@ -92,7 +92,7 @@ class LinkEngine:
             self._pending[tti] = [sdu]
             if tti not in self._ticks:  # as _arm(tti)
                 self._ticks.add(tti)
-                self._env.timeout(tti * TTI_NS - self._env.now).callbacks.append(self._on_tick)
+                self._env.timeout(tti * TTI_NS - now_ns).callbacks.append(self._on_tick)
         else:
             waiting.append(sdu)
 
@@ -161,7 +161,7 @@ class LinkEngine:
             return
         now = n * TTI_NS
         outages = self._outages
-        if outages and outages.down_at(now):
+        if outages.any and outages.down_at(now):
             for queue in backlog.values():
                 for sdu in queue:
                     t_down = outages.first_down_in(sdu.created_ns, now)
@@ -201,10 +201,10 @@ class LinkEngine:
                         emptied.append(ue)
                         continue
             bits = ue.bits_per_rb[direction]
-            need = rbs_needed(queue.left, bits)
+            need = -(-(queue.left * 8 + TB_CRC_BITS) // bits)  # phy.rbs_needed(queue.left, bits)
             give = need if need < free else free
-            cap = tb_payload_bytes(give, bits)
-            if cap == 0:
+            cap = (give * bits - TB_CRC_BITS) // 8  # phy.tb_payload_bytes(give, bits), unless negative
+            if cap <= 0:
                 continue
             free -= give
             k = harq.next()

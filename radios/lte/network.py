@@ -242,13 +242,13 @@ class LteNetwork:
             self._ul_dropped(sdu, now, Outcome.NO_COVERAGE)
             return
         outages = self._outages[sdu.cell]
-        if outages and outages.down_at(now):
+        if outages.any and outages.down_at(now):
             self._ul_dropped(sdu, now, Outcome.BASE_STATION_DOWN)
             return
         first = -(-now // TTI_NS)
         if not self._preallocated:
             first += (ue.sr_offset - first) % self._sr_period + self._sr_to_pusch
-        self._ul[sdu.cell].submit(sdu, first)
+        self._ul[sdu.cell].submit(sdu, first, now)
 
     def _ul_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
         table = self._tables[sdu.data[0]]  # type: ignore[index]
@@ -271,7 +271,7 @@ class LteNetwork:
         enb_ns = sdu.done_tti * TTI_NS
         kind, tile, message = sdu.data  # type: ignore[misc]
         outages = self._outages[sdu.cell]
-        t_down = outages.first_down_in(sdu.created_ns, enb_ns) if outages else None
+        t_down = outages.first_down_in(sdu.created_ns, enb_ns) if outages.any else None
         if t_down is not None:
             self._ul_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
             return
@@ -316,7 +316,7 @@ class LteNetwork:
         data[base + _N_MESSAGES] = response.count
         data[base + _RESPONSE_BYTES] = response.size_bytes
         sdu = Sdu(rec, ue, cell, response.size_bytes + self._overhead, t_enb, response)
-        self._dl[cell].submit(sdu, -(-t_enb // TTI_NS))
+        self._dl[cell].submit(sdu, -(-t_enb // TTI_NS), now)
 
     def _pull_ended(self, rec: int, t_ns: int, outcome: Outcome) -> None:
         base = rec * self.pulls.width
@@ -349,7 +349,7 @@ class LteNetwork:
         for sdu in self._batches.pop(now):
             ue: LteInterface = sdu.ue  # type: ignore[assignment]
             outages = self._outages[sdu.cell]
-            t_down = outages.first_down_in(sdu.created_ns, now) if outages else None
+            t_down = outages.first_down_in(sdu.created_ns, now) if outages.any else None
             if t_down is not None:
                 self._dl_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
                 continue
