@@ -1,19 +1,22 @@
-"""The per-message delivery records, written in blocks.
+"""The per-message delivery records, written in blocks, one array per column.
 
 A delivered pull response carries tens of messages, each a row of the delivery table. Writing those
 rows field by field when the response arrives costs more than the rest of the delivery; instead the
 response is noted as one tuple and its rows are built with numpy, in arrival order, once
-`BLOCK_MESSAGES` messages wait or whenever the table is read. The table is the same either way.
+`BLOCK_MESSAGES` messages wait or whenever the table is read. The table only grows, so it is kept by
+column (each an `array('q')`): a block appends to each column with one copy, and reading a column is
+one contiguous copy. It reads like a `radios.records.Table` (`names`, `width`, `len`, `get`,
+`to_columns`).
 """
 
 from __future__ import annotations
 
+from array import array
 from itertools import chain
 from operator import itemgetter
 
 import numpy as np
 
-from radios.records import Table
 from radios.relay import StoredMessage
 
 BLOCK_MESSAGES = 1 << 16
@@ -23,12 +26,20 @@ _PER_RESPONSE = [COLUMNS.index(c) for c in ("receiver", "pull_id", "served_ns", 
 _PER_MESSAGE = [(COLUMNS.index(c), itemgetter(i)) for i, c in enumerate(("sender", "push_ns", "server_ns"))]
 
 
+def _append(column: array, values: np.ndarray) -> None:
+    if values.size:
+        column.frombytes(memoryview(np.ascontiguousarray(values, dtype=np.int64)).cast("B"))
+
+
 class DeliveryRows:
     """One row per delivered message: (receiver, sender, pull_id, push_ns, server_ns, served_ns, pull_ns,
     delivered_ns)."""
 
+    names = COLUMNS
+    width = len(COLUMNS)
+
     def __init__(self) -> None:
-        self._table = Table(*COLUMNS)
+        self._columns = [array("q") for _ in COLUMNS]
         self._waiting: list[tuple[int, int, int, int, int]] = []
         self._messages: list[tuple[StoredMessage, ...]] = []
         self._count = 0
@@ -42,22 +53,32 @@ class DeliveryRows:
         if self._count >= BLOCK_MESSAGES:
             self._write()
 
-    @property
-    def table(self) -> Table:
-        """The rows of every response delivered so far."""
-        if self._waiting:
-            self._write()
-        return self._table
+    def __len__(self) -> int:
+        return len(self._columns[0]) + self._count
+
+    def get(self, row: int, name: str) -> int:
+        """One field (for tests and reports)."""
+        self._write()
+        return self._columns[COLUMNS.index(name)][row]
+
+    def to_columns(self) -> dict[str, np.ndarray]:
+        """A copy as a dict of numpy columns."""
+        self._write()
+        return {name: np.frombuffer(column, dtype=np.int64).copy() if column else np.empty(0, dtype=np.int64)
+                for name, column in zip(COLUMNS, self._columns, strict=True)}
 
     def _write(self) -> None:
         """Append the waiting responses' rows in one block."""
+        if not self._waiting:
+            return
         messages = list(chain.from_iterable(self._messages))
-        rows = np.empty((len(messages), len(COLUMNS)), dtype=np.int64)
+        n = len(messages)
         for column, field in _PER_MESSAGE:
-            rows[:, column] = np.fromiter(map(field, messages), dtype=np.int64, count=len(messages))
+            _append(self._columns[column], np.fromiter(map(field, messages), dtype=np.int64, count=n))
         counts = np.fromiter(map(len, self._messages), dtype=np.int64, count=len(self._messages))
-        rows[:, _PER_RESPONSE] = np.repeat(np.array(self._waiting, dtype=np.int64).reshape(-1, 5), counts, axis=0)
-        self._table.extend_rows(rows)
+        per_response = np.array(self._waiting, dtype=np.int64).reshape(-1, len(_PER_RESPONSE))
+        for j, column in enumerate(_PER_RESPONSE):
+            _append(self._columns[column], np.repeat(per_response[:, j], counts))
         self._waiting.clear()
         self._messages.clear()
         self._count = 0

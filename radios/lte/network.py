@@ -376,9 +376,9 @@ class LteNetwork:
 
     # -- records ----------------------------------------------------------------------------------
     @property
-    def deliveries(self) -> Table:
-        """One row per delivered message (`DELIVERY_COLUMNS`)."""
-        return self._delivered.table
+    def deliveries(self) -> deliveries.DeliveryRows:
+        """One row per delivered message (`DELIVERY_COLUMNS`), read like a `Table`."""
+        return self._delivered
 
     def _expire(self) -> None:
         for engine in (*self._ul, *self._dl):
@@ -401,7 +401,7 @@ class LteNetwork:
 
     def delivery_table(self) -> dict[str, np.ndarray]:
         """One row per delivered message: its times, plus uplink, server wait, downlink and age (ns)."""
-        table = self.deliveries.to_columns()
+        table = self._delivered.to_columns()
         table["uplink_ns"] = table["server_ns"] - table["push_ns"]
         table["server_wait_ns"] = table["served_ns"] - table["server_ns"]
         table["downlink_ns"] = table["delivered_ns"] - table["served_ns"]

@@ -6,6 +6,7 @@ import numpy as np
 
 from radios.lte import deliveries
 from radios.lte.deliveries import COLUMNS, DeliveryRows
+from radios.records import Table
 from radios.relay import StoredMessage
 
 
@@ -13,9 +14,16 @@ def _messages(k: int, n: int) -> tuple[StoredMessage, ...]:
     return tuple(StoredMessage(100 * k + i, 10 * k + i, 10 * k + i + 3, b"x") for i in range(n))
 
 
-def _row_by_row(responses) -> list[int]:
-    return [field for (receiver, pull_id, served, pull, delivered, messages) in responses for m in messages
-            for field in (receiver, m.sender, pull_id, m.push_ns, m.server_ns, served, pull, delivered)]
+def _row_by_row(responses) -> dict[str, np.ndarray]:
+    table = Table(*COLUMNS)
+    for receiver, pull_id, served, pull, delivered, messages in responses:
+        for m in messages:
+            table.add((receiver, m.sender, pull_id, m.push_ns, m.server_ns, served, pull, delivered))
+    return table.to_columns()
+
+
+def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    return list(a) == list(b) and all(a[k].dtype == b[k].dtype and np.array_equal(a[k], b[k]) for k in a)
 
 
 def test_rows_follow_the_responses_in_order_across_blocks(monkeypatch):
@@ -24,15 +32,17 @@ def test_rows_follow_the_responses_in_order_across_blocks(monkeypatch):
     rows = DeliveryRows()
     for response in responses[:7]:
         rows.add(*response)
-    assert rows.table.data.tolist() == _row_by_row(responses[:7])  # read between blocks
+    assert _same(rows.to_columns(), _row_by_row(responses[:7]))  # read between blocks
     for response in responses[7:]:
         rows.add(*response)
-    assert rows.table.data.tolist() == _row_by_row(responses)
-    assert rows.table.names == COLUMNS and len(rows.table) == sum(k % 4 for k in range(12))
+    assert len(rows) == sum(k % 4 for k in range(12))
+    assert _same(rows.to_columns(), _row_by_row(responses))
+    assert rows.get(0, "sender") == 100 and rows.get(len(rows) - 1, "delivered_ns") == 71
+    assert rows.names == COLUMNS and rows.width == len(COLUMNS)
 
 
 def test_an_empty_log_reads_as_an_empty_table():
     rows = DeliveryRows()
     rows.add(1, 2, 3, 4, 5, ())
-    columns = rows.table.to_columns()
-    assert list(columns) == list(COLUMNS) and all(c.size == 0 and c.dtype == np.int64 for c in columns.values())
+    assert len(rows) == 0
+    assert _same(rows.to_columns(), Table(*COLUMNS).to_columns())
