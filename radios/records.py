@@ -37,10 +37,14 @@ class Table:
 
     def add(self, values: tuple[int, ...]) -> int:
         """Append one row (values in column order); return its row index."""
-        if len(values) != self.width:
-            raise ValueError(f"a row has {self.width} fields, got {len(values)}")
+        try:
+            packed = self._pack(*values)
+        except struct.error:
+            if len(values) != self.width:
+                raise ValueError(f"a row has {self.width} fields, got {len(values)}") from None
+            raise
         row = len(self.data) // self.width
-        self.data.frombytes(self._pack(*values))
+        self.data.frombytes(packed)
         return row
 
     def extend(self, flat_rows: Iterable[int]) -> None:

@@ -158,7 +158,7 @@ class RelayServer:
 
     def store(self, sender: int, tile: Tile, push_ns: int, now_ns: int, payload: bytes) -> Outcome:
         """Keep `payload` as `sender`'s latest message: DELIVERED, SUPERSEDED (older) or SERVER_DOWN."""
-        if not self._up(now_ns):
+        if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return Outcome.SERVER_DOWN
         latest = self._latest.get(sender)
         if latest is not None:
@@ -178,10 +178,9 @@ class RelayServer:
 
     def serve(self, requester: int, tile: Tile, now_ns: int) -> PullResponse | None:
         """Every fresh message of `tile` and its neighbours except the requester's (None: server down)."""
-        if not self._up(now_ns):
+        if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return None
         horizon = now_ns - self._ttl_ns
-        forget = self._latest.__delitem__
         area = self._areas.get(tile)
         if area is None or area[0] != self._layout:
             tiles = self._tiles
@@ -193,7 +192,7 @@ class RelayServer:
             if place.entries:
                 part = place.snapshot
                 if part is None or place.oldest_push_ns < horizon:  # as place.view(), which is valid
-                    part = place.view(horizon, forget)
+                    part = place.view(horizon, self._latest.__delitem__)
                 parts.append(part)
                 count += len(part)
                 payload += place.payload_bytes
@@ -209,7 +208,8 @@ class RelayServer:
         return PullResponse(parts, mine, count, size)
 
     def _up(self, now_ns: int) -> bool:
-        """False while down; on the first access after an outage, forget everything (restart)."""
+        """False while down; on the first access after an outage, forget everything (restart). Also
+        sweeps once a TTL; store() and serve() skip the call when there is nothing to do."""
         if self._outages.any:
             if self._outages.down_at(now_ns):
                 return False

@@ -44,6 +44,7 @@ from radios.relay import PullResponse, RelayServer, StoredMessage, Tile
 
 _PUSH, _PULL = 0, 1
 _PENDING = int(Outcome.PENDING)
+_OUTCOME_DELIVERED, _OUTCOME_SERVER_DOWN = Outcome.DELIVERED, Outcome.SERVER_DOWN
 
 # Pushes and pulls share their first six columns, so the uplink code writes either table alike.
 _COMMON = ("node", "cell", "outcome", "end_ns", "enb_ns", "ul_retx")
@@ -285,7 +286,7 @@ class LteNetwork:
         data[base + _UL_RETX] = sdu.retx
         if kind == _PUSH:
             outcome = self.server.store(sdu.ue.node_id, tile, sdu.created_ns, now, message)
-            if outcome != Outcome.SERVER_DOWN:
+            if outcome is not _OUTCOME_SERVER_DOWN:
                 data[base + _SERVER] = now
             data[base + _OUTCOME] = outcome
             data[base + _END] = now
@@ -310,7 +311,9 @@ class LteNetwork:
             self._pull_ended(rec, now, Outcome.NO_COVERAGE)
             return
         # the server-to-eNB link is first in, first out: a response never overtakes an earlier one
-        t_enb = max(now + self.backhaul.next(), self._dl_last_ns[cell])
+        t_enb = now + self.backhaul.next()
+        if t_enb < self._dl_last_ns[cell]:
+            t_enb = self._dl_last_ns[cell]
         self._dl_last_ns[cell] = t_enb
         data[base + _DL_ENB] = t_enb
         data[base + _N_MESSAGES] = response.count
@@ -360,7 +363,7 @@ class LteNetwork:
             base = rec * width
             data[base + _DL_RETX] = sdu.retx
             data[base + _DELIVERED] = now
-            data[base + _OUTCOME] = Outcome.DELIVERED
+            data[base + _OUTCOME] = _OUTCOME_DELIVERED
             data[base + _END] = now
             pull_ns, served_ns = data[base + _PULL_NS], data[base + _SERVED]
             response: PullResponse = sdu.data  # type: ignore[assignment]
