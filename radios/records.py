@@ -1,7 +1,7 @@
 """Compact row-major records: one flat `array('q')` per table, appended a row at a time, updated in place.
 
 A row is appended as one packed `struct` (a single copy, where `extend` converts field by field), a
-block of rows from a numpy array with one copy, a field updated by index (`row * width + column`);
+field updated by index (`row * width + column`);
 `to_columns()` returns a dict of numpy arrays that `pandas.DataFrame(...)` takes as it is (the radios
 do not import pandas). Times not reached are -1; an `outcome` column becomes its labels.
 """
@@ -54,13 +54,6 @@ class Table:
         if len(self.data) % self.width:
             del self.data[before:]
             raise ValueError(f"rows of {self.width} fields expected")
-
-    def extend_rows(self, rows: np.ndarray) -> None:
-        """Append the rows of an (n, width) integer array."""
-        if rows.ndim != 2 or rows.shape[1] != self.width:
-            raise ValueError(f"rows of {self.width} fields expected, got shape {rows.shape}")
-        if rows.size:
-            self.data.frombytes(memoryview(np.ascontiguousarray(rows, dtype=np.int64)).cast("B"))
 
     def get(self, row: int, name: str) -> int:
         """One field (for tests and reports; the hot paths index `data` directly)."""

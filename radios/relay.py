@@ -15,7 +15,8 @@ a 16-byte pull request (requester id, tile, sequence number), an 8-byte response
 
 Speed: each tile caches an immutable snapshot of its entries (rebuilt only after a store into it),
 with its payload bytes and oldest generation time, so a pull costs O(tiles), not O(messages): the
-response keeps the snapshots and lists its messages only when it is delivered. Stale entries are
+response keeps the snapshots and lists its messages only when it is delivered. Each pull area keeps
+the list of its tiles that exist until a tile is made or deleted. Stale entries are
 deleted as soon as a pull meets them (they can never become fresh again) and by a sweep every TTL.
 """
 

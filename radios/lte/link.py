@@ -90,7 +90,7 @@ class LinkEngine:
         waiting = self._pending.get(tti)
         if waiting is None:
             self._pending[tti] = [sdu]
-            if tti not in self._ticks:  # as _arm(tti)
+            if tti not in self._ticks:  # one tick per TTI, made by its first packet
                 self._ticks.add(tti)
                 self._env.timeout(tti * TTI_NS - now_ns).callbacks.append(self._on_tick)
         else:
@@ -136,11 +136,6 @@ class LinkEngine:
         queue.clear()
         queue.extend(kept)
 
-    def _arm(self, tti: int) -> None:
-        if tti not in self._ticks:
-            self._ticks.add(tti)
-            self._env.timeout(tti * TTI_NS - self._env.now).callbacks.append(self._on_tick)
-
     def _tick(self, _event: simpy.Event) -> None:
         n = self._env.now // TTI_NS
         ticks = self._ticks
@@ -172,7 +167,7 @@ class LinkEngine:
         free = self._n_rb - (self._res_rb[slot] if self._res_tti[slot] == n else 0)
         if free > 0:
             self._serve(n, free)
-        if backlog and n + 1 not in ticks:  # as _arm(n + 1)
+        if backlog and n + 1 not in ticks:  # data left: the next TTI too
             ticks.add(n + 1)
             self._env.timeout(TTI_NS).callbacks.append(self._on_tick)
 

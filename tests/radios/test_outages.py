@@ -39,3 +39,10 @@ def test_matches_brute_force(intervals, t0, span):
     assert [outages.down_at(t) for t in range(200)] == [t in down for t in range(200)]
     inside = [t for t in down if t0 <= t <= t0 + span]
     assert outages.first_down_in(t0, t0 + span) == (inside[0] if inside else None)
+
+
+def test_truth_says_whether_any_interval_was_ever_set():
+    outages = Outages()
+    assert not outages and not outages.any
+    outages.add(5, 6)
+    assert outages and outages.any

@@ -31,19 +31,6 @@ def test_rows_of_the_wrong_width_are_refused():
     assert table.to_columns()["a"].size == 0
 
 
-def test_a_block_of_rows_appends_like_its_fields():
-    table, same = Table("a", "b", "c"), Table("a", "b", "c")
-    block = np.arange(12, dtype=np.int64).reshape(4, 3)
-    table.add((-1, -2, -3))
-    table.extend_rows(block)
-    table.extend_rows(np.empty((0, 3), dtype=np.int64))
-    same.add((-1, -2, -3))
-    same.extend(block.ravel().tolist())
-    assert table.data == same.data and len(table) == 5
-    with pytest.raises(ValueError, match="3 fields"):
-        table.extend_rows(np.zeros((2, 2), dtype=np.int64))
-
-
 def test_columns_are_copies_independent_of_the_rows():
     table = Table("a", "b")
     table.add((1, 2))

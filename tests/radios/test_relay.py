@@ -112,3 +112,19 @@ def test_a_response_carries_the_area_in_tile_order_without_the_requester():
     assert [m.sender for m in server.serve(9, (0, 0), 200).messages()] == [1, 2, 4, 3]
     server.store(2, (5, 5), 60, 210, b"m")  # 2 moved out of the area: nothing to leave out
     assert [m.sender for m in server.serve(2, (0, 0), 220).messages()] == [1, 4, 3]
+
+
+def test_a_pull_area_sees_tiles_made_and_remade_after_its_first_pull():
+    server = RelayServer(RelayConfig(outages_s=((5.0, 6.0),)))
+    server.store(1, (0, 0), 0, 10, b"a")
+    assert _senders(server, 9, (0, 0), 20) == [1]
+    server.store(2, (1, 0), 30, 40, b"b")  # a new tile inside the area
+    assert _senders(server, 9, (0, 0), 50) == [1, 2]
+    server.store(3, (0, 5), 60, 70, b"c")  # a new tile outside it
+    assert _senders(server, 9, (0, 0), 80) == [1, 2]
+    # the sweep at 2.5 s deletes both emptied tiles; storing again makes new ones
+    server.store(4, (0, 0), int(2.5 * S), int(2.5 * S), b"d")
+    server.store(5, (-1, 1), int(2.5 * S), int(2.5 * S), b"e")
+    assert _senders(server, 9, (0, 0), int(2.6 * S)) == [4, 5]
+    server.store(6, (0, 0), int(6.5 * S), int(6.5 * S), b"f")  # after the outage: restarted empty
+    assert _senders(server, 9, (0, 0), int(6.6 * S)) == [6]
