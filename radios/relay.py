@@ -15,7 +15,8 @@ a 16-byte pull request (requester id, tile, sequence number), an 8-byte response
 
 Speed: each tile caches an immutable snapshot of its entries (rebuilt only after a store into it),
 with its payload bytes and oldest generation time, so a pull costs O(tiles), not O(messages): the
-response keeps the snapshots and lists its messages only when it is delivered. Stale entries are
+response keeps the snapshots and lists its messages only when it is delivered. Each pull area keeps
+the list of its tiles that exist until a tile is made or deleted. Stale entries are
 deleted as soon as a pull meets them (they can never become fresh again) and by a sweep every TTL.
 """
 
@@ -133,10 +134,13 @@ class RelayServer:
         self._ttl_ns = s_to_ns(self.config.ttl_s)
         self._outages = Outages(outage_intervals_ns("outages_s", self.config.outages_s))
         self._rings = self.config.neighbour_rings
+        self._response_header_bytes = self.config.response_header_bytes
+        self._message_header_bytes = self.config.message_header_bytes
         rings = range(-self._rings, self._rings + 1)
         self._offsets = [(dx, dy) for dx in rings for dy in rings]
         self._tiles: dict[Tile, _Tile] = {}
-        self._areas: dict[Tile, list[Tile]] = {}  # a tile -> the tiles a pull from it covers
+        self._layout = 0  # counts the tiles made and deleted: the areas below hold while it stays
+        self._areas: dict[Tile, tuple[int, list[_Tile]]] = {}  # a tile -> its pull area's tiles in use
         self._latest: dict[int, tuple[Tile, StoredMessage]] = {}
         self._restarted_at = -1
         self._next_sweep_ns = self._ttl_ns
@@ -155,7 +159,7 @@ class RelayServer:
 
     def store(self, sender: int, tile: Tile, push_ns: int, now_ns: int, payload: bytes) -> Outcome:
         """Keep `payload` as `sender`'s latest message: DELIVERED, SUPERSEDED (older) or SERVER_DOWN."""
-        if not self._up(now_ns):
+        if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return Outcome.SERVER_DOWN
         latest = self._latest.get(sender)
         if latest is not None:
@@ -167,6 +171,7 @@ class RelayServer:
         place = self._tiles.get(tile)
         if place is None:
             place = self._tiles[tile] = _Tile()
+            self._layout += 1
         message = StoredMessage(sender, push_ns, now_ns, payload)
         place.put(message)
         self._latest[sender] = (tile, message)
@@ -174,20 +179,21 @@ class RelayServer:
 
     def serve(self, requester: int, tile: Tile, now_ns: int) -> PullResponse | None:
         """Every fresh message of `tile` and its neighbours except the requester's (None: server down)."""
-        if not self._up(now_ns):
+        if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return None
         horizon = now_ns - self._ttl_ns
-        tiles = self._tiles
-        forget = self._latest.__delitem__
         area = self._areas.get(tile)
-        if area is None:
-            area = self._areas[tile] = [(tile[0] + dx, tile[1] + dy) for dx, dy in self._offsets]
+        if area is None or area[0] != self._layout:
+            tiles = self._tiles
+            keys = [(tile[0] + dx, tile[1] + dy) for dx, dy in self._offsets]
+            area = self._areas[tile] = (self._layout, [tiles[key] for key in keys if key in tiles])
         parts = []
         count = payload = 0
-        for key in area:
-            place = tiles.get(key)
-            if place is not None and place.entries:
-                part = place.view(horizon, forget)
+        for place in area[1]:
+            if place.entries:
+                part = place.snapshot
+                if part is None or place.oldest_push_ns < horizon:  # as place.view(), which is valid
+                    part = place.view(horizon, self._latest.__delitem__)
                 parts.append(part)
                 count += len(part)
                 payload += place.payload_bytes
@@ -199,17 +205,19 @@ class RelayServer:
                 mine = message
                 count -= 1
                 payload -= len(message.payload)
-        size = self.config.response_header_bytes + payload + self.config.message_header_bytes * count
+        size = self._response_header_bytes + payload + self._message_header_bytes * count
         return PullResponse(parts, mine, count, size)
 
     def _up(self, now_ns: int) -> bool:
-        """False while down; on the first access after an outage, forget everything (restart)."""
-        if self._outages:
+        """False while down; on the first access after an outage, forget everything (restart). Also
+        sweeps once a TTL; store() and serve() skip the call when there is nothing to do."""
+        if self._outages.any:
             if self._outages.down_at(now_ns):
                 return False
             start = self._outages.last_start_at_or_before(now_ns)
             if start is not None and start > self._restarted_at:
                 self._tiles.clear()
+                self._layout += 1
                 self._latest.clear()
                 self._restarted_at = start
         if now_ns >= self._next_sweep_ns:
@@ -225,3 +233,4 @@ class RelayServer:
                 del self._latest[sender]
             if not place.entries:
                 del self._tiles[key]
+                self._layout += 1

@@ -23,9 +23,8 @@ from collections.abc import Callable, Hashable
 
 import simpy
 
-from radios.lte.constants import HARQ_RTT_TTIS, TTI_NS
+from radios.lte.constants import HARQ_RTT_TTIS, TB_CRC_BITS, TTI_NS
 from radios.lte.harq import HarqDraws
-from radios.lte.phy import rbs_needed, tb_payload_bytes
 from radios.lte.scheduler import ProportionalFair, RoundRobin
 from radios.outages import Outages
 from radios.outcomes import Outcome
@@ -50,17 +49,11 @@ class Sdu:
 
 
 class _Queue(deque):
-    """One UE's packets on a link in arrival order, with the bytes they have left to send."""
+    """One UE's packets on a link in arrival order; `left`: the bytes they have left to send (set by
+    whoever creates the queue: deque's own constructor is kept, it is on the hot path)."""
 
     __slots__ = ("left",)
-
-    def __init__(self, first: Sdu) -> None:
-        super().__init__((first,))
-        self.left = first.left
-
-    def add(self, sdu: Sdu) -> None:
-        self.append(sdu)
-        self.left += sdu.left
+    left: int
 
 
 class LinkEngine:
@@ -87,15 +80,19 @@ class LinkEngine:
         self._res_tti = [-1] * ring
         self._res_rb = [0] * ring
         self._needs_served = scheduler.needs_served
+        self._on_tick = self._tick  # one bound method for every tick's callback
 
-    def submit(self, sdu: Sdu, tti: int) -> None:
-        """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated)."""
+    def submit(self, sdu: Sdu, tti: int, now_ns: int) -> None:
+        """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated); `now_ns` is
+        the current time."""
         if tti <= self._last_tti:
             tti = self._last_tti + 1
         waiting = self._pending.get(tti)
         if waiting is None:
             self._pending[tti] = [sdu]
-            self._arm(tti)
+            if tti not in self._ticks:  # one tick per TTI, made by its first packet
+                self._ticks.add(tti)
+                self._env.timeout(tti * TTI_NS - now_ns).callbacks.append(self._on_tick)
         else:
             waiting.append(sdu)
 
@@ -139,11 +136,6 @@ class LinkEngine:
         queue.clear()
         queue.extend(kept)
 
-    def _arm(self, tti: int) -> None:
-        if tti not in self._ticks:
-            self._ticks.add(tti)
-            self._env.timeout(tti * TTI_NS - self._env.now).callbacks.append(self._tick)
-
     def _tick(self, _event: simpy.Event) -> None:
         n = self._env.now // TTI_NS
         ticks = self._ticks
@@ -155,14 +147,16 @@ class LinkEngine:
             for sdu in arrivals:
                 queue = backlog.get(sdu.ue)
                 if queue is None:
-                    backlog[sdu.ue] = _Queue(sdu)
+                    queue = backlog[sdu.ue] = _Queue((sdu,))
+                    queue.left = sdu.left
                 else:
-                    queue.add(sdu)
+                    queue.append(sdu)
+                    queue.left += sdu.left
         if not backlog:
             return
         now = n * TTI_NS
         outages = self._outages
-        if outages and outages.down_at(now):
+        if outages.any and outages.down_at(now):
             for queue in backlog.values():
                 for sdu in queue:
                     t_down = outages.first_down_in(sdu.created_ns, now)
@@ -173,9 +167,9 @@ class LinkEngine:
         free = self._n_rb - (self._res_rb[slot] if self._res_tti[slot] == n else 0)
         if free > 0:
             self._serve(n, free)
-        if backlog and n + 1 not in ticks:  # as _arm(n + 1)
+        if backlog and n + 1 not in ticks:  # data left: the next TTI too
             ticks.add(n + 1)
-            self._env.timeout(TTI_NS).callbacks.append(self._tick)
+            self._env.timeout(TTI_NS).callbacks.append(self._on_tick)
 
     def _rate_of(self, ue: Hashable) -> int:
         return ue.bits_per_rb[self._dir]  # type: ignore[attr-defined]
@@ -202,10 +196,10 @@ class LinkEngine:
                         emptied.append(ue)
                         continue
             bits = ue.bits_per_rb[direction]
-            need = rbs_needed(queue.left, bits)
+            need = -(-(queue.left * 8 + TB_CRC_BITS) // bits)  # phy.rbs_needed(queue.left, bits)
             give = need if need < free else free
-            cap = tb_payload_bytes(give, bits)
-            if cap == 0:
+            cap = (give * bits - TB_CRC_BITS) // 8  # phy.tb_payload_bytes(give, bits), unless negative
+            if cap <= 0:
                 continue
             free -= give
             k = harq.next()
@@ -214,25 +208,20 @@ class LinkEngine:
             if retx:
                 self._reserve(n, retx, give)
             done = n + HARQ_RTT_TTIS * retx + 1
-            queue.left -= cap
-            while queue:
-                sdu = queue[0]
-                take = sdu.left if sdu.left < cap else cap
-                sdu.left -= take
-                cap -= take
-                if done > sdu.done_tti:
-                    sdu.done_tti = done
-                if retx > sdu.retx:
-                    sdu.retx = retx
-                if lost:
-                    sdu.lost = True
-                if sdu.left:
-                    break
-                queue.popleft()
-                on_sent(sdu)
-                if not cap:
-                    break
-            queue.left += cap  # what the transport block could carry beyond the buffer
+            if give == need:  # the block carries the whole buffer: every packet is sent
+                for sdu in queue:
+                    sdu.left = 0
+                    if done > sdu.done_tti:
+                        sdu.done_tti = done
+                    if retx > sdu.retx:
+                        sdu.retx = retx
+                    if lost:
+                        sdu.lost = True
+                    on_sent(sdu)
+                queue.clear()
+                queue.left = 0
+            else:
+                self._segment(queue, cap, done, retx, lost)
             if self._needs_served:
                 scheduler.served(ue, give * bits, n)
             (served if queue else emptied).append(ue)
@@ -243,6 +232,28 @@ class LinkEngine:
         if scheduler.rotates:
             for ue in served:
                 backlog[ue] = backlog.pop(ue)
+
+    def _segment(self, queue: _Queue, cap: int, done: int, retx: int, lost: bool) -> None:
+        """Fill a transport block of `cap` bytes from the head of `queue` (which holds more, so the
+        block is used up)."""
+        queue.left -= cap
+        while queue:
+            sdu = queue[0]
+            take = sdu.left if sdu.left < cap else cap
+            sdu.left -= take
+            cap -= take
+            if done > sdu.done_tti:
+                sdu.done_tti = done
+            if retx > sdu.retx:
+                sdu.retx = retx
+            if lost:
+                sdu.lost = True
+            if sdu.left:
+                break
+            queue.popleft()
+            self._on_sent(sdu)
+            if not cap:
+                break
 
     def _reserve(self, n: int, retx: int, rbs: int) -> None:
         """Reserve `rbs` RBs for each of the `retx` retransmissions of a transport block sent in TTI n."""

@@ -44,6 +44,7 @@ from radios.relay import PullResponse, RelayServer, StoredMessage, Tile
 
 _PUSH, _PULL = 0, 1
 _PENDING = int(Outcome.PENDING)
+_OUTCOME_DELIVERED, _OUTCOME_SERVER_DOWN = Outcome.DELIVERED, Outcome.SERVER_DOWN
 
 # Pushes and pulls share their first six columns, so the uplink code writes either table alike.
 _COMMON = ("node", "cell", "outcome", "end_ns", "enb_ns", "ul_retx")
@@ -165,6 +166,8 @@ class LteNetwork:
         self.pulls = Table(*PULL_COLUMNS)
         self._delivered = deliveries.DeliveryRows()
         self._tables = (self.pushes, self.pulls)
+        self._on_server_arrival = self._at_server  # bound once: one per uplink packet otherwise
+        self._on_decoded = self._deliver
 
     # -- membership and positions -------------------------------------------------------------
     def add_ue(self, node_id: int, on_delivery: Callable[[PullDelivery], None] | None = None) -> LteInterface:
@@ -240,13 +243,13 @@ class LteNetwork:
             self._ul_dropped(sdu, now, Outcome.NO_COVERAGE)
             return
         outages = self._outages[sdu.cell]
-        if outages and outages.down_at(now):
+        if outages.any and outages.down_at(now):
             self._ul_dropped(sdu, now, Outcome.BASE_STATION_DOWN)
             return
         first = -(-now // TTI_NS)
         if not self._preallocated:
             first += (ue.sr_offset - first) % self._sr_period + self._sr_to_pusch
-        self._ul[sdu.cell].submit(sdu, first)
+        self._ul[sdu.cell].submit(sdu, first, now)
 
     def _ul_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
         table = self._tables[sdu.data[0]]  # type: ignore[index]
@@ -261,7 +264,7 @@ class LteNetwork:
             self._ul_dropped(sdu, enb_ns, Outcome.HARQ_EXHAUSTED)
             return
         arrival = enb_ns + self.backhaul.next()
-        self.env.timeout(arrival - self.env.now, sdu).callbacks.append(self._at_server)
+        self.env.timeout(arrival - self.env.now, sdu).callbacks.append(self._on_server_arrival)
 
     def _at_server(self, event: simpy.Event) -> None:
         sdu: Sdu = event.value
@@ -269,7 +272,7 @@ class LteNetwork:
         enb_ns = sdu.done_tti * TTI_NS
         kind, tile, message = sdu.data  # type: ignore[misc]
         outages = self._outages[sdu.cell]
-        t_down = outages.first_down_in(sdu.created_ns, enb_ns) if outages else None
+        t_down = outages.first_down_in(sdu.created_ns, enb_ns) if outages.any else None
         if t_down is not None:
             self._ul_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
             return
@@ -283,7 +286,7 @@ class LteNetwork:
         data[base + _UL_RETX] = sdu.retx
         if kind == _PUSH:
             outcome = self.server.store(sdu.ue.node_id, tile, sdu.created_ns, now, message)
-            if outcome != Outcome.SERVER_DOWN:
+            if outcome is not _OUTCOME_SERVER_DOWN:
                 data[base + _SERVER] = now
             data[base + _OUTCOME] = outcome
             data[base + _END] = now
@@ -308,13 +311,15 @@ class LteNetwork:
             self._pull_ended(rec, now, Outcome.NO_COVERAGE)
             return
         # the server-to-eNB link is first in, first out: a response never overtakes an earlier one
-        t_enb = max(now + self.backhaul.next(), self._dl_last_ns[cell])
+        t_enb = now + self.backhaul.next()
+        if t_enb < self._dl_last_ns[cell]:
+            t_enb = self._dl_last_ns[cell]
         self._dl_last_ns[cell] = t_enb
         data[base + _DL_ENB] = t_enb
         data[base + _N_MESSAGES] = response.count
         data[base + _RESPONSE_BYTES] = response.size_bytes
         sdu = Sdu(rec, ue, cell, response.size_bytes + self._overhead, t_enb, response)
-        self._dl[cell].submit(sdu, -(-t_enb // TTI_NS))
+        self._dl[cell].submit(sdu, -(-t_enb // TTI_NS), now)
 
     def _pull_ended(self, rec: int, t_ns: int, outcome: Outcome) -> None:
         base = rec * self.pulls.width
@@ -322,8 +327,10 @@ class LteNetwork:
         self.pulls.data[base + _END] = t_ns
 
     def _dl_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
-        self.pulls.data[sdu.rec * self.pulls.width + _DL_RETX] = sdu.retx
-        self._pull_ended(sdu.rec, t_ns, outcome)
+        data, base = self.pulls.data, sdu.rec * self.pulls.width
+        data[base + _DL_RETX] = sdu.retx
+        data[base + _OUTCOME] = outcome
+        data[base + _END] = t_ns
 
     def _dl_sent(self, sdu: Sdu) -> None:
         t = sdu.done_tti * TTI_NS + self._decode_ns
@@ -333,7 +340,7 @@ class LteNetwork:
         batch = self._batches.get(t)
         if batch is None:
             self._batches[t] = [sdu]
-            self.env.timeout(t - self.env.now).callbacks.append(self._deliver)
+            self.env.timeout(t - self.env.now).callbacks.append(self._on_decoded)
         else:
             batch.append(sdu)
 
@@ -345,7 +352,7 @@ class LteNetwork:
         for sdu in self._batches.pop(now):
             ue: LteInterface = sdu.ue  # type: ignore[assignment]
             outages = self._outages[sdu.cell]
-            t_down = outages.first_down_in(sdu.created_ns, now) if outages else None
+            t_down = outages.first_down_in(sdu.created_ns, now) if outages.any else None
             if t_down is not None:
                 self._dl_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
                 continue
@@ -356,7 +363,7 @@ class LteNetwork:
             base = rec * width
             data[base + _DL_RETX] = sdu.retx
             data[base + _DELIVERED] = now
-            data[base + _OUTCOME] = Outcome.DELIVERED
+            data[base + _OUTCOME] = _OUTCOME_DELIVERED
             data[base + _END] = now
             pull_ns, served_ns = data[base + _PULL_NS], data[base + _SERVED]
             response: PullResponse = sdu.data  # type: ignore[assignment]
@@ -372,9 +379,9 @@ class LteNetwork:
 
     # -- records ----------------------------------------------------------------------------------
     @property
-    def deliveries(self) -> Table:
-        """One row per delivered message (`DELIVERY_COLUMNS`)."""
-        return self._delivered.table
+    def deliveries(self) -> deliveries.DeliveryRows:
+        """One row per delivered message (`DELIVERY_COLUMNS`), read like a `Table`."""
+        return self._delivered
 
     def _expire(self) -> None:
         for engine in (*self._ul, *self._dl):
@@ -397,7 +404,7 @@ class LteNetwork:
 
     def delivery_table(self) -> dict[str, np.ndarray]:
         """One row per delivered message: its times, plus uplink, server wait, downlink and age (ns)."""
-        table = self.deliveries.to_columns()
+        table = self._delivered.to_columns()
         table["uplink_ns"] = table["server_ns"] - table["push_ns"]
         table["server_wait_ns"] = table["served_ns"] - table["server_ns"]
         table["downlink_ns"] = table["delivered_ns"] - table["served_ns"]
