@@ -117,10 +117,10 @@ class _Tile:
     def view(self, horizon_ns: int, forget: Callable[[int], None]) -> tuple[StoredMessage, ...]:
         """The fresh entries (generated at or after `horizon_ns`); stale ones are deleted."""
         if self.snapshot is None or self.oldest_push_ns < horizon_ns:
-            if self.snapshot is not None:
-                for m in [m for m in self.snapshot if m.push_ns < horizon_ns]:
-                    self.take(m.sender)
-                    forget(m.sender)
+            # every entry, not only the old snapshot's: a store since then must not shield stale ones
+            for m in [m for m in self.entries.values() if m.push_ns < horizon_ns]:
+                self.take(m.sender)
+                forget(m.sender)
             self.snapshot = tuple(self.entries.values())
             self.oldest_push_ns = min(map(_push_ns, self.snapshot), default=horizon_ns)
         return self.snapshot

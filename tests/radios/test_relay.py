@@ -55,6 +55,14 @@ def test_ttl_counts_from_the_push_and_is_inclusive():
     assert _senders(server, 2, (0, 0), 5 + S) == []  # deleted once stale, never served again
 
 
+def test_a_store_into_a_tile_does_not_shield_its_stale_entries():
+    server = RelayServer(RelayConfig(ttl_s=1.0))
+    server.store(1, (0, 0), 0, 10, b"old")
+    assert _senders(server, 3, (0, 0), S // 2) == [1]  # cached while fresh
+    server.store(2, (0, 0), S, S + 10, b"new")  # a later store into the same tile
+    assert _senders(server, 3, (0, 0), S + S // 5) == [2]  # 1.2 s old: not served
+
+
 def test_outage_fails_requests_and_the_server_restarts_empty():
     server = RelayServer(RelayConfig(outages_s=((1.0, 2.0),)))
     server.store(1, (0, 0), 0, S // 2, b"before")
