@@ -57,10 +57,10 @@ def test_ttl_counts_from_the_push_and_is_inclusive():
 
 def test_a_store_into_a_tile_does_not_shield_its_stale_entries():
     server = RelayServer(RelayConfig(ttl_s=1.0))
-    server.store(1, (0, 0), 0, 10, b"old")
-    assert _senders(server, 3, (0, 0), S // 2) == [1]  # cached while fresh
-    server.store(2, (0, 0), S, S + 10, b"new")  # a later store into the same tile
-    assert _senders(server, 3, (0, 0), S + S // 5) == [2]  # 1.2 s old: not served
+    server.store(1, (0, 0), S // 2, S // 2 + 10, b"old")
+    assert _senders(server, 3, (0, 0), 6 * S // 10) == [1]  # cached while fresh
+    server.store(2, (0, 0), 11 * S // 10, 11 * S // 10 + 10, b"new")  # the 1 s sweep runs here: 1 is still fresh
+    assert _senders(server, 3, (0, 0), 16 * S // 10) == [2]  # 1.1 s old, before the next sweep: not served
 
 
 def test_outage_fails_requests_and_the_server_restarts_empty():
