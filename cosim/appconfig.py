@@ -4,9 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
-from radios.ieee80211p.frames import AccessCategory
-
 from cosim.fedavg import FEDAVG_MODES
 from cosim.messages import MAX_PIGGYBACK
 from cosim.obu import RADIO_SCENARIOS, obu_shares
@@ -14,6 +11,8 @@ from cosim.qlearning import QLearningConfig
 from cosim.reward import REWARD_FORMS
 from cosim.state import StateSpace
 from radios.config import ConfigError, check_choice, check_finite, check_int, check_positive, check_range
+from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
+from radios.ieee80211p.frames import AccessCategory
 from radios.lte.config import LteConfig
 from radios.relay import RelayConfig
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+
 from radios.ieee80211p.frames import Reason
 from radios.ieee80211p.medium import Medium
-
 from radios.lte.network import LteNetwork
 from radios.outcomes import Outcome
 from radios.units import NS_PER_MS
