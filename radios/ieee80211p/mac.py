@@ -54,12 +54,14 @@ class Edca:
         self._active: list[list[Counter]] = [[] for _ in range(n_slots)]  # the counting counters
         self.counting = np.zeros(n_slots, bool)  # some counter of the node is counting
         self._ready: dict[tuple[int, int], int] = {}  # (slot, ac) -> due time, counters with a queued frame
+        self._restarted: set[int] = set()  # nodes with counters restarted by a transmission, not timed yet
 
     def reset(self, slot: int) -> list[Frame]:
         """Fresh queues and counters for a node; returns the frames that were queued."""
         dropped = [f for c in self._counters[slot] for f in c.queue]
         self._counters[slot] = [Counter(ac) for ac in AccessCategory]
         self._active[slot] = []
+        self._restarted.discard(slot)
         for ac in AccessCategory:
             self._ready.pop((slot, ac), None)
         self.counting[slot] = False
@@ -102,7 +104,7 @@ class Edca:
         opened = sensing.add(nodes, start_ns, end_ns, now_ns)
         for at, slot, old in zip(counting_at.tolist(), counting, before, strict=True):
             new = sensing.period(slot)
-            if opened.item(at) or new != old:  # a new period, or the latest one changed
+            if opened.item(at) or new != old or slot in self._restarted:  # else no counter can change
                 self._update(slot, now_ns, opened.item(at), *old, *new)
 
     def refresh(self, nodes: np.ndarray, now_ns: int) -> None:
@@ -115,6 +117,7 @@ class Edca:
                 busy_end: int) -> None:
         """Time the node's counting counters from its new busy summary; when a new busy period opened,
         first count the previous one (old_start, old_end) in, as the summary no longer holds it."""
+        self._restarted.discard(slot)
         for c in self._active[slot][:]:
             if opened:
                 if not c.queue and c.due_ns <= now_ns:  # post-backoff over before the new period
@@ -178,6 +181,7 @@ class Edca:
 
     def _restart(self, slot: int, c: Counter, now_ns: int) -> None:
         self._count(slot, c)
+        self._restarted.add(slot)
         c.slots_left = self._draw(c.cw)
         c.gap_start_ns = now_ns  # the node is busy from now: it transmits
         c.due_ns = _ON_AIR

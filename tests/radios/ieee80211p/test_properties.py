@@ -28,27 +28,31 @@ from radios.units import dbm_to_mw
 from .conftest import config, delay_ns
 
 AIFS = [SIFS_NS + aifsn * SLOT_NS for aifsn in (9, 6, 3, 2)]
-SENSITIVITY_MW = float(dbm_to_mw(-89.0))
 CCA_MW = float(dbm_to_mw(-65.0))
 NOISE_MW = float(dbm_to_mw(noise_floor_dbm(7.0)))
 
 
 @st.composite
-def scenarios(draw):
-    n = draw(st.integers(2, 6))
-    xs = draw(st.lists(st.integers(0, 25_000).map(lambda d: d / 10), min_size=n, max_size=n))
-    anchors = draw(st.lists(st.integers(0, 3_000_000), min_size=1, max_size=4))
+def scenarios(draw, dense: bool = False):
+    """A few nodes on up to 2.5 km, or (dense) up to 10 nodes crowded on 800 m with many frames."""
+    n = draw(st.integers(5, 10) if dense else st.integers(2, 6))
+    span_dm = 8_000 if dense else 25_000
+    xs = draw(st.lists(st.integers(0, span_dm).map(lambda d: d / 10), min_size=n, max_size=n))
+    anchors = draw(st.lists(st.integers(0, 3_000_000), min_size=1, max_size=6 if dense else 4))
     sends = draw(st.lists(st.tuples(st.integers(0, n - 1), st.sampled_from(anchors), st.integers(0, 4_000),
                                     st.sampled_from(list(AccessCategory)), st.integers(0, 400)),
-                          min_size=1, max_size=14))
+                          min_size=10 if dense else 1, max_size=40 if dense else 14))
     leaver = draw(st.one_of(st.none(), st.tuples(st.integers(0, n - 1), st.integers(0, 3_500_000))))
-    return {"xs": xs, "sends": sends, "leaver": leaver, "exponent": draw(st.sampled_from([2.0, 3.0])),
-            "fading": draw(st.sampled_from([0.0, 1.0])), "seed": draw(st.integers(0, 2**16))}
+    return {"xs": xs, "sends": sends, "leaver": leaver, "exponent": draw(st.sampled_from([2.0, 2.5, 3.0])),
+            "sensitivity_dbm": draw(st.sampled_from([-89.0, -60.0])),  # -60: nothing below -60 dBm locks,
+            # so sums of signals below the -65 dBm CCA threshold alone decide more often
+            "fading": draw(st.sampled_from([0.0, 1.0, 3.0])), "seed": draw(st.integers(0, 2**16))}
 
 
 def simulate(s):
     env = simpy.Environment()
-    radio_config = config(exponent=s["exponent"], nakagami_m=s["fading"])
+    radio_config = config(exponent=s["exponent"], nakagami_m=s["fading"],
+                          sensitivity_dbm=s["sensitivity_dbm"])
     medium = Medium(env, np.random.SeedSequence(s["seed"]), radio_config)
     radios = [medium.add_radio(i, (x, 0.0)) for i, x in enumerate(s["xs"])]
     frames, deliveries, removed, sent_before = [], [], {}, {}
@@ -100,6 +104,12 @@ def busy_intervals(signals, own_tx):
     return intervals
 
 
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios(dense=True))
+def test_crowded_scenarios_agree_with_per_node_brute_force(s) -> None:
+    test_the_medium_agrees_with_per_node_brute_force.hypothesis.inner_test(s)
+
+
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
 def test_the_medium_agrees_with_per_node_brute_force(s) -> None:
@@ -111,7 +121,7 @@ def test_the_medium_agrees_with_per_node_brute_force(s) -> None:
 
     # every frame sent went on air or was dropped, exactly once
     assert sorted(tx["frame_id"].tolist() + drops["frame_id"].tolist()) == sorted(f.frame_id for f in frames)
-    assert set(drops["reason"].tolist()) <= {Reason.NODE_REMOVED}
+    assert set(drops["reason"].tolist()) <= {Reason.NODE_REMOVED, Reason.QUEUE_FULL}
 
     tx_of = {f: i for i, f in enumerate(tx["frame_id"].tolist())}
     by_node = {n: [] for n in range(len(xs))}
@@ -146,10 +156,11 @@ def test_the_medium_agrees_with_per_node_brute_force(s) -> None:
         assert called_at >= max(ends)
 
     for node in range(len(xs)):
-        check_node(medium, node, rx, tx, tx_of, by_node[node], removed.get(node), frames)
+        check_node(medium, node, rx, tx, tx_of, by_node[node], removed.get(node), frames,
+                   float(dbm_to_mw(s["sensitivity_dbm"])))
 
 
-def check_node(medium, node, rx, tx, tx_of, own_tx, removed_at, frames) -> None:
+def check_node(medium, node, rx, tx, tx_of, own_tx, removed_at, frames, sensitivity_mw) -> None:
     sender_of = dict(zip(tx["frame_id"].tolist(), tx["sender"].tolist(), strict=True))
     decided_at = {}  # a frame is decided at its end at its farthest receiver
     for f, end in zip(rx["frame_id"].tolist(), rx["rx_end_ns"].tolist(), strict=True):
@@ -168,7 +179,7 @@ def check_node(medium, node, rx, tx, tx_of, own_tx, removed_at, frames) -> None:
         if removed_at is not None and start > removed_at:
             assert reason == Reason.NODE_REMOVED
             continue
-        if p < SENSITIVITY_MW:
+        if p < sensitivity_mw:
             expected = Reason.BELOW_SENSITIVITY
         elif any(ts <= start < te for ts, te in own_tx):
             expected = Reason.TRANSMITTING

@@ -95,3 +95,23 @@ def test_transmitting_node_hears_nothing(env: simpy.Environment) -> None:
     env.run()
     rx = medium.records.receptions()
     assert sorted(rx["reason"].tolist()) == [Reason.TRANSMITTING, Reason.TRANSMITTING]
+
+
+def test_a_transmission_inside_an_already_known_busy_period_still_restarts_the_counter(
+        env: simpy.Environment) -> None:
+    # B and A sit together and reach 0 at the same boundary; B goes on air first and its signal makes A
+    # busy by energy alone (sensitivity -20 dBm: no lock), so A's own frame adds nothing to the busy
+    # period A already knows of. A's post-transmission backoff must still be timed, or its second frame
+    # would wait forever.
+    medium, (c, b, a) = line(env, [0.0, 50.0, 50.0], sensitivity_dbm=-20.0)  # C: -61.8 dBm there, busy
+    fixed_backoffs(medium, [0, 3, 3, 0, 0, 0, 0])
+    send_at(env, c, 0)
+    send_at(env, b, 10_000)
+    send_at(env, a, 10_000)
+    send_at(env, a, 10_001)
+    env.run()
+    tx = medium.records.transmissions()
+    boundary = delay_ns(50.0) + AIRTIME + AIFS_BE + 3 * SLOT_NS
+    assert tx["sender"].tolist() == [0, 1, 2, 2]
+    assert tx["tx_start_ns"].tolist()[1:3] == [boundary, boundary]
+    assert tx["tx_start_ns"][3] == boundary + AIRTIME + AIFS_BE  # after A's post-backoff of 0 slots
