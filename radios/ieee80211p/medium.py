@@ -106,6 +106,8 @@ class Medium:
         self._grid = SpatialGrid(self.range_m)
         self._grid_dirty = False
         self._geometries: dict[int, Geometry] = {}
+        self._delay_ns = np.empty((0, 0), np.int64)  # all pairs of the grid's nodes
+        self._median_mw = np.empty((0, 0))
         self._slot_of: dict[int, int] = {}
         self._radio_at: list[Radio | None] = [None] * n
         self._node_at = np.full(n, -1, np.int64)
@@ -253,17 +255,24 @@ class Medium:
             self._rebuild_grid()
         geometry = self._geometries.get(slot)
         if geometry is None:
-            rx, distance = self._grid.within_range(self._xy[slot], slot)
-            delay = (distance * _NS_PER_M + 0.5).astype(np.int64)
+            row = self._grid.row(slot)
+            near = self._grid.within_range(row)
+            rx = self._grid.slots[near]
+            delay = self._delay_ns[row, near]
             max_delay = int(delay.max()) if delay.size else 0
-            median_mw = self._tx_mw * self._chain.median_gain(distance)
-            geometry = rx, self._node_at[rx], distance, delay, median_mw, max_delay
+            geometry = rx, self._node_at[rx], self._grid.distance_m[row, near], delay, self._median_mw[row, near], \
+                max_delay
             self._geometries[slot] = geometry
         return geometry
 
     def _rebuild_grid(self) -> None:
+        """All pairs at once: distances, propagation delays and median received powers (elementwise, so
+        exactly the values a per-sender computation gives)."""
         slots = np.flatnonzero(self._alive & ~np.isnan(self._xy[:, 0]))
         self._grid.rebuild(slots, self._xy[slots])
+        distance = self._grid.distance_m
+        self._delay_ns = (distance * _NS_PER_M + 0.5).astype(np.int64)
+        self._median_mw = self._tx_mw * self._chain.median_gain(distance)
         self._grid_dirty = False
         self._geometries.clear()
 

@@ -1,4 +1,11 @@
-"""Uniform grid over node positions: the nodes within range of a sender without looking at all pairs."""
+"""The nodes within range of each node, from one all-pairs distance pass per position update.
+
+A fleet on a road section holds at most a few hundred radios, so the (n, n) distance matrix is
+cheap, and computing it once per position update replaces one neighbour search per frame. The
+receivers of a sender are listed in the order of a scan of square cells as large as the range
+(the sender's cell and the eight around it, row by row), then by slot: any fixed order would do,
+this one is the order the random draws of the reception model are assigned in.
+"""
 
 from __future__ import annotations
 
@@ -6,35 +13,33 @@ import numpy as np
 
 
 class SpatialGrid:
-    """Square cells as large as the range: a sender's receivers are in its cell or the eight around it."""
+    """All-pairs distances of the indexed nodes; `within_range(slot)` lists one node's neighbours."""
 
     def __init__(self, range_m: float) -> None:
         self.range_m = range_m
-        self._slots = np.empty(0, np.int64)
-        self._xy = np.empty((0, 2))
-        self._cells: dict[tuple[int, int], np.ndarray] = {}
-        self._near: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self.slots = np.empty(0, np.int64)
+        self.distance_m = np.empty((0, 0))
+        self._cells = np.empty((0, 2), np.int64)
+        self._row_of = np.empty(0, np.int64)
 
     def rebuild(self, slots: np.ndarray, xy: np.ndarray) -> None:
-        """Index these node slots at these positions (rows of xy, metres)."""
-        self._slots, self._xy = slots, xy
-        cells = np.floor(xy / self.range_m).astype(np.int64)
-        order = np.lexsort((cells[:, 1], cells[:, 0]))
-        keys, starts = np.unique(cells[order], axis=0, return_index=True)
-        bounds = np.append(starts, order.size)
-        self._cells = {(int(cx), int(cy)): order[bounds[i]:bounds[i + 1]] for i, (cx, cy) in enumerate(keys)}
-        self._near = {}
+        """Index these node slots (ascending) at these positions (rows of xy, metres)."""
+        self.slots = slots
+        self._cells = np.floor(xy / self.range_m).astype(np.int64)
+        delta = xy[None, :, :] - xy[:, None, :]  # [i, j] = xy[j] - xy[i]
+        self.distance_m = np.hypot(delta[:, :, 0], delta[:, :, 1])
+        self._row_of = np.full(int(slots.max()) + 1 if slots.size else 0, -1, np.int64)
+        self._row_of[slots] = np.arange(slots.size)
 
-    def within_range(self, xy: np.ndarray, exclude: int) -> tuple[np.ndarray, np.ndarray]:
-        """(slots, distances in metres) of the indexed nodes other than `exclude` within range of xy."""
-        cell = (int(np.floor(xy[0] / self.range_m)), int(np.floor(xy[1] / self.range_m)))
-        near = self._near.get(cell)
-        if near is None:
-            parts = [self._cells.get((cell[0] + i, cell[1] + j)) for i in (-1, 0, 1) for j in (-1, 0, 1)]
-            index = np.concatenate([p for p in parts if p is not None] or [np.empty(0, np.int64)])
-            near = self._near[cell] = (self._slots[index], self._xy[index])
-        slots, near_xy = near
-        delta = near_xy - xy
-        distance = np.hypot(delta[:, 0], delta[:, 1])
-        inside = (distance <= self.range_m) & (slots != exclude)
-        return slots[inside], distance[inside]
+    def row(self, slot: int) -> int:
+        """The row of an indexed slot in `slots` and `distance_m`."""
+        return int(self._row_of[slot])
+
+    def within_range(self, row: int) -> np.ndarray:
+        """Rows of the other indexed nodes within range of the node at `row`, in scan order."""
+        offset = self._cells - self._cells[row]
+        near = (np.abs(offset) <= 1).all(axis=1) & (self.distance_m[row] <= self.range_m)
+        near[row] = False
+        rows = np.flatnonzero(near)
+        scan = offset[rows, 0] * 3 + offset[rows, 1]
+        return rows[np.argsort(scan, kind="stable")]
