@@ -21,6 +21,8 @@ class SpatialGrid:
         self.distance_m = np.empty((0, 0))
         self._cells = np.empty((0, 2), np.int64)
         self._row_of = np.empty(0, np.int64)
+        self._order = np.empty((0, 0), np.int64)
+        self._count = np.empty(0, np.int64)
 
     def rebuild(self, slots: np.ndarray, xy: np.ndarray) -> None:
         """Index these node slots (ascending) at these positions (rows of xy, metres)."""
@@ -30,6 +32,14 @@ class SpatialGrid:
         self.distance_m = np.hypot(delta[:, :, 0], delta[:, :, 1])
         self._row_of = np.full(int(slots.max()) + 1 if slots.size else 0, -1, np.int64)
         self._row_of[slots] = np.arange(slots.size)
+        offset = self._cells[None, :, :] - self._cells[:, None, :]
+        near = (np.abs(offset) <= 1).all(axis=2) & (self.distance_m <= self.range_m)
+        np.fill_diagonal(near, False)
+        # Per row: the near nodes first, by scan position (cell offset) and then by slot.
+        n = slots.size
+        key = np.where(near, (offset[:, :, 0] * 3 + offset[:, :, 1] + 4) * n + np.arange(n), 9 * n)
+        self._order = np.argsort(key, axis=1, kind="stable")
+        self._count = near.sum(axis=1)
 
     def row(self, slot: int) -> int:
         """The row of an indexed slot in `slots` and `distance_m`."""
@@ -37,9 +47,4 @@ class SpatialGrid:
 
     def within_range(self, row: int) -> np.ndarray:
         """Rows of the other indexed nodes within range of the node at `row`, in scan order."""
-        offset = self._cells - self._cells[row]
-        near = (np.abs(offset) <= 1).all(axis=1) & (self.distance_m[row] <= self.range_m)
-        near[row] = False
-        rows = np.flatnonzero(near)
-        scan = offset[rows, 0] * 3 + offset[rows, 1]
-        return rows[np.argsort(scan, kind="stable")]
+        return self._order[row, :self._count[row]]
