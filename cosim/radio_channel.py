@@ -33,8 +33,8 @@ from radios.relay import RelayServer
 if TYPE_CHECKING:
     from cosim.application import FleetApplication
 
-_HAS_80211P = (Obu.DSRC, Obu.DUAL)
-_HAS_LTE = (Obu.CELLULAR, Obu.DUAL)
+# The OBU types are bit sets (DUAL = DSRC | CELLULAR), so "has this radio" is one AND.
+_HAS_80211P, _HAS_LTE = int(Obu.DSRC), int(Obu.CELLULAR)
 NEVER = -1
 
 
@@ -101,9 +101,9 @@ class RadioChannel:
             table[slots, :] = NEVER
             table[:, slots] = NEVER
         for slot, node, obu in zip(slots.tolist(), node_ids.tolist(), obus.tolist(), strict=True):
-            if obu in _HAS_80211P:
+            if obu & _HAS_80211P:
                 self.medium.add_radio(node)
-            if obu in _HAS_LTE:
+            if obu & _HAS_LTE:
                 self.lte.add_ue(node)
             if obu == Obu.DUAL:
                 self._to_80211p[slot] = {}
@@ -112,9 +112,9 @@ class RadioChannel:
     def detach(self, slots: np.ndarray) -> None:
         for slot in slots.tolist():
             node, obu = int(self.node[slot]), int(self.obu[slot])
-            if obu in _HAS_80211P:
+            if obu & _HAS_80211P:
                 self.medium.remove_radio(node)
-            if obu in _HAS_LTE:
+            if obu & _HAS_LTE:
                 self.lte.remove_ue(node)
             self._to_80211p.pop(slot, None)
             self._to_lte.pop(slot, None)
@@ -125,10 +125,10 @@ class RadioChannel:
         """Push this step's positions to both radios (constant until the next step)."""
         obu = self.obu[slots]
         xy = kin.xy_m[rows]
-        dsrc = np.isin(obu, _HAS_80211P)
+        dsrc = (obu & _HAS_80211P).astype(bool)
         if dsrc.any():
             self.medium.set_positions(self.node[slots[dsrc]], xy[dsrc])
-        cell = np.isin(obu, _HAS_LTE)
+        cell = (obu & _HAS_LTE).astype(bool)
         if cell.any():
             self.lte.set_positions(self.node[slots[cell]], xy[cell])
 
@@ -154,11 +154,11 @@ class RadioChannel:
         if self.node[slot] < 0:  # left the road before its send time
             return
         node, obu = int(self.node[slot]), int(self.obu[slot])
-        if obu in _HAS_80211P:
+        if obu & _HAS_80211P:
             payload = self._with_relayed(frame, self._to_80211p.get(slot), slot, "relayed_to_80211p")
             self.medium.radio(node).send(payload, self._ac, replace_key="awareness")
             self.sent["80211p"] += 1
-        if obu in _HAS_LTE:
+        if obu & _HAS_LTE:
             ue = self.lte.ue(node)
             ue.push(self._with_relayed(frame, self._to_lte.get(slot), slot, "relayed_to_lte"))
             ue.pull()

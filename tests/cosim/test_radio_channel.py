@@ -21,3 +21,12 @@ def test_frame_pairs_is_every_receiver_with_every_record_of_its_frame(frames):
         r0, k0 = r0 + f, k0 + s
     receiver, record = frame_pairs(fanout, sizes)
     assert list(zip(receiver.tolist(), record.tolist(), strict=True)) == expected
+
+
+def test_obu_types_are_bit_sets_of_their_radios() -> None:
+    from cosim.obu import Obu
+    from cosim.radio_channel import _HAS_80211P, _HAS_LTE
+
+    assert Obu.DUAL == Obu.DSRC | Obu.CELLULAR
+    has = {o: (bool(o & _HAS_80211P), bool(o & _HAS_LTE)) for o in Obu}
+    assert has == {Obu.DSRC: (True, False), Obu.CELLULAR: (False, True), Obu.DUAL: (True, True)}
