@@ -88,15 +88,30 @@ def parse(payload: bytes) -> Parsed:
     """The records of one frame; raises ValueError on malformed bytes."""
     raw = _raw_records(payload)
     if raw is None:
-        batch = decode_many([payload])
-        q = QPart(batch.q_row, batch.q_index, batch.q_value, batch.q_visits) if batch.q_row.size else None
-        return Parsed(records_of(batch), batch.relayed, q)
+        return split_frames(decode_many([payload]))[0]
     records = _checked(np.frombuffer(raw[0], RECORD_DTYPE))
     return Parsed(records, np.arange(raw[1]) > 0, None)
 
 
+def split_frames(batch: MessageBatch) -> list[Parsed]:
+    """A decoded batch cut back into its frames (Q-table rows renumbered within each frame)."""
+    records = records_of(batch)
+    rows = np.searchsorted(batch.frame, np.arange(batch.n_frames + 1)).tolist()
+    entries = np.searchsorted(batch.q_row, rows).tolist()
+    out = []
+    for f in range(batch.n_frames):
+        r0, r1, e0, e1 = rows[f], rows[f + 1], entries[f], entries[f + 1]
+        q = None
+        if e1 > e0:
+            q = QPart(batch.q_row[e0:e1] - r0, batch.q_index[e0:e1], batch.q_value[e0:e1], batch.q_visits[e0:e1])
+        out.append(Parsed(records[r0:r1], batch.relayed[r0:r1], q))
+    return out
+
+
 class FrameParser:
-    """Frames parsed many at a time, memoised by their bytes; the memo empties when it reaches `max_entries`.
+    """Frames parsed many at a time, memoised by their bytes; the memo empties when it would pass
+    `max_entries`. The frames a batch does not find in the memo are parsed together (one
+    `decode_many` for all those carrying Q-tables).
 
     For frames without Q-tables the memo keeps the packed record bytes, so a batch of frames becomes
     one `np.frombuffer` over their joined records.
@@ -106,21 +121,34 @@ class FrameParser:
         self.max_entries = max_entries
         self._memo: dict[bytes, tuple[bytes, int] | Parsed] = {}
 
-    def _entry(self, payload: bytes) -> tuple[bytes, int] | Parsed:
-        entry = self._memo.get(payload)
-        if entry is None:
-            if len(self._memo) >= self.max_entries:
-                self._memo.clear()
+    def _fill(self, payloads: list[bytes]) -> None:
+        """Parse the payloads not in the memo yet; the Q-table frames among them in one decode_many."""
+        memo = self._memo
+        unique = list(dict.fromkeys(payloads))
+        missing = [p for p in unique if p not in memo]
+        if not missing:
+            return
+        if len(memo) + len(missing) > self.max_entries:
+            memo.clear()
+            missing = unique
+        q_frames = []
+        for payload in missing:
             raw = _raw_records(payload)
-            entry = self._memo[payload] = parse(payload) if raw is None else raw
-        return entry
+            if raw is None:
+                q_frames.append(payload)
+            else:
+                memo[payload] = raw
+        if q_frames:
+            memo.update(zip(q_frames, split_frames(decode_many(q_frames)), strict=True))
 
     def __call__(self, payload: bytes) -> Parsed:
         return self.many([payload])[0]
 
     def many(self, payloads: list[bytes]) -> tuple[Parsed, np.ndarray]:
         """The records of several frames, in order, and the number of records of each frame."""
-        entries = [self._entry(p) for p in payloads]
+        self._fill(payloads)
+        memo = self._memo
+        entries = [memo[p] for p in payloads]
         if all(type(e) is tuple for e in entries):
             sizes = np.fromiter((e[1] for e in entries), dtype=np.int64, count=len(entries))
             records = _checked(np.frombuffer(b"".join(e[0] for e in entries), RECORD_DTYPE))

@@ -62,3 +62,27 @@ def test_parser_memo_returns_the_same_records_and_many_concatenates():
     assert parsed.records["sender_id"].tolist() == [1, 2, 3, 1]
     assert parsed.relayed.tolist() == [False, False, True, False]
     assert parsed.records.dtype == RECORD_DTYPE
+
+
+def test_parser_decodes_uncached_q_table_frames_together_as_one_by_one():
+    q1 = SparseQTable(np.array([3, 9]), np.array([0.5, -1.0]), np.array([4, 1]))
+    q2 = SparseQTable(np.array([70000]), np.array([2.0]), np.array([1]))
+    frames = [encode(_message(1, 5, 0.0, q=q1)), encode(_message(2, 20, 0.2, piggyback=[_message(3, 5, 0.3)])),
+              encode(_message(4, 6, 0.1, q=q2)), encode(_message(1, 5, 0.0, q=q1))]
+    parsed, sizes = FrameParser().many(frames)
+    singles = [parse(f) for f in frames]
+    assert sizes.tolist() == [s.records.size for s in singles]
+    assert parsed.records.tobytes() == b"".join(s.records.tobytes() for s in singles)
+    assert parsed.q is not None
+    rows = np.repeat(np.arange(len(frames)), sizes)[parsed.q.row]
+    assert rows.tolist() == [0, 0, 2, 3, 3]
+    assert parsed.q.index.tolist() == [3, 9, 70000, 3, 9] and parsed.q.visits.tolist() == [4, 1, 1, 4, 1]
+    assert parsed.q.value.tolist() == [0.5, -1.0, 2.0, 0.5, -1.0]
+
+
+def test_parser_memo_overflow_keeps_the_batch_it_is_parsing():
+    parser = FrameParser(max_entries=2)
+    frames = [encode(_message(i, 10 * i, 0.1)) for i in range(1, 4)]
+    parser.many(frames[:2])
+    parsed, _ = parser.many(frames[1:])  # one cached, one new: the memo must be emptied, not the batch lost
+    assert parsed.records["sender_id"].tolist() == [2, 3]
