@@ -349,11 +349,12 @@ class FleetApplication:
         if not keep.any():
             return
         receivers, senders, record, arrival_ns = receivers[keep], senders[keep], record[keep], arrival_ns[keep]
-        rows = records[record]
+        # Columns are read once per record and then spread to the pairs (a frame has many receivers).
+        timestamp_ns = records["timestamp_ns"][record]
         path = path[record]
-        self.comm_metrics.delivered(arrival_ns - rows["timestamp_ns"], path)
-        values = np.stack([rows[name] for name in FIELDS])
-        self.knowledge.store(receivers, senders, rows["timestamp_ns"], arrival_ns, rows["road"], path, values)
+        self.comm_metrics.delivered(arrival_ns - timestamp_ns, path)
+        values = np.stack([records[name] for name in FIELDS])[:, record]
+        self.knowledge.store(receivers, senders, timestamp_ns, arrival_ns, records["road"][record], path, values)
         if q is not None and self.config.fedavg == "qtable" and not self.channel.ideal:
             self._q_inbox.append((receivers, record, q))
 
