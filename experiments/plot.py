@@ -26,6 +26,8 @@ T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.
 LABELS = {"none": "no FL (no communication)", "v2n": "V2N FL (cellular)", "v2x": "V2X FL (802.11p + cellular)",
           "oracle": "oracle (ideal communication)"}
 ORDER = ("none", "v2n", "v2x", "oracle")
+COLORS = {"none": "tab:blue", "v2n": "tab:orange", "v2x": "tab:green", "oracle": "tab:red"}
+DODGE = 0.008  # horizontal offset between lines, as a share of the x range
 
 
 def ci95(values: pd.Series) -> float:
@@ -65,12 +67,15 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
     else:
         s = summary(table, "accidents")
         scale = 60.0 if sweep.parameter == "sim_time" else 1.0
-        for mode in ORDER:
-            for fedavg in sorted(set(s.loc[s["mode"] == mode, "fedavg"])):
-                line = s[(s["mode"] == mode) & (s["fedavg"] == fedavg)].sort_values("x")
-                x = line["x"] / scale
-                ax.errorbar(x, line["mean"], yerr=line["ci95"], marker="o", capsize=4,
-                            linestyle="--" if fedavg == "qtable" else "-", label=_label(mode, fedavg, fedavgs))
+        lines = [(mode, fedavg) for mode in ORDER for fedavg in sorted(set(s.loc[s["mode"] == mode, "fedavg"]))]
+        # Lines are nudged apart along x (a fraction of the axis) so that overlapping intervals stay readable.
+        span = float(s["x"].max() - s["x"].min()) / scale or 1.0
+        for k, (mode, fedavg) in enumerate(lines):
+            line = s[(s["mode"] == mode) & (s["fedavg"] == fedavg)].sort_values("x")
+            x = line["x"] / scale + (k - (len(lines) - 1) / 2) * DODGE * span
+            ax.errorbar(x, line["mean"], yerr=line["ci95"], marker="o", markersize=4, capsize=3,
+                        linestyle="--" if fedavg == "qtable" else "-", color=COLORS[mode],
+                        alpha=0.75 if fedavg == "qtable" else 1.0, label=_label(mode, fedavg, fedavgs))
         ax.set_xlabel(sweep.x_label)
         ax.set_ylabel("accidents per run (mean, 95 % CI)")
         ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]}")

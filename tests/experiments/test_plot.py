@@ -1,0 +1,37 @@
+"""The figures are drawn from the tidy CSVs alone: summary statistics and the files."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from experiments import plot
+
+
+def _table(sweep: str) -> pd.DataFrame:
+    rows = []
+    for mode, fedavgs in (("none", ("none",)), ("v2x", ("scalars", "qtable"))):
+        for fedavg in fedavgs:
+            for x in (1000.0, 1400.0):
+                for seed, accidents in enumerate((10, 14)):
+                    rows.append({"sweep": sweep, "mode": mode, "fedavg": fedavg, "x": x, "seed_index": seed,
+                                 "status": "ok", "accidents": accidents + x / 100, "cumulative_reward": 5.0})
+    rows.append({**rows[0], "seed_index": 2, "status": "failed", "accidents": 1e9})
+    return pd.DataFrame(rows)
+
+
+def test_summary_is_the_mean_and_student_t_interval_of_finished_runs():
+    s = plot.summary(_table("flow_rate"), "accidents")
+    point = s[(s["mode"] == "none") & (s["x"] == 1000.0)].iloc[0]
+    assert point["n"] == 2  # the failed run is left out
+    assert point["mean"] == pytest.approx(22.0)
+    assert point["ci95"] == pytest.approx(12.706 * 8 ** 0.5 / 2 ** 0.5)  # t(1 dof) * sd / sqrt(n), sd = sqrt(8)
+
+
+def test_plot_redraws_every_csv_it_finds(tmp_path):
+    _table("flow_rate").to_csv(tmp_path / "flow_rate.csv", index=False)
+    _table("reward").to_csv(tmp_path / "reward.csv", index=False)
+    assert plot.main(["flow_rate", "reward", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fig5_flow_rate.png").stat().st_size > 10_000
+    assert (tmp_path / "reward.png").stat().st_size > 10_000
+    assert plot.main(["sim_time", "--out", str(tmp_path)]) == 1  # no CSV: nothing drawn
