@@ -6,7 +6,8 @@ process), or an existing cluster with `--scheduler tcp://host:8786`. Each finish
 written atomically to `<out>/runs/<sweep>/<key>.json` as it arrives, so an interrupted sweep
 keeps every finished run; running the same command again skips what is on disk. A run that
 raises is recorded as failed with its error and does not stop the sweep (`--retry-failed`
-re-runs those). Then the tidy table `<out>/<sweep>.csv` (one row per run) and the figure.
+re-runs those). Then the tidy table `<out>/<sweep>.csv` (one row per run: the runs asked for, and any
+other run of the sweep already in the folder, such as a `--fedavg qtable` variant) and the figure.
 """
 
 from __future__ import annotations
@@ -119,11 +120,25 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
 
 
 def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
-    """The tidy table of the runs on disk, one row per run, written to `<out>/<sweep>.csv`."""
+    """The tidy table, one row per run, written to `<out>/<sweep>.csv`: the runs of `specs` on disk, then
+    the other runs of the same sweep already in the folder (e.g. a federation variant run by an earlier
+    command), so that re-running the default command never drops them from the table and the figure."""
+    if not specs:
+        return pd.DataFrame(columns=list(COLUMNS))
     rows = [row(spec, rec) for spec in specs if (rec := load_record(out, spec)) is not None]
+    planned = {spec.key for spec in specs}
+    for path in sorted((out / "runs" / specs[0].sweep).glob("*.json")):
+        if path.stem in planned:
+            continue
+        try:
+            record = json.loads(path.read_text())
+            spec = RunSpec(**record["spec"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # not a run record of this sweep
+        if spec.key == path.stem:
+            rows.append(row(spec, record))
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    if specs:
-        table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
+    table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
     return table
 
 

@@ -114,3 +114,20 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, names):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and names in lines[0] and "Traceback" not in done.stderr
     assert not out.exists()
+
+
+def test_the_table_keeps_runs_of_the_sweep_that_an_earlier_command_added(tmp_path):
+    from experiments.records import write_json_atomic
+
+    def record(spec):
+        return {"status": "ok", "spec": sweep_module.asdict(spec), "seed": spec.seed, "accidents": spec.seed_index}
+
+    scalars = plan(SWEEPS["reward"], seeds=2, modes=("v2x",), fedavgs=("scalars",))
+    qtable = plan(SWEEPS["reward"], seeds=2, modes=("v2x",), fedavgs=("qtable",))
+    for spec in scalars + qtable:
+        write_json_atomic(sweep_module.record_path(tmp_path, spec), record(spec))
+    (tmp_path / "runs" / "reward" / "notes.json").write_text("[]")  # not a run record: ignored
+    table = aggregate(scalars, tmp_path)  # the default command asks for the scalars runs only
+    assert table["fedavg"].tolist() == ["scalars", "scalars", "qtable", "qtable"]
+    assert table["accidents"].tolist() == [0, 1, 0, 1]
+    assert pd.read_csv(tmp_path / "reward.csv")["fedavg"].tolist() == table["fedavg"].tolist()
