@@ -14,11 +14,14 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
 def git_revision() -> str:
-    """The checkout's commit (with "-dirty" if modified), or "unknown" outside git."""
+    """The checkout's commit (with "-dirty" if its code is modified), or "unknown" outside git.
+
+    Changes under `results/` do not count: a sweep re-run over committed records rewrites them."""
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
                              check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO_ROOT,
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                ":(exclude)results"], cwd=REPO_ROOT,
                                capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
