@@ -26,6 +26,7 @@ T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.
 LABELS = {"none": "no FL (no communication)", "v2n": "V2N FL (cellular)", "v2x": "V2X FL (802.11p + cellular)",
           "oracle": "oracle (ideal communication)"}
 ORDER = ("none", "v2n", "v2x", "oracle")
+SHORT = {"none": "no FL", "v2n": "V2N FL", "v2x": "V2X FL", "oracle": "oracle"}
 COLORS = {"none": "tab:blue", "v2n": "tab:orange", "v2x": "tab:green", "oracle": "tab:red"}
 DODGE = 0.008  # horizontal offset between lines, as a share of the x range
 
@@ -58,9 +59,15 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
     if sweep.parameter == "reward":
         s = summary(table, "cumulative_reward")
         s["order"] = s["mode"].map({m: i for i, m in enumerate(ORDER)})
-        s = s.sort_values(["order", "fedavg"])
-        labels = [_label(m, f, fedavgs).replace(" (", "\n(") for m, f in zip(s["mode"], s["fedavg"], strict=True)]
-        ax.bar(range(len(s)), s["mean"], yerr=s["ci95"], capsize=6, color="tab:blue", alpha=0.8)
+        s["fed_order"] = s["fedavg"].map({"none": 0, "scalars": 1, "qtable": 2})
+        s = s.sort_values(["order", "fed_order"])
+        modes, feds = s["mode"].tolist(), s["fedavg"].tolist()
+        labels = [SHORT[m] + (f"\n{f}" if m != "none" and len(fedavgs) > 1 else "") for m, f in zip(modes, feds,
+                                                                                                   strict=True)]
+        bars = ax.bar(range(len(s)), s["mean"], yerr=s["ci95"], capsize=6, color=[COLORS[m] for m in modes],
+                      alpha=0.85, hatch=["//" if f == "qtable" else "" for f in feds], edgecolor="white")
+        ax.bar_label(bars, labels=[f"{v:,.0f}" for v in s["mean"]], label_type="center", fontsize=8,
+                     bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none"})
         ax.set_xticks(range(len(s)), labels, fontsize=9)
         ax.set_ylabel("cumulative reward (all vehicles, 5 min)")
         ax.set_title("Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min")
