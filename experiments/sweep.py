@@ -46,6 +46,15 @@ def simulate(spec: RunSpec) -> dict[str, Any]:
     return {"status": "ok", "spec": asdict(spec), "seed": spec.seed, **result.to_record()}
 
 
+#: Rough wall time of a run per simulated second, relative to `none` (measured on the flow_rate sweep).
+MODE_COST = {"none": 1.0, "oracle": 1.5, "v2n": 3.5, "v2x": 7.0}
+
+
+def expected_cost(spec: RunSpec) -> float:
+    """A run's relative wall time, for the order of submission only (results never depend on it)."""
+    return spec.sim_time_s * MODE_COST.get(spec.mode, 7.0) * (2.0 if spec.fedavg == "qtable" else 1.0)
+
+
 def record_path(out: Path, spec: RunSpec) -> Path:
     return out / "runs" / spec.sweep / f"{spec.key}.json"
 
@@ -95,6 +104,7 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
         record = load_record(out, spec)
         if record is None or (retry_failed and record["status"] == "failed"):
             todo.append(spec)
+    todo.sort(key=expected_cost, reverse=True)  # longest first: the last runs to finish are short ones
     prov = provenance()
     done, failed = 0, []
     bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", disable=not progress,
@@ -124,8 +134,11 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     the other runs of the same sweep already in the folder (e.g. a federation variant run by an earlier
     command), so that re-running the default command never drops them from the table and the figure."""
     if not specs:
-        return pd.DataFrame(columns=list(COLUMNS))
+        empty = pd.DataFrame(columns=list(COLUMNS))
+        empty.attrs["planned_rows"] = 0
+        return empty
     rows = [row(spec, rec) for spec in specs if (rec := load_record(out, spec)) is not None]
+    n_planned = len(rows)
     planned = {spec.key for spec in specs}
     for path in sorted((out / "runs" / specs[0].sweep).glob("*.json")):
         if path.stem in planned:
@@ -139,6 +152,7 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             rows.append(row(spec, record))
     table = pd.DataFrame(rows, columns=list(COLUMNS))
     table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
+    table.attrs["planned_rows"] = n_planned  # the first rows are the planned runs found on disk
     return table
 
 
@@ -198,8 +212,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             figure = plot_sweep(SWEEPS[name], table, args.out)
-            ok = int((table["status"] == "ok").sum())
-            print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok -> {args.out / (specs[0].sweep + '.csv')}, {figure}")
+            planned = table.head(table.attrs["planned_rows"])
+            ok = int((planned["status"] == "ok").sum())
+            others = f" (and {len(table) - len(planned)} other runs of the sweep)" if len(table) > len(planned) else ""
+            print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "
+                  f"{figure}")
     finally:
         client.close()
     for spec, error in failures:

@@ -131,3 +131,12 @@ def test_the_table_keeps_runs_of_the_sweep_that_an_earlier_command_added(tmp_pat
     assert table["fedavg"].tolist() == ["scalars", "scalars", "qtable", "qtable"]
     assert table["accidents"].tolist() == [0, 1, 0, 1]
     assert pd.read_csv(tmp_path / "reward.csv")["fedavg"].tolist() == table["fedavg"].tolist()
+    assert table.attrs["planned_rows"] == 2
+
+
+def test_runs_are_submitted_longest_first():
+    specs = plan(SWEEPS["sim_time"], seeds=1, modes=("none", "v2x"), fedavgs=("scalars", "qtable"),
+                 values=(300.0, 600.0))
+    order = [(s.mode, s.fedavg, s.sim_time_s) for s in sorted(specs, key=sweep_module.expected_cost, reverse=True)]
+    assert order[0] == ("v2x", "qtable", 600.0) and order[-1] == ("none", "none", 300.0)
+    assert order.index(("v2x", "scalars", 600.0)) < order.index(("none", "none", 600.0))
