@@ -26,6 +26,7 @@ T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.
 LABELS = {"none": "no FL (no communication)", "v2n": "V2N FL (cellular)", "v2x": "V2X FL (802.11p + cellular)",
           "oracle": "oracle (ideal communication)"}
 ORDER = ("none", "v2n", "v2x", "oracle")
+FED_ORDER = ("none", "scalars", "qtable")  # the paper's federation, then ours
 SHORT = {"none": "no FL", "v2n": "V2N FL", "v2x": "V2X FL", "oracle": "oracle"}
 COLORS = {"none": "tab:blue", "v2n": "tab:orange", "v2x": "tab:green", "oracle": "tab:red"}
 DODGE = 0.008  # horizontal offset between lines, as a share of the x range
@@ -59,7 +60,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
     if sweep.parameter == "reward":
         s = summary(table, "cumulative_reward")
         s["order"] = s["mode"].map({m: i for i, m in enumerate(ORDER)})
-        s["fed_order"] = s["fedavg"].map({"none": 0, "scalars": 1, "qtable": 2})
+        s["fed_order"] = s["fedavg"].map({f: i for i, f in enumerate(FED_ORDER)})
         s = s.sort_values(["order", "fed_order"])
         modes, feds = s["mode"].tolist(), s["fedavg"].tolist()
         labels = [SHORT[m] + (f"\n{f}" if m != "none" and len(fedavgs) > 1 else "") for m, f in zip(modes, feds,
@@ -74,7 +75,8 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
     else:
         s = summary(table, "accidents")
         scale = 60.0 if sweep.parameter == "sim_time" else 1.0
-        lines = [(mode, fedavg) for mode in ORDER for fedavg in sorted(set(s.loc[s["mode"] == mode, "fedavg"]))]
+        present = set(zip(s["mode"], s["fedavg"], strict=True))
+        lines = [(mode, fedavg) for mode in ORDER for fedavg in FED_ORDER if (mode, fedavg) in present]
         # Lines are nudged apart along x (a fraction of the axis) so that overlapping intervals stay readable.
         span = float(s["x"].max() - s["x"].min()) / scale or 1.0
         for k, (mode, fedavg) in enumerate(lines):
