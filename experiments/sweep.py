@@ -135,7 +135,7 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     command), so that re-running the default command never drops them from the table and the figure."""
     if not specs:
         empty = pd.DataFrame(columns=list(COLUMNS))
-        empty.attrs["planned_rows"] = 0
+        empty.attrs.update(planned_ok=0, others=0)
         return empty
     rows = [row(spec, rec) for spec in specs if (rec := load_record(out, spec)) is not None]
     n_planned = len(rows)
@@ -151,8 +151,12 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
         if spec.key == path.stem:
             rows.append(row(spec, record))
     table = pd.DataFrame(rows, columns=list(COLUMNS))
+    planned_ok = int((table.head(n_planned)["status"] == "ok").sum())
+    # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
+    table = table.sort_values(["x", "mode", "fedavg", "seed_index"], kind="stable", ignore_index=True)
     table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
-    table.attrs["planned_rows"] = n_planned  # the first rows are the planned runs found on disk
+    table.attrs["planned_ok"] = planned_ok
+    table.attrs["others"] = len(table) - n_planned
     return table
 
 
@@ -212,9 +216,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             figure = plot_sweep(SWEEPS[name], table, args.out)
-            planned = table.head(table.attrs["planned_rows"])
-            ok = int((planned["status"] == "ok").sum())
-            others = f" (and {len(table) - len(planned)} other runs of the sweep)" if len(table) > len(planned) else ""
+            ok = table.attrs["planned_ok"]
+            others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
             print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "
                   f"{figure}")
     finally:

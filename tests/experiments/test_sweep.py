@@ -128,10 +128,12 @@ def test_the_table_keeps_runs_of_the_sweep_that_an_earlier_command_added(tmp_pat
         write_json_atomic(sweep_module.record_path(tmp_path, spec), record(spec))
     (tmp_path / "runs" / "reward" / "notes.json").write_text("[]")  # not a run record: ignored
     table = aggregate(scalars, tmp_path)  # the default command asks for the scalars runs only
-    assert table["fedavg"].tolist() == ["scalars", "scalars", "qtable", "qtable"]
+    assert table["fedavg"].tolist() == ["qtable", "qtable", "scalars", "scalars"]  # one fixed order
     assert table["accidents"].tolist() == [0, 1, 0, 1]
-    assert pd.read_csv(tmp_path / "reward.csv")["fedavg"].tolist() == table["fedavg"].tolist()
-    assert table.attrs["planned_rows"] == 2
+    assert (table.attrs["planned_ok"], table.attrs["others"]) == (2, 2)
+    first_csv = (tmp_path / "reward.csv").read_bytes()
+    again = aggregate(scalars + qtable, tmp_path)  # the same runs asked for another way: the same CSV
+    assert again.equals(table) and (tmp_path / "reward.csv").read_bytes() == first_csv
 
 
 def test_runs_are_submitted_longest_first():
