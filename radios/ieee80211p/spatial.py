@@ -13,13 +13,12 @@ import numpy as np
 
 
 class SpatialGrid:
-    """All-pairs distances of the indexed nodes; `within_range(slot)` lists one node's neighbours."""
+    """All-pairs distances of the indexed nodes; `within_range(row)` lists one node's neighbours."""
 
     def __init__(self, range_m: float) -> None:
         self.range_m = range_m
         self.slots = np.empty(0, np.int64)
         self.distance_m = np.empty((0, 0))
-        self._cells = np.empty((0, 2), np.int64)
         self._row_of = np.empty(0, np.int64)
         self._order = np.empty((0, 0), np.int64)
         self._count = np.empty(0, np.int64)
@@ -27,12 +26,12 @@ class SpatialGrid:
     def rebuild(self, slots: np.ndarray, xy: np.ndarray) -> None:
         """Index these node slots (ascending) at these positions (rows of xy, metres)."""
         self.slots = slots
-        self._cells = np.floor(xy / self.range_m).astype(np.int64)
+        cells = np.floor(xy / self.range_m).astype(np.int64)
         delta = xy[None, :, :] - xy[:, None, :]  # [i, j] = xy[j] - xy[i]
         self.distance_m = np.hypot(delta[:, :, 0], delta[:, :, 1])
         self._row_of = np.full(int(slots.max()) + 1 if slots.size else 0, -1, np.int64)
         self._row_of[slots] = np.arange(slots.size)
-        offset = self._cells[None, :, :] - self._cells[:, None, :]
+        offset = cells[None, :, :] - cells[:, None, :]
         near = (np.abs(offset) <= 1).all(axis=2) & (self.distance_m <= self.range_m)
         np.fill_diagonal(near, False)
         # Per row: the near nodes first, by scan position (cell offset) and then by slot.
