@@ -60,13 +60,17 @@ def record_path(out: Path, spec: RunSpec) -> Path:
 
 
 def load_record(out: Path, spec: RunSpec) -> dict[str, Any] | None:
-    path = record_path(out, spec)
+    return read_record(record_path(out, spec))
+
+
+def read_record(path: Path) -> dict[str, Any] | None:
+    """A run record, or None if the file is missing or unreadable (the run is then done again)."""
     if not path.is_file():
         return None
     try:
         return json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
-        return None  # unreadable: run it again
+        return None
 
 
 def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
@@ -130,33 +134,31 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
 
 
 def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
-    """The tidy table, one row per run, written to `<out>/<sweep>.csv`: the runs of `specs` on disk, then
-    the other runs of the same sweep already in the folder (e.g. a federation variant run by an earlier
-    command), so that re-running the default command never drops them from the table and the figure."""
-    if not specs:
-        empty = pd.DataFrame(columns=list(COLUMNS))
-        empty.attrs.update(planned_ok=0, others=0)
-        return empty
-    rows = [row(spec, rec) for spec in specs if (rec := load_record(out, spec)) is not None]
-    n_planned = len(rows)
+    """The tidy table, one row per run, written to `<out>/<sweep>.csv`: every run of the sweep in the
+    folder, the runs of `specs` and any other (e.g. a federation variant run by an earlier command), so
+    that re-running the default command never drops them from the table and the figure. `attrs` holds
+    how many of `specs` are there and ok, and how many other runs the table has."""
     planned = {spec.key for spec in specs}
-    for path in sorted((out / "runs" / specs[0].sweep).glob("*.json")):
-        if path.stem in planned:
-            continue
+    rows, planned_found, planned_ok = [], 0, 0
+    paths = sorted((out / "runs" / specs[0].sweep).glob("*.json")) if specs else []
+    for path in paths:
+        record = read_record(path)
         try:
-            record = json.loads(path.read_text())
-            spec = RunSpec(**record["spec"])
-        except (OSError, ValueError, KeyError, TypeError):
-            continue  # not a run record of this sweep
-        if spec.key == path.stem:
-            rows.append(row(spec, record))
-    table = pd.DataFrame(rows, columns=list(COLUMNS))
-    planned_ok = int((table.head(n_planned)["status"] == "ok").sum())
+            spec = RunSpec(**record["spec"])  # type: ignore[index]
+        except (KeyError, TypeError):
+            continue  # unreadable, or not a run record of this sweep
+        if spec.key != path.stem:
+            continue
+        rows.append(row(spec, record))
+        if spec.key in planned:
+            planned_found += 1
+            planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
+    table = pd.DataFrame(rows, columns=list(COLUMNS))
     table = table.sort_values(["x", "mode", "fedavg", "seed_index"], kind="stable", ignore_index=True)
-    table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
-    table.attrs["planned_ok"] = planned_ok
-    table.attrs["others"] = len(table) - n_planned
+    if specs:
+        table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
+    table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found)
     return table
 
 
