@@ -18,14 +18,15 @@ from cosim.knowledge import Knowledge, Path
 from radios.units import NS_PER_MS, s_to_ns
 
 NEIGHBOUR_RANGE_M = 300.0
+_PATH_NAMES = [p.name.lower() for p in sorted(Path)]  # by path value
 
 
 def _summary_ms(values_ns: np.ndarray) -> dict[str, float]:
     if values_ns.size == 0:
         return {"count": 0, "mean_ms": float("nan"), "p50_ms": float("nan"), "p95_ms": float("nan")}
     ms = values_ns / NS_PER_MS
-    return {"count": int(ms.size), "mean_ms": float(ms.mean()), "p50_ms": float(np.percentile(ms, 50)),
-            "p95_ms": float(np.percentile(ms, 95))}
+    p50, p95 = np.percentile(ms, [50, 95]).tolist()
+    return {"count": int(ms.size), "mean_ms": float(ms.mean()), "p50_ms": p50, "p95_ms": p95}
 
 
 @dataclass
@@ -66,8 +67,9 @@ class CommMetrics:
         g = nx.DiGraph()
         g.add_nodes_from(nodes.tolist())
         r, s = np.nonzero(fresh)
-        g.add_edges_from((int(nodes[j]), int(nodes[i]), {"path": Path(int(path[i, j])).name.lower()})
-                         for i, j in zip(r.tolist(), s.tolist(), strict=True))
+        names = [_PATH_NAMES[p] for p in path[r, s].tolist()]
+        g.add_edges_from((sender, receiver, {"path": name}) for sender, receiver, name
+                         in zip(nodes[s].tolist(), nodes[r].tolist(), names, strict=True))
         return g
 
     def _sample(self, graph: nx.DiGraph, nodes: np.ndarray, near: np.ndarray) -> None:
@@ -75,8 +77,8 @@ class CommMetrics:
         pairs = r.size
         by_path: dict[str, int] = {}
         connected = 0
-        for i, j in zip(r.tolist(), s.tolist(), strict=True):
-            edge = graph.get_edge_data(int(nodes[j]), int(nodes[i]))
+        for sender, receiver in zip(nodes[s].tolist(), nodes[r].tolist(), strict=True):
+            edge = graph.get_edge_data(sender, receiver)
             if edge is not None:
                 connected += 1
                 by_path[edge["path"]] = by_path.get(edge["path"], 0) + 1

@@ -170,14 +170,16 @@ class RadioChannel:
         """The frame with the relay's queued fresh messages piggybacked (each forwarded once)."""
         if not queue or not self.config.relay:
             return frame
-        now = self.env.now
-        fresh = [(sender, ts, rec) for sender, (ts, rec) in queue.items() if now - ts <= self._freshness_ns]
+        oldest = self.env.now - self._freshness_ns
+        fresh = [(sender, ts, rec) for sender, (ts, rec) in queue.items() if ts >= oldest]
         queue.clear()
         fresh = fresh[: self.config.relay_max_messages]
         if not fresh:
             return frame
-        senders = np.array([s for s, _, _ in fresh], dtype=np.int64)
-        self._forwarded[slot, senders] = np.maximum(self._forwarded[slot, senders], [ts for _, ts, _ in fresh])
+        forwarded = self._forwarded[slot]  # a view: a few scalar updates beat a fancy-indexed one
+        for sender, ts, _ in fresh:
+            if ts > forwarded[sender]:
+                forwarded[sender] = ts
         self.sent[counter] += len(fresh)
         head = bytes((frame[0], frame[1] | HAS_PIGGYBACK))
         return head + frame[2:] + bytes((len(fresh),)) + b"".join(rec for _, _, rec in fresh)
