@@ -77,10 +77,13 @@ class Knowledge:
                                               np.asarray(path)[keep], np.asarray(values)[:, keep])
         if receivers.size == 0:
             return
-        order = np.argsort(timestamp_ns, kind="stable")
-        cell = receivers[order] * self.capacity + senders[order]
-        _, last = np.unique(cell[::-1], return_index=True)  # per cell, the newest of this batch
-        order = order[cell.size - 1 - last]
+        # Per cell, the newest of this batch (of equal timestamps, the last given): one stable sort by
+        # cell, then timestamp, and the last row of every cell.
+        cell = receivers * self.capacity + senders
+        order = np.lexsort((timestamp_ns, cell))
+        cell = cell[order]
+        last = np.append(cell[1:] != cell[:-1], True)
+        order = order[last]
         r, s = receivers[order], senders[order]
         self.timestamp_ns[r, s] = timestamp_ns[order]
         self.arrival_ns[r, s] = np.asarray(arrival_ns)[order]

@@ -21,7 +21,8 @@ NEIGHBOUR_RANGE_M = 300.0
 _PATH_NAMES = [p.name.lower() for p in sorted(Path)]  # by path value
 
 
-def _summary_ms(values_ns: np.ndarray) -> dict[str, float]:
+def summary_ms(values_ns: np.ndarray) -> dict[str, float]:
+    """Count, mean, median and 95th percentile, in ms, of durations given in ns."""
     if values_ns.size == 0:
         return {"count": 0, "mean_ms": float("nan"), "p50_ms": float("nan"), "p95_ms": float("nan")}
     ms = values_ns / NS_PER_MS
@@ -90,9 +91,9 @@ class CommMetrics:
         self.graphs_sampled += 1
 
     def to_dict(self) -> dict[str, object]:
-        latency = {Path(p).name.lower(): _summary_ms(np.concatenate(v) if v else np.empty(0))
+        latency = {Path(p).name.lower(): summary_ms(np.concatenate(v) if v else np.empty(0))
                    for p, v in self._latency.items()}
-        aoi = _summary_ms(np.concatenate(self._aoi_ns) if self._aoi_ns else np.empty(0))
+        aoi = summary_ms(np.concatenate(self._aoi_ns) if self._aoi_ns else np.empty(0))
         connectivity = {k: float(np.mean(v)) for k, v in self._connected.items()}
         return {"latency_by_path": latency, "age_of_information": aoi,
                 "connectivity_within_300m": connectivity, "graphs_sampled": self.graphs_sampled}

@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
+from cosim.metrics import summary_ms
 from radios.ieee80211p.frames import Reason
 from radios.ieee80211p.medium import Medium
 from radios.lte.network import LteNetwork
 from radios.outcomes import Outcome
-from radios.units import NS_PER_MS
 
 
 def _percentiles_ms(values_ns: pd.Series) -> dict[str, float]:
-    if values_ns.empty:
-        return {"count": 0, "mean_ms": float("nan"), "p50_ms": float("nan"), "p95_ms": float("nan")}
-    ms = values_ns.to_numpy(dtype=float) / NS_PER_MS
-    return {"count": int(ms.size), "mean_ms": float(ms.mean()), "p50_ms": float(np.percentile(ms, 50)),
-            "p95_ms": float(np.percentile(ms, 95))}
+    return summary_ms(values_ns.to_numpy(dtype=float))
 
 
 def ieee80211p_metrics(medium: Medium) -> dict[str, object]:

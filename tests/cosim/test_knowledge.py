@@ -24,6 +24,17 @@ def test_newest_message_wins_over_older_and_duplicates():
     assert k.timestamp_ns[0, 1] == 50 and k.values[REWARD, 0, 1] == 5.0 and k.path[0, 1] == Path.RELAYED
 
 
+def test_one_message_arriving_twice_in_a_batch_keeps_the_last_copy_given():
+    # the same message directly and through a relay, among other cells, interleaved
+    k = Knowledge(4)
+    k.store([2, 0, 2, 0, 1], [3, 1, 3, 1, 0], [70, 30, 70, 20, 5], [71, 31, 75, 21, 6], [0] * 5,
+            [Path.DIRECT_80211P, Path.DIRECT_80211P, Path.RELAYED, Path.CELLULAR, Path.CELLULAR],
+            _values(5, [1.0, 2.0, 3.0, 4.0, 5.0]))
+    assert k.path[2, 3] == Path.RELAYED and k.arrival_ns[2, 3] == 75 and k.values[REWARD, 2, 3] == 3.0
+    assert k.path[0, 1] == Path.DIRECT_80211P and k.timestamp_ns[0, 1] == 30 and k.values[REWARD, 0, 1] == 2.0
+    assert k.timestamp_ns[1, 0] == 5 and k.path[1, 0] == Path.CELLULAR
+
+
 def test_fresh_and_received_since_masks():
     k = Knowledge(3)
     k.store([0, 0], [1, 2], [100, 500], [110, 520], [0, 0], [0, 0], _values(2, 0.0))
