@@ -146,9 +146,12 @@ class RadioChannel:
             columns = {name: records[name] for name in ("sender_id", "timestamp_ns", *FLOAT_FIELDS, "road")}
             frames = encode_many(MessageBatch.from_columns(q_row=q.row, q_index=q.index, q_value=q.value,
                                                            q_visits=q.visits, **columns))
+        timeout, on_send = self.env.timeout, self._on_send
         for slot, frame, ts in zip(slots.tolist(), frames, records["timestamp_ns"].tolist(), strict=True):
-            event = self.env.timeout(ts - now_ns)
-            event.callbacks.append(lambda _e, s=slot, f=frame: self._send(s, f))
+            timeout(ts - now_ns, (slot, frame)).callbacks.append(on_send)
+
+    def _on_send(self, event: simpy.Event) -> None:
+        self._send(*event.value)
 
     def _send(self, slot: int, frame: bytes) -> None:
         if self.node[slot] < 0:  # left the road before its send time
@@ -234,13 +237,14 @@ class RadioChannel:
         messages whose sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
         rec = parsed.records
         relay = self.app.slots_of(receiver_ids)
-        senders = self.app.slots_of(rec["sender_id"])
-        ok = (relay >= 0) & ~parsed.relayed[record] & (senders[record] >= 0)
-        relay, record = relay[ok], record[ok]
-        relay_ok = self.obu[relay] == Obu.DUAL
-        relay, record = relay[relay_ok], record[relay_ok]
-        if relay.size == 0:
+        dual = (relay >= 0) & ~parsed.relayed[record]
+        dual[dual] = self.obu[relay[dual]] == Obu.DUAL
+        if not dual.any():
             return
+        relay, record = relay[dual], record[dual]
+        senders = self.app.slots_of(rec["sender_id"])
+        known = senders[record] >= 0
+        relay, record = relay[known], record[known]
         sender, ts = senders[record], rec["timestamp_ns"][record]
         np.maximum.at(heard, (relay, sender), ts)
         last_other = other[relay, sender]
