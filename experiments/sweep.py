@@ -17,6 +17,7 @@ import logging
 import os
 import sys
 import traceback
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -30,10 +31,13 @@ from experiments.cli import ArgumentParser, UsageError, number, run_cli
 from experiments.plot import plot_sweep
 from experiments.records import provenance, write_json_atomic
 from experiments.sweeps import QUICK_SEEDS, QUICK_SIM_TIME_S, SWEEPS, RunSpec, plan
+from scenarios.merge import ROAD_SECTIONS, road_section
 
+#: Accidents per section of the road (`scenarios.merge.road_section` of the lane they happened on).
+SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.values())
 COLUMNS = ("sweep", "mode", "fedavg", "x", "seed_index", "seed", "flow_rate_veh_h", "departure_speed_m_s",
-           "sim_time_s", "status", "accidents", "cumulative_reward", "departed", "arrived", "learners",
-           "merge_gap_known_share", "wall_s", "error")
+           "sim_time_s", "status", "accidents", *SECTION_COLUMNS, "cumulative_reward", "departed", "arrived",
+           "learners", "merge_gap_known_share", "wall_s", "error")
 
 
 def simulate(spec: RunSpec) -> dict[str, Any]:
@@ -81,6 +85,8 @@ def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
               "departed": record.get("departed"), "arrived": record.get("arrived"),
               "learners": metrics.get("learners"), "merge_gap_known_share": metrics.get("merge_gap_known_share"),
               "wall_s": record.get("wall_s")}
+    sections = Counter(road_section(c["lane"]) for c in record["collisions"]) if "collisions" in record else None
+    values |= {f"accidents_{s}": None if sections is None else sections[s] for s in ROAD_SECTIONS.values()}
     return {c: values[c] for c in COLUMNS}
 
 

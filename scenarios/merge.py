@@ -34,6 +34,18 @@ RAMP_FLOW = "ramp"
 VEHICLE_TYPE = "car"
 #: Flows are open-ended; a run ends at its own sim_time.
 FLOW_END_S = 86_400
+#: The sections of the road, by the edge a lane belongs to; `junction` is the merge junction's internal lanes.
+ROAD_SECTIONS = {RAMP: "ramp", HIGHWAY_LEFT: "highway_before", MERGE_JUNCTION: "junction",
+                 HIGHWAY_RIGHT: "highway_after"}
+
+
+def road_section(lane_id: str) -> str | None:
+    """The section of the road a SUMO lane id lies on (None: not a lane of this network).
+
+    Lane ids are `<edge>_<index>`; the internal lanes of a junction are `:<junction>_<link>_<index>`.
+    """
+    edge = lane_id[1:].split("_", 1)[0] if lane_id.startswith(":") else lane_id.rsplit("_", 1)[0]
+    return ROAD_SECTIONS.get(edge)
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,9 @@ def test_quick_sweep_writes_one_row_per_run_and_the_figure(tmp_path):
     assert set(map(tuple, table[["mode", "x", "seed_index"]].to_numpy().tolist())) == {
         (m, x, i) for m in ("none", "v2x") for x in (1000.0, 1800.0) for i in (0, 1)}
     assert (table["status"] == "ok").all() and (table["sim_time_s"] == 60).all()
+    # every accident is placed on one section of the road
+    assert table["accidents"].sum() > 0
+    assert table[list(sweep_module.SECTION_COLUMNS)].sum(axis=1).tolist() == table["accidents"].tolist()
     assert (tmp_path / "fig5_flow_rate-quick.png").stat().st_size > 10_000
     # the seeds pair the modes: same traffic for none and v2x at one (x, seed index)
     assert table.groupby(["x", "seed_index"])["seed"].nunique().eq(1).all()

@@ -8,7 +8,15 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from radios.config import ConfigError
-from scenarios.merge import HIGHWAY_LEFT, HIGHWAY_RIGHT, MERGE_JUNCTION, RAMP, MergeConfig, build_merge
+from scenarios.merge import (
+    HIGHWAY_LEFT,
+    HIGHWAY_RIGHT,
+    MERGE_JUNCTION,
+    RAMP,
+    MergeConfig,
+    build_merge,
+    road_section,
+)
 from scenarios.registry import make
 
 
@@ -38,6 +46,20 @@ def test_merge_junction_joins_ramp_and_highway_at_45_degrees(tmp_path):
         return math.degrees(math.atan2(y1 - y0, x1 - x0))
 
     assert direction(f"{RAMP}_0") - direction(f"{HIGHWAY_LEFT}_0") == pytest.approx(45.0, abs=1.0)
+
+
+def test_every_lane_a_vehicle_can_be_on_lies_on_one_road_section(tmp_path):
+    files = build_merge(MergeConfig(highway_lanes=2), tmp_path)
+    lanes = _lanes(files.net_file)
+    sections = {lane: road_section(lane) for lane in lanes}
+    assert {sections[f"{HIGHWAY_LEFT}_1"], sections[f"{RAMP}_0"], sections[f"{HIGHWAY_RIGHT}_0"]} == {
+        "highway_before", "ramp", "highway_after"}
+    internal = [lane for lane in lanes if lane.startswith(f":{MERGE_JUNCTION}_")]
+    assert internal and {sections[lane] for lane in internal} == {"junction"}
+    # the other junctions are dead ends: no vehicle drives through them
+    assert all(section is not None for lane, section in sections.items() if lane not in internal
+               and not lane.startswith(":"))
+    assert road_section("elsewhere_0") is None
 
 
 def test_lane_count_is_configurable(tmp_path):
