@@ -26,8 +26,9 @@ def summary_ms(values_ns: np.ndarray) -> dict[str, float]:
     if values_ns.size == 0:
         return {"count": 0, "mean_ms": float("nan"), "p50_ms": float("nan"), "p95_ms": float("nan")}
     ms = values_ns / NS_PER_MS
-    p50, p95 = np.percentile(ms, [50, 95]).tolist()
-    return {"count": int(ms.size), "mean_ms": float(ms.mean()), "p50_ms": p50, "p95_ms": p95}
+    mean = float(ms.mean())  # before the percentiles reorder `ms` (our own copy) in place
+    p50, p95 = np.percentile(ms, [50, 95], overwrite_input=True).tolist()
+    return {"count": int(ms.size), "mean_ms": mean, "p50_ms": p50, "p95_ms": p95}
 
 
 @dataclass

@@ -1,7 +1,8 @@
-"""Radio-level metrics of a vehicle run, from the 802.11p and LTE records (pandas at the end of the run)."""
+"""Radio-level metrics of a vehicle run, from the 802.11p and LTE records (numpy columns, pandas for counts)."""
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from cosim.metrics import summary_ms
@@ -11,52 +12,44 @@ from radios.lte.network import LteNetwork
 from radios.outcomes import Outcome
 
 
-def _percentiles_ms(values_ns: pd.Series) -> dict[str, float]:
-    return summary_ms(values_ns.to_numpy(dtype=float))
+def _counts(column: np.ndarray) -> dict[object, int]:
+    """How often each value occurs, most frequent first (pandas' value_counts order)."""
+    return {k: int(v) for k, v in pd.Series(column).value_counts().items()}
 
 
 def ieee80211p_metrics(medium: Medium) -> dict[str, object]:
     """Frames sent and dropped, reception outcomes of (frame, in-range receiver) pairs, PDR, busy ratio."""
-    tx = pd.DataFrame(medium.records.transmissions())
-    drops = pd.DataFrame(medium.records.drops())
+    tx = medium.records.transmissions()
+    drops = medium.records.drops()
     outcomes = medium.records.outcome_counts()
     in_range = sum(outcomes.values())
-    busy = pd.DataFrame(medium.channel_busy_ratio())
-    busy = busy[busy["observed_ns"] > 0]
+    busy = medium.channel_busy_ratio()
+    observed = busy["observed_ns"] > 0
+    busy_ns, observed_ns = busy["busy_ns"][observed], busy["observed_ns"][observed]
+    sent = tx["frame_id"].size
     return {
-        "frames_sent": len(tx),
-        "mean_frame_bytes": float(tx["payload_bytes"].mean()) if len(tx) else 0.0,
-        "mac_access_delay": _percentiles_ms(tx["tx_start_ns"] - tx["enqueue_ns"]) if len(tx) else
-        _percentiles_ms(pd.Series(dtype=float)),
-        "frames_dropped": {Reason(int(k)).name: int(v) for k, v in drops["reason"].value_counts().items()}
-        if len(drops) else {},
+        "frames_sent": sent,
+        "mean_frame_bytes": float(pd.Series(tx["payload_bytes"]).mean()) if sent else 0.0,
+        "mac_access_delay": summary_ms((tx["tx_start_ns"] - tx["enqueue_ns"]).astype(float)),
+        "frames_dropped": {Reason(int(k)).name: v for k, v in _counts(drops["reason"]).items()},
         "reception_outcomes": outcomes,
         "pdr_in_range": outcomes.get("DECODED", 0) / in_range if in_range else float("nan"),
-        "channel_busy_ratio_mean": float(busy["busy_ns"].sum() / busy["observed_ns"].sum()) if len(busy) else 0.0,
+        "channel_busy_ratio_mean": float(busy_ns.sum() / observed_ns.sum()) if busy_ns.size else 0.0,
     }
 
 
 def lte_metrics(lte: LteNetwork) -> dict[str, object]:
     """Push and pull outcomes by reason, uplink latency, pull round trip, message age through the server."""
-    pushes = pd.DataFrame(lte.push_table())
-    pulls = pd.DataFrame(lte.pull_table())
-    deliveries = pd.DataFrame(lte.delivery_table())
-
-    def outcomes(table: pd.DataFrame) -> dict[str, int]:
-        if table.empty:
-            return {}
-        return {str(k): int(v) for k, v in table["outcome"].value_counts().items()}
-
+    pushes = lte.push_table()
+    pulls = lte.pull_table()
+    deliveries = lte.delivery_table()
     ok = Outcome.DELIVERED.label
     return {
-        "pushes": outcomes(pushes),
-        "pulls": outcomes(pulls),
-        "uplink_latency": _percentiles_ms(pushes.loc[pushes["outcome"] == ok, "uplink_ns"]) if len(pushes)
-        else _percentiles_ms(pd.Series(dtype=float)),
-        "pull_round_trip": _percentiles_ms(pulls.loc[pulls["outcome"] == ok, "round_trip_ns"]) if len(pulls)
-        else _percentiles_ms(pd.Series(dtype=float)),
-        "message_age_at_delivery": _percentiles_ms(deliveries["age_ns"]) if len(deliveries)
-        else _percentiles_ms(pd.Series(dtype=float)),
+        "pushes": {str(k): v for k, v in _counts(pushes["outcome"]).items()},
+        "pulls": {str(k): v for k, v in _counts(pulls["outcome"]).items()},
+        "uplink_latency": summary_ms(pushes["uplink_ns"][pushes["outcome"] == ok].astype(float)),
+        "pull_round_trip": summary_ms(pulls["round_trip_ns"][pulls["outcome"] == ok].astype(float)),
+        "message_age_at_delivery": summary_ms(deliveries["age_ns"].astype(float)),
     }
 
 
