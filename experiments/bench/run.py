@@ -1,16 +1,15 @@
 """`python -m experiments.bench run`: a whole 300 s `--mode v2x` run at flow 1400, against bare SUMO.
 
-Prints the wall time of the run (median of `--repeats`), its ratio to the bare SUMO run of the
-kernel benchmark, and the split of the run's time between SUMO, 802.11p, LTE (with the relay
-server), the vehicles' application and the SimPy kernel, from a cProfile of one more run
-(self time per function, grouped by the package it lives in). Targets: <= 10 s and <= 15x bare.
+Prints the wall time of the run (median of `--repeats`; the whole call: start, run and metrics), its
+ratio to the bare SUMO run of the kernel benchmark, and the split of the run's time between SUMO,
+802.11p, LTE (with the relay server), the vehicles' application and the SimPy kernel, from a cProfile
+of one more run (self time per function, grouped by the package it lives in). Targets: <= 10 s and <= 15x bare.
 """
 
 from __future__ import annotations
 
 import cProfile
 import pstats
-import statistics
 from collections.abc import Sequence
 
 from cosim.appconfig import mode_preset
@@ -53,8 +52,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     cfg = RunConfig(traffic=MergeConfig(flow_rate_veh_h=1400.0), kernel=KernelConfig(sim_time_s=args.sim_time),
                     comm=comm, app=app)
     bare, _ = median_wall_s(lambda: _bare_run(cfg), 3)
-    walls = [run(cfg).wall_s for _ in range(int(args.repeats))]
-    wall = statistics.median(walls)
+    # The whole call, as the bare run is timed: scenario and SUMO start, the run, and its metrics.
+    wall, walls = median_wall_s(lambda: run(cfg), int(args.repeats))
     profiler = cProfile.Profile()
     profiler.enable()
     run(cfg)
