@@ -56,9 +56,7 @@ def test_every_lane_a_vehicle_can_be_on_lies_on_one_road_section(tmp_path):
         "highway_before", "ramp", "highway_after"}
     internal = [lane for lane in lanes if lane.startswith(f":{MERGE_JUNCTION}_")]
     assert internal and {sections[lane] for lane in internal} == {"junction"}
-    # the other junctions are dead ends: no vehicle drives through them
-    assert all(section is not None for lane, section in sections.items() if lane not in internal
-               and not lane.startswith(":"))
+    assert None not in sections.values()  # every lane of the network, internal ones included
     assert road_section("elsewhere_0") is None
 
 
