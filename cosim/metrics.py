@@ -85,14 +85,13 @@ class CommMetrics:
                 connected += 1
                 by_path[edge["path"]] = by_path.get(edge["path"], 0) + 1
         self._connected.setdefault("any", []).append(connected / pairs)
-        for p in Path:
-            name = p.name.lower()
+        for name in _PATH_NAMES:
             self._connected.setdefault(name, []).append(by_path.get(name, 0) / pairs)
         self._connected.setdefault("components", []).append(nx.number_weakly_connected_components(graph))
         self.graphs_sampled += 1
 
     def to_dict(self) -> dict[str, object]:
-        latency = {Path(p).name.lower(): summary_ms(np.concatenate(v) if v else np.empty(0))
+        latency = {_PATH_NAMES[p]: summary_ms(np.concatenate(v) if v else np.empty(0))
                    for p, v in self._latency.items()}
         aoi = summary_ms(np.concatenate(self._aoi_ns) if self._aoi_ns else np.empty(0))
         connectivity = {k: float(np.mean(v)) for k, v in self._connected.items()}
