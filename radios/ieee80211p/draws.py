@@ -33,7 +33,8 @@ class _Block:
 
 class DrawAhead:
     """The draws the radio uses, served from pre-drawn blocks: `gamma` and `standard_normal` (flat sizes)
-    as `numpy.random.Generator` has them, standard Gumbel draws, and scalar uniform draws."""
+    as `numpy.random.Generator` has them, standard Gumbel draws, and scalar uniform draws; standard
+    gamma draws with one shape per draw come straight from the Generator."""
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng = rng
@@ -56,11 +57,13 @@ class DrawAhead:
         """n Normal(0, 1) draws."""
         return self._normal.take(n)
 
-    def gamma(self, shape: float | np.ndarray, scale: float | np.ndarray, n: int) -> np.ndarray:
-        """n Gamma(shape, scale) draws; arrays of shapes and scales (one per draw) are drawn directly."""
-        if isinstance(shape, np.ndarray):
-            return self.rng.gamma(shape, scale)
+    def gamma(self, shape: float, scale: float, n: int) -> np.ndarray:
+        """n Gamma(shape, scale) draws."""
         block = self._gamma.get((shape, scale))
         if block is None:
             block = self._gamma[shape, scale] = _Block(lambda k: self.rng.gamma(shape, scale, k))
         return block.take(n)
+
+    def standard_gamma(self, shape: np.ndarray) -> np.ndarray:
+        """One Gamma(shape[i], 1) draw per shape, in order."""
+        return self.rng.standard_gamma(shape)

@@ -111,7 +111,9 @@ class NakagamiFading:
         if not self.m_by_distance:
             return rng.gamma(self.m, 1.0 / self.m, distance_m.size)
         m = np.where(distance_m < self.NEAR_LIMIT_M, self.NEAR_M, self.FAR_M)
-        return rng.gamma(m, 1.0 / m, m.size)
+        # Gamma(m, 1/m) as numpy defines it, scale times a standard gamma draw: the same draws, without
+        # the cost of broadcasting a second parameter array
+        return rng.standard_gamma(m) * (1.0 / m)
 
 
 @dataclass(frozen=True)
