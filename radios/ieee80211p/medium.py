@@ -105,9 +105,10 @@ class Medium:
         self.on_delivery: DeliveryHook | None = None
         self._grid = SpatialGrid(self.range_m)
         self._grid_dirty = False
-        self._geometries: dict[int, Geometry] = {}
-        self._delay_ns = np.empty((0, 0), np.int64)  # all pairs of the grid's nodes
-        self._median_mw = np.empty((0, 0))
+        # per grid row, the geometry towards the nodes within range, in scan order (see _rebuild_grid)
+        self._near: tuple[np.ndarray, ...] = ()
+        self._near_count: list[int] = []
+        self._max_delay_ns: list[int] = []
         self._slot_of: dict[int, int] = {}
         self._radio_at: list[Radio | None] = [None] * n
         self._node_at = np.full(n, -1, np.int64)
@@ -250,31 +251,30 @@ class Medium:
 
     def _geometry(self, slot: int) -> Geometry:
         """The nodes within range of a sender (slots and ids), their distance, propagation delay (ns) and
-        median received power (mW), and the longest delay; kept until positions or nodes change."""
+        median received power (mW), and the longest delay; views into the all-pairs arrays."""
         if self._grid_dirty:
             self._rebuild_grid()
-        geometry = self._geometries.get(slot)
-        if geometry is None:
-            row = self._grid.row(slot)
-            near = self._grid.within_range(row)
-            rx = self._grid.slots[near]
-            delay = self._delay_ns[row, near]
-            max_delay = int(delay.max()) if delay.size else 0
-            geometry = rx, self._node_at[rx], self._grid.distance_m[row, near], delay, self._median_mw[row, near], \
-                max_delay
-            self._geometries[slot] = geometry
-        return geometry
+        row = self._grid.row(slot)
+        n = self._near_count[row]
+        rx, ids, distance, delay, median_mw = self._near
+        return rx[row, :n], ids[row, :n], distance[row, :n], delay[row, :n], median_mw[row, :n], \
+            self._max_delay_ns[row]
 
     def _rebuild_grid(self) -> None:
         """All pairs at once: distances, propagation delays and median received powers (elementwise, so
-        exactly the values a per-sender computation gives)."""
+        exactly the values a per-sender computation gives), each row put in its scan order."""
         slots = np.flatnonzero(self._alive & ~np.isnan(self._xy[:, 0]))
-        self._grid.rebuild(slots, self._xy[slots])
-        distance = self._grid.distance_m
-        self._delay_ns = (distance * _NS_PER_M + 0.5).astype(np.int64)
-        self._median_mw = self._tx_mw * self._chain.median_gain(distance)
+        grid = self._grid
+        grid.rebuild(slots, self._xy[slots])
+        distance = grid.distance_m
+        delay_ns = (distance * _NS_PER_M + 0.5).astype(np.int64)
+        median_mw = self._tx_mw * self._chain.median_gain(distance)
+        rx, delay_ns = grid.in_scan_order(np.broadcast_to(slots, distance.shape)), grid.in_scan_order(delay_ns)
+        self._near = rx, self._node_at[rx], grid.in_scan_order(distance), delay_ns, grid.in_scan_order(median_mw)
+        self._near_count = count = grid.counts()
+        near = np.arange(slots.size) < np.array(count, np.int64)[:, None]
+        self._max_delay_ns = np.where(near, delay_ns, 0).max(axis=1, initial=0).tolist()
         self._grid_dirty = False
-        self._geometries.clear()
 
     # --- receiving ---------------------------------------------------------------------------------
 

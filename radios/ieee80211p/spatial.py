@@ -47,3 +47,12 @@ class SpatialGrid:
     def within_range(self, row: int) -> np.ndarray:
         """Rows of the other indexed nodes within range of the node at `row`, in scan order."""
         return self._order[row, :self._count[row]]
+
+    def in_scan_order(self, pairs: np.ndarray) -> np.ndarray:
+        """An (n, n) array of values per pair of indexed nodes with each row's columns in that row's scan
+        order: `in_scan_order(p)[row, :counts()[row]]` is `p[row, within_range(row)]`, as a view."""
+        return np.take_along_axis(pairs, self._order, axis=1)
+
+    def counts(self) -> list[int]:
+        """Per row, the number of other nodes within range."""
+        return self._count.tolist()
