@@ -149,9 +149,10 @@ class FrameParser:
         self._fill(payloads)
         memo = self._memo
         entries = [memo[p] for p in payloads]
-        if all(type(e) is tuple for e in entries):
-            sizes = np.fromiter((e[1] for e in entries), dtype=np.int64, count=len(entries))
-            records = _checked(np.frombuffer(b"".join(e[0] for e in entries), RECORD_DTYPE))
+        if Parsed not in set(map(type, entries)):  # every frame without Q-tables
+            raw, counts = zip(*entries, strict=True) if entries else ((), ())
+            sizes = np.array(counts, dtype=np.int64)
+            records = _checked(np.frombuffer(b"".join(raw), RECORD_DTYPE))
             relayed = np.ones(records.size, dtype=bool)
             relayed[np.cumsum(sizes) - sizes] = False
             return Parsed(records, relayed, None), sizes
