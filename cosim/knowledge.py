@@ -66,30 +66,29 @@ class Knowledge:
 
         `values` is (len(FIELDS), m). Per cell the newest timestamp wins, whatever the order given.
         """
-        receivers = np.asarray(receivers, dtype=np.intp)
-        senders = np.asarray(senders, dtype=np.intp)
+        cap = self.capacity
+        cell = np.asarray(receivers, dtype=np.intp) * cap + np.asarray(senders, dtype=np.intp)
         timestamp_ns = np.asarray(timestamp_ns, dtype=np.int64)
-        newer = timestamp_ns > self.timestamp_ns[receivers, senders]
+        newer = timestamp_ns > self.timestamp_ns.take(cell)
         if not newer.all():
             keep = np.flatnonzero(newer)
-            receivers, senders, timestamp_ns = receivers[keep], senders[keep], timestamp_ns[keep]
+            cell, timestamp_ns = cell[keep], timestamp_ns[keep]
             arrival_ns, road, path, values = (np.asarray(arrival_ns)[keep], np.asarray(road)[keep],
                                               np.asarray(path)[keep], np.asarray(values)[:, keep])
-        if receivers.size == 0:
+        if cell.size == 0:
             return
         # Per cell, the newest of this batch (of equal timestamps, the last given): one stable sort by
         # cell, then timestamp, and the last row of every cell.
-        cell = receivers * self.capacity + senders
         order = np.lexsort((timestamp_ns, cell))
         cell = cell[order]
         last = np.append(cell[1:] != cell[:-1], True)
-        order = order[last]
-        r, s = receivers[order], senders[order]
-        self.timestamp_ns[r, s] = timestamp_ns[order]
-        self.arrival_ns[r, s] = np.asarray(arrival_ns)[order]
-        self.road[r, s] = np.asarray(road)[order]
-        self.path[r, s] = np.asarray(path)[order]
-        self.values[:, r, s] = np.asarray(values)[:, order]
+        order, cell = order[last], cell[last]
+        # (flat cell indices into the C-ordered tables: put/take beat 2-D fancy indexing)
+        self.timestamp_ns.put(cell, timestamp_ns[order])
+        self.arrival_ns.put(cell, np.asarray(arrival_ns)[order])
+        self.road.put(cell, np.asarray(road)[order])
+        self.path.put(cell, np.asarray(path)[order])
+        self.values.reshape(len(FIELDS), cap * cap)[:, cell] = np.asarray(values)[:, order]
 
     def fresh(self, rows: np.ndarray, now_ns: int, freshness_ns: int) -> np.ndarray:
         """(len(rows), capacity) mask: known, and generated at most `freshness_ns` ago."""
@@ -99,3 +98,4 @@ class Knowledge:
     def received_since(self, rows: np.ndarray, since_ns: np.ndarray) -> np.ndarray:
         """(len(rows), capacity) mask: the latest message arrived after `since_ns[row]`."""
         return self.arrival_ns[rows] > np.asarray(since_ns)[:, None]
+
