@@ -21,6 +21,7 @@ class SpatialGrid:
         self.distance_m = np.empty((0, 0))
         self._row_of = np.empty(0, np.int64)
         self._order = np.empty((0, 0), np.int64)
+        self._flat_order = self._order
         self._count = np.empty(0, np.int64)
 
     def rebuild(self, slots: np.ndarray, xy: np.ndarray) -> None:
@@ -38,6 +39,7 @@ class SpatialGrid:
         n = slots.size
         key = np.where(near, (offset[:, :, 0] * 3 + offset[:, :, 1] + 4) * n + np.arange(n), 9 * n)
         self._order = np.argsort(key, axis=1, kind="stable")
+        self._flat_order = self._order + np.arange(0, n * n, n)[:, None]  # into the flattened (n, n)
         self._count = near.sum(axis=1)
 
     def row(self, slot: int) -> int:
@@ -51,7 +53,7 @@ class SpatialGrid:
     def in_scan_order(self, pairs: np.ndarray) -> np.ndarray:
         """An (n, n) array of values per pair of indexed nodes with each row's columns in that row's scan
         order: `in_scan_order(p)[row, :counts()[row]]` is `p[row, within_range(row)]`, as a view."""
-        return np.take_along_axis(pairs, self._order, axis=1)
+        return pairs.take(self._flat_order)
 
     def counts(self) -> list[int]:
         """Per row, the number of other nodes within range."""
