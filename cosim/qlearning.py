@@ -231,8 +231,8 @@ class FleetQLearner:
         actions = np.asarray(actions, dtype=np.int64).reshape(n)
         if ((actions < 0) | (actions >= self.n_actions)).any():
             raise ValueError(f"actions must be in [0, {self.n_actions})")
-        terminal = np.broadcast_to(np.asarray(terminal, dtype=bool), (n,))
-        next_states = np.where(terminal, 0, np.broadcast_to(np.asarray(next_states, dtype=np.int64), (n,)))
+        terminal = _one_per_agent(np.asarray(terminal, dtype=bool), n)
+        next_states = np.where(terminal, 0, _one_per_agent(np.asarray(next_states, dtype=np.int64), n))
         next_states = self._states("next_states", next_states, n)
         rewards = self._per_agent("rewards", rewards, n)
         a = self.learning_rates(slots) if alpha is None else self._per_agent("alpha", alpha, n)
@@ -313,17 +313,23 @@ class FleetQLearner:
         return slots
 
     def _states(self, name: str, states: np.ndarray, n: int) -> np.ndarray:
-        states = np.broadcast_to(np.asarray(states, dtype=np.int64), (n,))
+        states = _one_per_agent(np.asarray(states, dtype=np.int64), n)
         if ((states < 0) | (states >= self.n_states)).any():
             raise ValueError(f"{name} must be in [0, {self.n_states})")
         return states
 
     @staticmethod
     def _per_agent(name: str, values: np.ndarray, n: int) -> np.ndarray:
-        values = np.broadcast_to(np.asarray(values, dtype=np.float64), (n,))
+        values = _one_per_agent(np.asarray(values, dtype=np.float64), n)
         if not np.isfinite(values).all():
             raise ValueError(f"{name} must be finite")
         return values
+
+
+def _one_per_agent(values: np.ndarray, n: int) -> np.ndarray:
+    """`values` as n values, one per agent (a scalar is repeated); as given when it has that shape
+    already (broadcast_to costs more than the update it serves)."""
+    return values if values.shape == (n,) else np.broadcast_to(values, (n,))
 
 
 def save_q_table(path: str | Path, q: np.ndarray, visits: np.ndarray) -> None:
