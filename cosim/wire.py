@@ -124,13 +124,13 @@ class FrameParser:
     def _fill(self, payloads: list[bytes]) -> None:
         """Parse the payloads not in the memo yet; the Q-table frames among them in one decode_many."""
         memo = self._memo
-        unique = list(dict.fromkeys(payloads))
-        missing = [p for p in unique if p not in memo]
+        missing = [p for p in payloads if p not in memo]
         if not missing:
             return
+        missing = list(dict.fromkeys(missing))
         if len(memo) + len(missing) > self.max_entries:
             memo.clear()
-            missing = unique
+            missing = list(dict.fromkeys(payloads))
         q_frames = []
         for payload in missing:
             raw = _raw_records(payload)
