@@ -300,6 +300,8 @@ class Medium:
         power_dbm = 10.0 * np.log10(power_mw)
         if self.on_delivery is not None:
             self.on_delivery(frame, ids, power_dbm, rx_end_ns)
+        if not self._listeners:
+            return
         for i in self._has_callback[slots].nonzero()[0].tolist():
             radio = self._radio_at[slots[i]]
             assert radio is not None and radio.on_receive is not None
