@@ -4,16 +4,29 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 from radios.config import ConfigError
 
 USAGE_ERROR = 2
+INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
+TERMINATED = 143  # 128 + SIGTERM
 
 
 class UsageError(Exception):
     """Bad input found by a command line; reported as one line with exit status 2."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what batch schedulers send at a time limit), raised where Ctrl-C would be, so the same
+    clean-up runs: a sweep cancels its runs and closes its workers, finished records stay on disk."""
+
+
+def _raise_terminated(_signum: int, _frame: object) -> None:
+    raise Terminated
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -49,12 +62,21 @@ def number(low: float | None = None, high: float | None = None, *, integer: bool
 
 
 def run_cli(prog: str, main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None) -> int:
-    """Run `main`, turning bad input (usage, ConfigError) into one stderr line and exit status 2."""
+    """Run `main`, turning bad input (usage, ConfigError) into one stderr line and exit status 2, and an
+    interrupt (Ctrl-C) or SIGTERM into one line and status 130 or 143."""
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return main(argv)
     except (UsageError, ConfigError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return USAGE_ERROR
+    except Terminated:
+        print(f"{prog}: terminated", file=sys.stderr)
+        return TERMINATED
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+        return INTERRUPTED
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
