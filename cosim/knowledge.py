@@ -98,4 +98,3 @@ class Knowledge:
     def received_since(self, rows: np.ndarray, since_ns: np.ndarray) -> np.ndarray:
         """(len(rows), capacity) mask: the latest message arrived after `since_ns[row]`."""
         return self.arrival_ns[rows] > np.asarray(since_ns)[:, None]
-

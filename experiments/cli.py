@@ -78,5 +78,5 @@ def run_cli(prog: str, main: Callable[[Sequence[str] | None], int], argv: Sequen
         print(f"{prog}: interrupted", file=sys.stderr)
         return INTERRUPTED
     finally:
-        if in_main_thread:
+        if previous is not None:  # (None: not in the main thread, or a handler set outside Python)
             signal.signal(signal.SIGTERM, previous)
