@@ -13,7 +13,7 @@ import numpy as np
 
 
 class SpatialGrid:
-    """All-pairs distances of the indexed nodes; `within_range(row)` lists one node's neighbours."""
+    """All-pairs distances of the indexed nodes; `in_scan_order` puts each node's neighbours first."""
 
     def __init__(self, range_m: float) -> None:
         self.range_m = range_m
@@ -46,13 +46,10 @@ class SpatialGrid:
         """The row of an indexed slot in `slots` and `distance_m`."""
         return int(self._row_of[slot])
 
-    def within_range(self, row: int) -> np.ndarray:
-        """Rows of the other indexed nodes within range of the node at `row`, in scan order."""
-        return self._order[row, :self._count[row]]
-
     def in_scan_order(self, pairs: np.ndarray) -> np.ndarray:
-        """An (n, n) array of values per pair of indexed nodes with each row's columns in that row's scan
-        order: `in_scan_order(p)[row, :counts()[row]]` is `p[row, within_range(row)]`, as a view."""
+        """An (n, n) array of values per pair of indexed nodes with each row's columns put in that row's
+        scan order: `in_scan_order(p)[row, :counts()[row]]` are the values towards the other nodes within
+        range of the node at `row` (a view), the columns after them those towards the nodes out of range."""
         return pairs.take(self._flat_order)
 
     def counts(self) -> list[int]:
