@@ -30,7 +30,7 @@ def ieee80211p_metrics(medium: Medium) -> dict[str, object]:
     return {
         "frames_sent": sent,
         "mean_frame_bytes": float(pd.Series(tx["payload_bytes"]).mean()) if sent else 0.0,
-        "mac_access_delay": summary_ms((tx["tx_start_ns"] - tx["enqueue_ns"]).astype(float)),
+        "mac_access_delay": summary_ms(tx["tx_start_ns"] - tx["enqueue_ns"]),
         "frames_dropped": {Reason(int(k)).name: v for k, v in _counts(drops["reason"]).items()},
         "reception_outcomes": outcomes,
         "pdr_in_range": outcomes.get("DECODED", 0) / in_range if in_range else float("nan"),
@@ -47,9 +47,9 @@ def lte_metrics(lte: LteNetwork) -> dict[str, object]:
     return {
         "pushes": {str(k): v for k, v in _counts(pushes["outcome"]).items()},
         "pulls": {str(k): v for k, v in _counts(pulls["outcome"]).items()},
-        "uplink_latency": summary_ms(pushes["uplink_ns"][pushes["outcome"] == ok].astype(float)),
-        "pull_round_trip": summary_ms(pulls["round_trip_ns"][pulls["outcome"] == ok].astype(float)),
-        "message_age_at_delivery": summary_ms(deliveries["age_ns"].astype(float)),
+        "uplink_latency": summary_ms(pushes["uplink_ns"][pushes["outcome"] == ok]),
+        "pull_round_trip": summary_ms(pulls["round_trip_ns"][pulls["outcome"] == ok]),
+        "message_age_at_delivery": summary_ms(deliveries["age_ns"]),
     }
 
 
