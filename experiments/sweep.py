@@ -86,7 +86,8 @@ def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
               "learners": metrics.get("learners"), "merge_gap_known_share": metrics.get("merge_gap_known_share"),
               "wall_s": record.get("wall_s")}
     sections = Counter(road_section(c["lane"]) for c in record["collisions"]) if "collisions" in record else None
-    values |= {f"accidents_{s}": None if sections is None else sections[s] for s in ROAD_SECTIONS.values()}
+    values |= {column: None if sections is None else sections[s]
+               for column, s in zip(SECTION_COLUMNS, ROAD_SECTIONS.values(), strict=True)}
     return {c: values[c] for c in COLUMNS}
 
 
