@@ -50,6 +50,12 @@ class Kinematics:
         return {vid: i for i, vid in enumerate(self.ids)}
 
     @cached_property
+    def leader_row(self) -> np.ndarray:
+        """Row of each vehicle's leader (-1: no leader within the look-ahead)."""
+        row = self.row
+        return np.fromiter((row.get(lead, -1) for lead in self.leader), dtype=np.intp, count=len(self.ids))
+
+    @cached_property
     def xy_m(self) -> np.ndarray:
         """Positions as an (n, 2) array."""
         return np.column_stack((self.x_m, self.y_m))

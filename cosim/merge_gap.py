@@ -38,14 +38,45 @@ class MergeGeometry:
         code = {HIGHWAY_LEFT: RoadCode.HIGHWAY_BEFORE_MERGE, RAMP: RoadCode.RAMP}
         return np.fromiter((code.get(e, RoadCode.AFTER_MERGE) for e in edges), dtype=np.int8, count=len(edges))
 
+    def distance_to_merge_m(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        """Remaining straight-line distance to the merge point (both approaches are straight)."""
+        return np.hypot(self.merge_x_m - x_m, self.merge_y_m - y_m)
+
     def time_to_merge_s(self, x_m: np.ndarray, y_m: np.ndarray, speed_m_s: np.ndarray) -> np.ndarray:
-        """Remaining straight-line distance to the merge point over speed (both approaches are straight)."""
-        distance = np.hypot(self.merge_x_m - x_m, self.merge_y_m - y_m)
-        return distance / np.maximum(speed_m_s, MIN_SPEED_M_S)
+        """Remaining distance to the merge point over speed."""
+        return self.arrival_time_s(self.distance_to_merge_m(x_m, y_m), speed_m_s)
+
+    @staticmethod
+    def arrival_time_s(distance_m: np.ndarray, speed_m_s: np.ndarray) -> np.ndarray:
+        """Time to cover `distance_m` at the current speed (at least MIN_SPEED_M_S)."""
+        return np.maximum(distance_m, 0.0) / np.maximum(speed_m_s, MIN_SPEED_M_S)
 
 
 def before_merge(road: np.ndarray) -> np.ndarray:
     return road != RoadCode.AFTER_MERGE
+
+
+@dataclass(frozen=True)
+class OtherRoadVehicles:
+    """What each receiver knows of the vehicles of the other road, as (receivers, capacity) arrays."""
+
+    known: np.ndarray  # a fresh message, sent before the merge from the other road, not yet cleared
+    remaining_m: np.ndarray  # distance to the merge point now, extrapolated from the message
+    speed_m_s: np.ndarray  # the reported speed
+
+
+def other_road_vehicles(geometry: MergeGeometry, knowledge: Knowledge, rows: np.ndarray, ego_road: np.ndarray,
+                        now_ns: int, freshness_ns: int, clearance_m: float = 0.0) -> OtherRoadVehicles:
+    """The other-road vehicles the receivers `rows` know of: each position is extrapolated at its
+    reported speed from its timestamp to now; one counts until it is `clearance_m` past the merge point."""
+    fresh = knowledge.fresh(rows, now_ns, freshness_ns)
+    road = knowledge.road[rows]
+    other = fresh & before_merge(road) & (road != ego_road[:, None])
+    age_s = (now_ns - knowledge.timestamp_ns[rows]) / NS_PER_S
+    speed = knowledge.values[SPEED][rows]
+    x, y = knowledge.values[X][rows], knowledge.values[Y][rows]
+    remaining = geometry.distance_to_merge_m(x, y) - speed * age_s
+    return OtherRoadVehicles(other & (remaining > -clearance_m), remaining, speed)
 
 
 def merge_conflict_gap(geometry: MergeGeometry, knowledge: Knowledge, rows: np.ndarray, ego_road: np.ndarray,
@@ -53,17 +84,10 @@ def merge_conflict_gap(geometry: MergeGeometry, knowledge: Knowledge, rows: np.n
     """(gap_s, known) for the receivers `rows` (slots before the merge), from what they received."""
     if rows.size == 0:
         return np.empty(0), np.empty(0, dtype=bool)
-    fresh = knowledge.fresh(rows, now_ns, freshness_ns)
-    road = knowledge.road[rows]
-    other = fresh & before_merge(road) & (road != ego_road[:, None])
-    age_s = (now_ns - knowledge.timestamp_ns[rows]) / NS_PER_S
-    speed = knowledge.values[SPEED][rows]
-    x, y = knowledge.values[X][rows], knowledge.values[Y][rows]
-    remaining = np.hypot(geometry.merge_x_m - x, geometry.merge_y_m - y) - speed * age_s
-    other &= remaining > 0  # already past the merge point by now
-    their_time = np.maximum(remaining, 0.0) / np.maximum(speed, MIN_SPEED_M_S)
-    gap = np.where(other, np.abs(ego_time_s[:, None] - their_time), np.inf)
-    return gap.min(axis=1), other.any(axis=1)
+    foes = other_road_vehicles(geometry, knowledge, rows, ego_road, now_ns, freshness_ns)
+    their_time = geometry.arrival_time_s(foes.remaining_m, foes.speed_m_s)
+    gap = np.where(foes.known, np.abs(ego_time_s[:, None] - their_time), np.inf)
+    return gap.min(axis=1), foes.known.any(axis=1)
 
 
 def geometry_from_net(net_file: str | PathLike[str]) -> MergeGeometry:
