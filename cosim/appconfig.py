@@ -9,6 +9,7 @@ from cosim.messages import MAX_PIGGYBACK
 from cosim.obu import RADIO_SCENARIOS, obu_shares
 from cosim.qlearning import QLearningConfig
 from cosim.reward import REWARD_FORMS
+from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
 from radios.config import ConfigError, check_choice, check_finite, check_int, check_positive, check_range
 from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
@@ -68,6 +69,7 @@ class AppConfig:
     qtable_max_entries: int = 256  # most-visited entries a `qtable` message carries
     qlearning: QLearningConfig = field(default_factory=QLearningConfig)
     states: StateSpace = field(default_factory=StateSpace)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
 
     def __post_init__(self) -> None:
         check_positive("t_u_s", self.t_u_s)

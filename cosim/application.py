@@ -20,12 +20,13 @@ from cosim.appconfig import AppConfig
 from cosim.fedavg import Received, average_q_tables, federate
 from cosim.kernel import Kernel
 from cosim.kinematics import Kinematics
-from cosim.knowledge import DISCOUNT, FIELDS, LEARNING_RATE, REWARD, Knowledge
+from cosim.knowledge import DISCOUNT, FIELDS, LEARNING_RATE, NEVER, REWARD, Knowledge
 from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
 from cosim.message_batch import RECORD_DTYPE
 from cosim.metrics import CommMetrics
 from cosim.qlearning import FleetQLearner
 from cosim.reward import headway_reward
+from cosim.safety import SafetyLayer
 from cosim.sumo_bridge import CollisionEvent
 from cosim.wire import QPart
 from radios.units import s_to_ns
@@ -73,7 +74,8 @@ class FleetApplication:
     """The learners of one run: slots in a FleetQLearner, knowledge of each other, current actions."""
 
     def __init__(self, kernel: Kernel, config: AppConfig, geometry: MergeGeometry, channel: Channel,
-                 rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float) -> None:
+                 rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float,
+                 vehicle_length_m: float, min_gap_m: float, max_speed_m_s: float) -> None:
         self.t_u_ns = s_to_ns(config.t_u_s)
         self.steps_per_update = max(1, self.t_u_ns // kernel.config.step_ns)  # RunConfig checks the multiple
         self.config = config
@@ -82,6 +84,12 @@ class FleetApplication:
         self.rng = rng
         self.freshness_ns = s_to_ns(config.freshness_s)
         self.action_accel = np.array([-max_decel_m_s2, 0.0, max_accel_m_s2])
+        self.step_s = kernel.config.step_s
+        self.speed_mode = config.safety.speed_mode
+        self.safety = SafetyLayer(config.safety, geometry, step_s=self.step_s, vehicle_length_m=vehicle_length_m,
+                                  min_gap_m=min_gap_m, max_speed_m_s=max_speed_m_s,
+                                  freshness_ns=self.freshness_ns) \
+            if config.safety.mode == "informed" else None
         self.learner = FleetQLearner(config.qlearning, config.states.n_states)
         self.knowledge = Knowledge(self.learner.capacity)
         self.totals = AppTotals()
@@ -153,8 +161,15 @@ class FleetApplication:
         return self.node_of.setdefault(vehicle_id, len(self.node_of))
 
     def accelerations(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """The learners' actions, capped by the `informed` safety layer (if any) at what each knows is safe."""
         rows, slots = self._rows(kin)
-        return rows, self.accel[slots]
+        accel = self.accel[slots]
+        if self.safety is None or rows.size == 0:
+            return rows, accel
+        speed = kin.speed_m_s[rows]
+        wanted = np.maximum(speed + accel * self.step_s, 0.0)
+        commanded = self.safety.commanded_speeds(kin, rows, slots, wanted, self.knowledge)
+        return rows, (commanded - speed) / self.step_s
 
     def _rows(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
         """Rows of `kin` and slots of the learners present, in slot order (cached per step)."""
@@ -213,8 +228,7 @@ class FleetApplication:
         moving = speed > STANDSTILL_M_S
         headway = np.full(rows.size, np.inf)
         np.divide(gap, speed, out=headway, where=moving & np.isfinite(gap))
-        row = kin.row
-        lead_rows = np.array([row.get(kin.leader[i], -1) for i in rows], dtype=np.intp)
+        lead_rows = kin.leader_row[rows]
         dv = np.where(lead_rows >= 0, kin.speed_m_s[lead_rows] - speed, np.nan)
         road = self.geometry.roads([kin.edge[i] for i in rows])
         x, y = kin.x_m[rows], kin.y_m[rows]
@@ -358,7 +372,22 @@ class FleetApplication:
         if q is not None and self.config.fedavg == "qtable" and not self.channel.ideal:
             self._q_inbox.append((receivers, record, q))
 
+    def message_age_ns(self, receiver: str, sender: str, now_ns: int) -> int | None:
+        """Age of the latest message `receiver` holds from `sender` (None: never heard, or not learners)."""
+        r, s = self.slot_of.get(receiver), self.slot_of.get(sender)
+        if r is None or s is None or self.knowledge.timestamp_ns[r, s] == NEVER:
+            return None
+        return now_ns - int(self.knowledge.timestamp_ns[r, s])
+
     # --- results ----------------------------------------------------------------------------------
+
+    def _safety_metrics(self) -> dict[str, object]:
+        """How often the `informed` layer cut a learner's commanded speed (per learner and SUMO step)."""
+        if self.safety is None:
+            return {"safety_overrides": 0, "safety_override_share": 0.0}
+        t = self.safety.totals
+        return {"safety_overrides": t.overrides,
+                "safety_override_share": t.overrides / t.commands if t.commands else 0.0}
 
     def alive_slots(self) -> np.ndarray:
         """Slots of the learners on the road, ascending."""
@@ -374,6 +403,7 @@ class FleetApplication:
             "cumulative_reward": t.cumulative_reward,
             "collided_learners": t.collided_learners,
             "merge_gap_known_share": t.merge_gap_known / t.merge_gap_asked if t.merge_gap_asked else 0.0,
+            **self._safety_metrics(),
             **self.comm_metrics.to_dict(),
             **self.channel.metrics(),
         }

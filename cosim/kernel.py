@@ -16,7 +16,7 @@ import simpy
 
 from cosim.controllers import Controller, SumoDriven
 from cosim.kinematics import Kinematics
-from cosim.sumo_bridge import UNCHECKED_SPEED_MODE, CollisionEvent, StepResult, SumoBridge
+from cosim.sumo_bridge import CollisionEvent, StepResult, SumoBridge
 from radios.config import check_positive
 from radios.units import s_to_ns
 
@@ -115,7 +115,7 @@ class Kernel:
     def _adopt(self, departed: Sequence[str]) -> None:
         adopted = self.controller.adopt(departed)
         if adopted:
-            self.bridge.set_speed_mode(adopted, UNCHECKED_SPEED_MODE)
+            self.bridge.set_speed_mode(adopted, self.controller.speed_mode)
             self._driven.update(adopted)
 
     def _drive(self, kin: Kinematics) -> None:

@@ -21,10 +21,12 @@ from radios.units import NS_PER_S, s_to_ns
 
 _SIM_VARS = (libsumo.VAR_DEPARTED_VEHICLES_IDS, libsumo.VAR_ARRIVED_VEHICLES_IDS,
              libsumo.VAR_LOADED_VEHICLES_IDS)
-#: Speed mode for externally driven vehicles: every check off (bits 0-4 clear) and right of
-#: way inside junctions disregarded (bit 5), so unsafe actions really collide (SUMO TraCI docs,
-#: "speed mode" of the vehicle value change command).
+#: Speed modes (SUMO TraCI docs, "speed mode" of the vehicle value change command). Unchecked: every
+#: check off (bits 0-4 clear) and right of way inside junctions disregarded (bit 5), so unsafe actions
+#: really collide. Safe speed: bit 0 only, every commanded speed capped at the car-following safe speed
+#: (Flow's "obey_safe_speed").
 UNCHECKED_SPEED_MODE = 0b100000
+SAFE_SPEED_MODE = 0b000001
 
 
 class _StderrCapture:

@@ -13,7 +13,7 @@ from cosim.kernel import KernelConfig
 from cosim.kinematics import Kinematics
 from cosim.runconfig import RunConfig
 from cosim.simulation import make_kernel, run
-from cosim.sumo_bridge import SumoBridge, SumoError
+from cosim.sumo_bridge import UNCHECKED_SPEED_MODE, SumoBridge, SumoError
 from radios.config import ConfigError
 from radios.units import NS_PER_S, s_to_ns
 from scenarios.merge import MergeConfig
@@ -122,6 +122,8 @@ def test_lifecycle_hooks_see_every_vehicle_once(scenario_cache):
 
 class Ram:
     """Drives every vehicle: the leaderless one keeps its speed, every follower accelerates into its leader."""
+
+    speed_mode = UNCHECKED_SPEED_MODE
 
     def adopt(self, ids):
         return list(ids)

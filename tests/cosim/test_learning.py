@@ -1,4 +1,6 @@
-"""The learner demonstrably learns: a Q-table trained for 30 min, frozen and greedy, crashes clearly less."""
+"""The learner demonstrably learns: a Q-table trained for 30 min, frozen and greedy, crashes clearly less.
+
+Without a safety layer (`off`), where the learner alone stands between a vehicle and a crash."""
 
 from __future__ import annotations
 
@@ -10,11 +12,13 @@ from cosim.appconfig import mode_preset
 from cosim.kernel import KernelConfig
 from cosim.qlearning import QLearningConfig, load_q_table
 from cosim.runconfig import RunConfig
+from cosim.safety import SafetyConfig
 from cosim.simulation import run
 
 
 def test_a_trained_frozen_policy_causes_clearly_fewer_accidents(scenario_cache, tmp_path):
     comm, app = mode_preset("none")
+    app = replace(app, safety=SafetyConfig(mode="off"))
     table = tmp_path / "trained.npz"
     training = run(RunConfig(kernel=KernelConfig(sim_time_s=1800), seed=1000, comm=comm, app=app),
                    cache_dir=scenario_cache, save_q_table=table)

@@ -1,0 +1,162 @@
+"""The safety layer: caps every learner's commanded speed at what is safe given what the vehicle knows.
+
+`informed` caps the learner's speed v + a * dt at the Krauss safe speed against its radar leader
+(the same-lane leader within `sensor_range_m`, SUMO's getLeader as the sensor) and against
+"virtual leaders": the other-road vehicles before the merge that it knows of from received
+awareness messages only, mapped onto its own approach by distance to the merge point (the
+virtual-vehicle mapping of cooperative merging, Rios-Torres and Malikopoulos, IEEE T-ITS 2017).
+Braking is bounded by `emergency_decel_m_s2`. A vehicle that heard nothing of the other road has
+no virtual leader: only its radar protects it. `sumo` leaves the cap to SUMO (speed mode 1, Flow's
+"obey_safe_speed": safe speed against the true leader, right of way not regarded); `off` is no cap
+at all (speed mode 32), the learner alone. The paper describes no safety layer; its toolchain, Flow,
+runs every vehicle with `sumo`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.kinematics import Kinematics
+from cosim.knowledge import Knowledge
+from cosim.merge_gap import MergeGeometry, before_merge, other_road_vehicles
+from cosim.messages import RoadCode
+from cosim.sumo_bridge import SAFE_SPEED_MODE, UNCHECKED_SPEED_MODE
+from radios.config import check_choice, check_positive, check_range
+
+SAFETY_MODES = ("informed", "sumo", "off")
+MERGE_RULES = ("priority", "first_come")
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Which safety layer caps the learners' speeds, and how the `informed` one works.
+
+    `merge_rule` says which known other-road vehicle a vehicle before the merge follows virtually:
+    `priority` (default) gives the highway the right of way, as SUMO's junction model and real
+    merges do: a ramp vehicle follows every highway vehicle due at the merge point before it plus
+    `ramp_yield_margin_s`; a highway vehicle follows only a ramp vehicle already within
+    `committed_distance_m` of the merge point and nearer to it than itself. `first_come` follows
+    every vehicle predicted to reach the merge point first (arrival-time ties: the ramp yields).
+    """
+
+    mode: str = "informed"
+    emergency_decel_m_s2: float = 4.5
+    sensor_range_m: float = 150.0
+    merge_rule: str = "priority"
+    ramp_yield_margin_s: float = 1.0
+    committed_distance_m: float = 30.0
+
+    def __post_init__(self) -> None:
+        check_choice("safety", self.mode, SAFETY_MODES)
+        check_range("emergency_decel_m_s2", self.emergency_decel_m_s2, 1e-3, 100.0)
+        check_range("sensor_range_m", self.sensor_range_m, 1e-3, 10_000.0)
+        check_choice("merge_rule", self.merge_rule, MERGE_RULES)
+        check_range("ramp_yield_margin_s", self.ramp_yield_margin_s, 0.0, 60.0)
+        check_positive("committed_distance_m", self.committed_distance_m)
+
+    @property
+    def speed_mode(self) -> int:
+        """The SUMO speed mode of the learners under this layer."""
+        return SAFE_SPEED_MODE if self.mode == "sumo" else UNCHECKED_SPEED_MODE
+
+
+def krauss_safe_speed(gap_m: np.ndarray, leader_speed_m_s: np.ndarray, speed_m_s: np.ndarray, tau_s: float,
+                      decel_m_s2: float) -> np.ndarray:
+    """Krauss's safe speed (S. Krauss, PhD thesis, DLR 1998, Eq. 2.2; also Phys. Rev. E 55, 1997):
+
+    v_safe = v_l + (g - v_l tau) / ((v_l + v) / (2 b) + tau), the highest speed from which the
+    follower can still stop behind a leader braking at b, after a reaction time tau. Never below 0.
+    """
+    v_l = np.asarray(leader_speed_m_s, dtype=np.float64)
+    safe = v_l + (gap_m - v_l * tau_s) / ((v_l + speed_m_s) / (2.0 * decel_m_s2) + tau_s)
+    return np.maximum(safe, 0.0)
+
+
+@dataclass
+class SafetyTotals:
+    """How often the layer overrode the learners (per learner and SUMO step)."""
+
+    commands: int = 0
+    overrides: int = 0
+
+
+class SafetyLayer:
+    """The `informed` cap, vectorised over the fleet; every SUMO step, from what each vehicle knows."""
+
+    def __init__(self, config: SafetyConfig, geometry: MergeGeometry, *, step_s: float, vehicle_length_m: float,
+                 min_gap_m: float, max_speed_m_s: float, freshness_ns: int) -> None:
+        self.config = config
+        self.max_speed_m_s = max_speed_m_s
+        self.geometry = geometry
+        self.step_s = step_s
+        self.vehicle_length_m = vehicle_length_m
+        self.min_gap_m = min_gap_m
+        self.freshness_ns = freshness_ns
+        self.totals = SafetyTotals()
+
+    def commanded_speeds(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray, wanted_m_s: np.ndarray,
+                         knowledge: Knowledge) -> np.ndarray:
+        """The capped speeds of the learners at `rows` (slots `slots`) of this step's kinematics."""
+        speed = kin.speed_m_s[rows]
+        leader = kin.leader_row[rows]
+        radar_speed = np.where(leader >= 0, kin.speed_m_s[leader], 0.0)
+        road = self.geometry.roads([kin.edge[i] for i in rows])
+        approaching = np.flatnonzero(before_merge(road))
+        virtual_gap = np.full((rows.size, 0), np.inf)
+        virtual_speed = virtual_gap
+        if approaching.size:
+            distance = self.geometry.distance_to_merge_m(kin.x_m[rows[approaching]], kin.y_m[rows[approaching]])
+            gap, foe_speed = self.virtual_leaders(knowledge, slots[approaching], road[approaching], distance,
+                                                  speed[approaching], kin.time_ns)
+            virtual_gap = np.full((rows.size, gap.shape[1]), np.inf)
+            virtual_gap[approaching] = gap
+            virtual_speed = np.zeros_like(virtual_gap)
+            virtual_speed[approaching] = foe_speed
+        return self.cap(wanted_m_s, speed, kin.leader_gap_m[rows], radar_speed, virtual_gap, virtual_speed)
+
+    def cap(self, wanted_m_s: np.ndarray, speed_m_s: np.ndarray, radar_gap_m: np.ndarray,
+            radar_speed_m_s: np.ndarray, virtual_gap_m: np.ndarray, virtual_speed_m_s: np.ndarray) -> np.ndarray:
+        """The commanded speeds: min(wanted, the vehicle's top speed, safe vs radar leader, safe vs each
+        virtual leader), braking at most `emergency_decel_m_s2`. Gaps are bumper to bumper (+inf: none);
+        virtual ones (n, k). (SUMO's speed mode 32 regards no top speed: the layer does.)"""
+        b, tau = self.config.emergency_decel_m_s2, self.step_s
+        radar = np.where(radar_gap_m <= self.config.sensor_range_m, radar_gap_m, np.inf)
+        safe = krauss_safe_speed(radar - self.min_gap_m, radar_speed_m_s, speed_m_s, tau, b)
+        if virtual_gap_m.size:
+            virtual = krauss_safe_speed(virtual_gap_m - self.min_gap_m, virtual_speed_m_s, speed_m_s[:, None],
+                                        tau, b)
+            safe = np.minimum(safe, virtual.min(axis=1))
+        safe = np.minimum(safe, self.max_speed_m_s)
+        commanded = np.maximum(np.minimum(wanted_m_s, safe), np.maximum(speed_m_s - b * tau, 0.0))
+        self.totals.commands += int(wanted_m_s.size)
+        self.totals.overrides += int(np.count_nonzero(commanded < wanted_m_s))
+        return commanded
+
+    def virtual_leaders(self, knowledge: Knowledge, slots: np.ndarray, road: np.ndarray, distance_m: np.ndarray,
+                        speed_m_s: np.ndarray, now_ns: int) -> tuple[np.ndarray, np.ndarray]:
+        """(gap_m, speed_m_s), each (len(slots), capacity): every known other-road vehicle that each
+        vehicle before the merge follows virtually, its rear mapped onto the ego's approach by distance
+        to the merge point (gap +inf where none). A vehicle still counts until its rear clears the merge
+        point, by its message extrapolated at its reported speed."""
+        length = self.vehicle_length_m
+        foes = other_road_vehicles(self.geometry, knowledge, slots, road, now_ns, self.freshness_ns,
+                                   clearance_m=length)
+        ego_d = distance_m[:, None]
+        ego_t = self.geometry.arrival_time_s(distance_m, speed_m_s)[:, None]
+        foe_t = self.geometry.arrival_time_s(foes.remaining_m, foes.speed_m_s)
+        on_ramp = (road == RoadCode.RAMP)[:, None]
+        if self.config.merge_rule == "first_come":
+            follow = (foe_t < ego_t) | ((foe_t == ego_t) & on_ramp)
+        else:
+            near = self.config.committed_distance_m
+            ramp_committed = np.where(on_ramp, (ego_d <= near) & (ego_d < foes.remaining_m),
+                                      (foes.remaining_m <= near) & (foes.remaining_m < ego_d))
+            # One predicate for both sides: the highway follows a committed ramp vehicle, which then
+            # does not yield to it; otherwise the ramp yields to what is due before it (+ margin).
+            follow = np.where(on_ramp, ~ramp_committed & (foe_t <= ego_t + self.config.ramp_yield_margin_s),
+                              ramp_committed)
+        follow &= foes.known
+        gap = np.where(follow, ego_d - foes.remaining_m - length, np.inf)
+        return gap, foes.speed_m_s

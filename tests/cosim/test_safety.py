@@ -1,0 +1,241 @@
+"""The safety layer: Krauss's safe speed, the virtual leaders of the merge, and scripted vehicles on real SUMO."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import libsumo
+import numpy as np
+import pytest
+
+from cosim.appconfig import mode_preset
+from cosim.kernel import KernelConfig
+from cosim.knowledge import FIELDS, Knowledge, Path
+from cosim.merge_gap import MergeGeometry
+from cosim.messages import RoadCode
+from cosim.qlearning import QLearningConfig, save_q_table
+from cosim.runconfig import RunConfig
+from cosim.safety import SafetyConfig, SafetyLayer, krauss_safe_speed
+from cosim.simulation import make_application, make_kernel, run
+from cosim.state import StateSpace
+from cosim.sumo_bridge import SAFE_SPEED_MODE, UNCHECKED_SPEED_MODE
+from radios.config import ConfigError
+from scenarios.merge import MergeConfig
+
+STEP_S = 0.1
+
+
+#: (emergency deceleration, gap, speed) where physics allows stopping in the gap: v^2 / 2b + v dt <= gap.
+STOPPABLE = [(b, g, v) for b in (2.0, 4.5, 8.0) for g, v in ((20.0, 20.0), (60.0, 20.0), (5.0, 5.0), (100.0, 30.0))
+             if v**2 / (2 * b) + v * STEP_S <= g]
+
+
+@pytest.mark.parametrize(("decel", "gap_m", "speed_m_s"), STOPPABLE)
+def test_following_the_krauss_speed_stops_behind_a_stopped_leader(decel, gap_m, speed_m_s):
+    """Euler steps (SUMO's default update) at the capped speed never cross a standing leader, whenever
+    the follower could stop in the gap at `decel`."""
+    gap, v = gap_m, speed_m_s
+    for _ in range(2000):
+        safe = float(krauss_safe_speed(np.array(gap), np.array(0.0), np.array(v), STEP_S, decel))
+        v = max(min(v, safe), max(v - decel * STEP_S, 0.0))
+        gap -= v * STEP_S
+        assert gap >= 0.0
+    assert v < 1e-3 and gap < 1.0  # it closes in, not stops far away
+
+
+def test_krauss_speed_is_the_leader_speed_at_the_equilibrium_gap():
+    """Krauss's equilibrium: at gap v_l * tau the safe speed equals the leader's; more gap, more speed."""
+    v = np.array([10.0, 20.0])
+    assert krauss_safe_speed(v * STEP_S, v, v, STEP_S, 4.5) == pytest.approx(v)
+    assert (krauss_safe_speed(v * STEP_S + 5.0, v, v, STEP_S, 4.5) > v).all()
+    assert krauss_safe_speed(np.array([-3.0]), np.array([0.0]), np.array([5.0]), STEP_S, 4.5)[0] == 0.0
+
+
+def _layer(rule: str = "priority") -> SafetyLayer:
+    return SafetyLayer(SafetyConfig(merge_rule=rule), MergeGeometry(0.0, 0.0), step_s=STEP_S, vehicle_length_m=5.0,
+                       min_gap_m=2.5, max_speed_m_s=20.0, freshness_ns=1_000_000_000)
+
+
+def _knowledge(receiver: int, sender: int, x_m: float, speed_m_s: float, road: RoadCode, ts_ns: int) -> Knowledge:
+    k = Knowledge(4)
+    values = np.zeros((len(FIELDS), 1))
+    values[FIELDS.index("x_m")], values[FIELDS.index("speed_m_s")] = x_m, speed_m_s
+    k.store(np.array([receiver]), np.array([sender]), np.array([ts_ns]), np.array([ts_ns]), np.array([road]),
+            np.array([Path.ORACLE]), values)
+    return k
+
+
+def test_a_ramp_vehicle_yields_to_a_known_highway_vehicle_due_first():
+    """Ego on the ramp 100 m out at 15 m/s (6.7 s); a highway vehicle 60 m out at 10 m/s (6 s), heard 0.2 s
+    ago: the ego follows it virtually, its gap the distance from the foe's rear (extrapolated) to the ego."""
+    layer = _layer()
+    k = _knowledge(0, 1, -60.0, 10.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
+    gap, speed = layer.virtual_leaders(k, np.array([0]), np.array([RoadCode.RAMP]), np.array([100.0]),
+                                       np.array([15.0]), 200_000_000)
+    assert gap[0, 1] == pytest.approx(100.0 - (60.0 - 10.0 * 0.2) - 5.0)
+    assert speed[0, 1] == 10.0 and np.isinf(np.delete(gap[0], 1)).all()
+
+
+def test_a_highway_vehicle_follows_only_a_committed_ramp_vehicle():
+    layer = _layer()
+    far = _knowledge(0, 1, -50.0, 10.0, RoadCode.RAMP, 0)  # 50 m out: not committed, the highway goes first
+    near = _knowledge(0, 1, -20.0, 10.0, RoadCode.RAMP, 0)  # 20 m out and nearer than the ego: committed
+    ego = (np.array([0]), np.array([RoadCode.HIGHWAY_BEFORE_MERGE]), np.array([40.0]), np.array([15.0]), 0)
+    assert np.isinf(layer.virtual_leaders(far, *ego)[0]).all()
+    assert layer.virtual_leaders(near, *ego)[0][0, 1] == pytest.approx(40.0 - 20.0 - 5.0)
+    # ...and that committed ramp vehicle does not yield to the ego in turn (one rule for both sides)
+    back = _knowledge(1, 0, -40.0, 15.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
+    assert np.isinf(layer.virtual_leaders(back, np.array([1]), np.array([RoadCode.RAMP]), np.array([20.0]),
+                                          np.array([10.0]), 0)[0]).all()
+
+
+def test_stale_or_same_road_knowledge_gives_no_virtual_leader():
+    layer = _layer("first_come")
+    ego = (np.array([0]), np.array([RoadCode.RAMP]), np.array([100.0]), np.array([5.0]))
+    stale = _knowledge(0, 1, -30.0, 10.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
+    assert np.isfinite(layer.virtual_leaders(stale, *ego, 900_000_000)[0]).any()
+    assert np.isinf(layer.virtual_leaders(stale, *ego, 1_100_000_000)[0]).all()  # older than freshness
+    same_road = _knowledge(0, 1, -30.0, 10.0, RoadCode.RAMP, 0)
+    assert np.isinf(layer.virtual_leaders(same_road, *ego, 0)[0]).all()
+
+
+def test_the_cap_bounds_braking_and_top_speed_and_counts_overrides():
+    layer = _layer()
+    wanted = np.array([25.0, 10.15, 9.85])
+    speed = np.array([10.0, 10.0, 10.0])
+    gaps = np.array([np.inf, 3.0, np.inf])  # the second is about to hit a standing leader
+    capped = layer.cap(wanted, speed, gaps, np.zeros(3), np.full((3, 0), np.inf), np.zeros((3, 0)))
+    assert capped[0] == 20.0  # the vehicles' top speed (Table II)
+    assert capped[1] == pytest.approx(10.0 - 4.5 * STEP_S)  # braking bounded by the emergency deceleration
+    assert capped[2] == 9.85  # a safe command passes untouched
+    assert (layer.totals.commands, layer.totals.overrides) == (3, 2)
+
+
+@pytest.mark.parametrize(("field", "value"), [("mode", "strict"), ("emergency_decel_m_s2", 0.0),
+                                              ("emergency_decel_m_s2", float("nan")), ("sensor_range_m", -1.0),
+                                              ("merge_rule", "zipper")])
+def test_safety_config_rejects_bad_values(field, value):
+    with pytest.raises(ConfigError, match="safety" if field == "mode" else field):
+        SafetyConfig(**{field: value})
+
+
+# --- scripted vehicles on the Table II merge -------------------------------------------------------
+
+
+def _keep_speed_prior(tmp_path) -> str:
+    """A frozen Q-table whose best action is 'keep speed' in every state: the learners drive as scripted."""
+    n = StateSpace().n_states
+    q = np.zeros((n, 3))
+    q[:, 1] = 1.0
+    path = tmp_path / "keep.npz"
+    save_q_table(path, q, np.ones((n, 3), dtype=np.int64))
+    return str(path)
+
+
+def _scripted(tmp_path, cache, mode: str, safety: str, vehicles: dict[str, tuple[str, float, float]],
+              sim_time_s: float = 45.0):
+    """Run the empty merge with the given vehicles (id -> route, metres to the merge point, speed) inserted at
+    0.1 s; return (kernel, app, each vehicle's speeds step by step)."""
+    comm, app = mode_preset(mode)
+    app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=_keep_speed_prior(tmp_path)),
+                  safety=SafetyConfig(mode=safety))
+    traffic = MergeConfig(flow_rate_veh_h=0, highway_flow_veh_h=0)
+    cfg = RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), app=app, comm=comm)
+    kernel = make_kernel(cfg, cache_dir=cache)
+    application = make_application(cfg, kernel)
+    length = {"highway": traffic.highway_left_m, "ramp": traffic.ramp_m}
+    speeds: dict[str, list[float]] = {v: [] for v in vehicles}
+
+    def step(kin) -> None:
+        if kin.time_ns == 100_000_000:
+            for vid, (route, to_merge_m, speed) in vehicles.items():
+                libsumo.vehicle.add(vid, route, typeID="car", depart="now", departPos=str(length[route] - to_merge_m),
+                                    departSpeed=str(speed))
+        for vid, seen in speeds.items():
+            if vid in kin.row:
+                seen.append(float(kin.speed_m_s[kin.row[vid]]))
+
+    kernel.hooks.stepped.append(step)
+    kernel.run()
+    return kernel, application, speeds
+
+
+#: The highway vehicle reaches the merge point at 10.0 s (100 m at 10 m/s), the faster ramp one 0.5 s later.
+MERGING_PAIR = {"h": ("highway", 100.0, 10.0), "r": ("ramp", 157.5, 15.0)}
+
+
+def test_informed_vehicles_that_know_each_other_do_not_collide_and_the_later_yields(tmp_path, scenario_cache):
+    kernel, app, speeds = _scripted(tmp_path, scenario_cache, "oracle", "informed", MERGING_PAIR)
+    assert kernel.collisions == []
+    assert set(kernel.arrived) == {"h", "r"}
+    assert min(speeds["r"]) < 10.5  # the ramp vehicle slowed to the highway vehicle's speed to fall in behind it
+    assert min(speeds["h"]) == pytest.approx(10.0)  # the highway vehicle kept its speed
+    assert app.metrics()["safety_overrides"] > 0
+
+
+def test_informed_vehicles_that_heard_nothing_collide(tmp_path, scenario_cache):
+    kernel, _, _ = _scripted(tmp_path, scenario_cache, "none", "informed", MERGING_PAIR)
+    assert len(kernel.collisions) == 1
+
+
+def test_sumo_safe_speed_avoids_the_same_collision(tmp_path, scenario_cache):
+    kernel, app, _ = _scripted(tmp_path, scenario_cache, "none", "sumo", MERGING_PAIR)
+    assert kernel.collisions == [] and set(kernel.arrived) == {"h", "r"}
+    assert app.speed_mode == SAFE_SPEED_MODE
+
+
+@pytest.mark.parametrize("decel", [3.0, 4.5, 9.0])
+def test_a_follower_closing_on_a_stopped_leader_never_collides(tmp_path, scenario_cache, decel):
+    """A learner standing 150 m before the merge and another at 20 m/s 450 m behind it, both keeping their
+    speed: once the standing one is within the radar's range the cap stops the follower behind it."""
+    comm, app = mode_preset("none")
+    app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=_keep_speed_prior(tmp_path)),
+                  safety=SafetyConfig(emergency_decel_m_s2=decel))
+    cfg = RunConfig(traffic=MergeConfig(flow_rate_veh_h=0, highway_flow_veh_h=0), kernel=KernelConfig(sim_time_s=40),
+                    app=app, comm=comm)
+    kernel = make_kernel(cfg, cache_dir=scenario_cache)
+    make_application(cfg, kernel)
+    closest: list[float] = []
+
+    def step(kin) -> None:
+        if kin.time_ns == 100_000_000:
+            libsumo.vehicle.add("leader", "highway", typeID="car", depart="now", departPos="450", departSpeed="0")
+            libsumo.vehicle.add("follower", "highway", typeID="car", depart="now", departPos="0",
+                                departSpeed="20")
+        if "follower" in kin.row:
+            closest.append(float(kin.leader_gap_m[kin.row["follower"]]))
+
+    kernel.hooks.stepped.append(step)
+    kernel.run()
+    assert kernel.collisions == []
+    assert closest and 0.0 < min(closest) < 10.0  # it did close in (the cap is not a wall far away)
+
+
+def test_off_keeps_the_unchecked_speed_mode_and_no_cap(tmp_path, scenario_cache):
+    """`off`: speed mode 32 and the learner's command as it is (here: straight into the other vehicle)."""
+    kernel, app, speeds = _scripted(tmp_path, scenario_cache, "oracle", "off", MERGING_PAIR)
+    assert app.speed_mode == UNCHECKED_SPEED_MODE and app.safety is None
+    assert speeds["r"] and min(speeds["r"]) == pytest.approx(15.0)  # never slowed although it knew
+    assert len(kernel.collisions) == 1
+    assert app.metrics()["safety_overrides"] == 0
+
+
+def test_every_accident_of_a_v2x_run_has_a_cause(scenario_cache):
+    """A short V2X run with the unchecked learners (many accidents): a cause per accident, counts adding up."""
+    comm, app = mode_preset("v2x")
+    cfg = RunConfig(kernel=KernelConfig(sim_time_s=60), seed=3, app=replace(app, safety=SafetyConfig(mode="off")),
+                    comm=comm)
+    record = run(cfg, cache_dir=scenario_cache).to_record()
+    assert record["accidents"] > 0
+    assert sum(record["accidents_by_cause"].values()) == record["accidents"] == len(record["collisions"])
+    for c in record["collisions"]:
+        assert c["cause"] in record["accidents_by_cause"]
+        assert isinstance(c["same_lane_1s"], bool)
+        for age in (c["collider_heard_victim_age_s"], c["victim_heard_collider_age_s"]):
+            assert age is None or 0.0 <= age <= 60.0
+    merge = [c for c in record["collisions"] if c["cause"] != "car_following"]
+    heard = [c for c in merge if c["collider_heard_victim_age_s"] is not None or
+             c["victim_heard_collider_age_s"] is not None]
+    assert all(c["cause"] == "merge_known" for c in heard if min(
+        a for a in (c["collider_heard_victim_age_s"], c["victim_heard_collider_age_s"]) if a is not None) <= 1.0)
+    assert record["traffic"]["insertion_backlog"] >= 0 and record["traffic"]["mean_speed_m_s"] > 0
