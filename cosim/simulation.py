@@ -12,10 +12,11 @@ from cosim.channels import NoChannel, OracleChannel
 from cosim.controllers import Controller
 from cosim.kernel import Kernel
 from cosim.merge_gap import geometry_from_net
+from cosim.road_log import AccidentCause, RoadLog, count_by_cause
 from cosim.runconfig import RunConfig
 from cosim.seeding import component_rng, sumo_seed
 from cosim.sumo_bridge import CollisionEvent, SumoBridge
-from radios.units import ns_to_s
+from radios.units import ns_to_s, s_to_ns
 from scenarios.merge import build_merge
 
 
@@ -31,10 +32,17 @@ class RunResult:
     sim_time_s: float
     wall_s: float
     metrics: dict[str, Any] = field(default_factory=dict)
+    causes: tuple[AccidentCause, ...] = ()  # one per collision, in the same order
+    mean_speed_m_s: float = float("nan")
 
     @property
     def accidents(self) -> int:
         return len(self.collisions)
+
+    @property
+    def accidents_per_1000_departed(self) -> float:
+        """Accidents per 1,000 departed vehicles, so that a road that jams does not look safer."""
+        return 1000.0 * self.accidents / self.departed if self.departed else 0.0
 
     @property
     def real_time_factor(self) -> float:
@@ -44,7 +52,8 @@ class RunResult:
     def summary(self) -> str:
         reward = self.metrics.get("cumulative_reward")
         reward_txt = "" if reward is None else f" cumulative_reward={reward:.1f}"
-        return (f"departed={self.departed} arrived={self.arrived} accidents={self.accidents}{reward_txt} "
+        return (f"departed={self.departed} arrived={self.arrived} accidents={self.accidents} "
+                f"({self.accidents_per_1000_departed:.0f} per 1000 departed){reward_txt} "
                 f"wall={self.wall_s:.2f}s real_time_factor={self.real_time_factor:.0f}x")
 
     def to_record(self) -> dict[str, Any]:
@@ -55,7 +64,10 @@ class RunResult:
             "departed": self.departed,
             "arrived": self.arrived,
             "accidents": self.accidents,
-            "collisions": [asdict(c) for c in self.collisions],
+            "accidents_by_cause": count_by_cause(self.causes),
+            "collisions": [{**asdict(c), **asdict(x)} for c, x in zip(self.collisions, self.causes, strict=True)],
+            "traffic": {"insertion_backlog": self.loaded - self.departed, "mean_speed_m_s": self.mean_speed_m_s,
+                        "accidents_per_1000_departed": self.accidents_per_1000_departed},
             "metrics": self.metrics,
             "sim_time_s": self.sim_time_s,
             "wall_s": self.wall_s,
@@ -91,7 +103,9 @@ def make_application(config: RunConfig, kernel: Kernel) -> FleetApplication | No
     return FleetApplication(kernel, config.app, geometry_from_net(kernel.bridge.net_file),
                             make_channel(config, kernel), component_rng(config.seed, "agents"),
                             max_accel_m_s2=config.traffic.max_accel_m_s2,
-                            max_decel_m_s2=config.traffic.max_decel_m_s2)
+                            max_decel_m_s2=config.traffic.max_decel_m_s2,
+                            vehicle_length_m=config.traffic.vehicle_length_m, min_gap_m=config.traffic.min_gap_m,
+                            max_speed_m_s=config.traffic.max_speed_m_s)
 
 
 def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None,
@@ -99,6 +113,8 @@ def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path
     """Run `config` to its end and return the result (optionally saving the fleet's merged Q-table)."""
     kernel = make_kernel(config, controller, cache_dir)
     app = make_application(config, kernel)
+    freshness_ns = s_to_ns(config.app.freshness_s) if config.app is not None else 0
+    road = RoadLog(kernel, freshness_ns, app.message_age_ns if app is not None else None)
     start = time.perf_counter()
     kernel.run()
     wall_s = time.perf_counter() - start
@@ -108,4 +124,5 @@ def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path
         if save_q_table is not None:
             app.learner.save(save_q_table)
     return RunResult(config, len(kernel.loaded), len(kernel.departed), len(kernel.arrived),
-                     tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s, metrics)
+                     tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s, metrics, tuple(road.causes),
+                     road.mean_speed_m_s)
