@@ -53,8 +53,23 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
 
 
-def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
-    """Draw one sweep's figure from its tidy table; returns the PNG path."""
+def with_safety(table: pd.DataFrame) -> pd.DataFrame:
+    """The table with its `safety` column (tables made before the safety layer existed hold `off` runs)."""
+    return table if "safety" in table else table.assign(safety="off")
+
+
+def default_safety(table: pd.DataFrame) -> str:
+    """The safety layer a figure shows by default: the table's only one, else `informed`."""
+    present = set(with_safety(table)["safety"])
+    return present.pop() if len(present) == 1 else "informed"
+
+
+def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None = None) -> Path:
+    """Draw one sweep's figure from the runs of its tidy table under one safety layer (default:
+    `default_safety`); returns the PNG path."""
+    safety = safety or default_safety(table)
+    table = with_safety(table)
+    table = table[table["safety"] == safety]
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
     if sweep.parameter == "reward":
@@ -71,7 +86,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
                      bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none"})
         ax.set_xticks(range(len(s)), labels, fontsize=9)
         ax.set_ylabel("cumulative reward (all vehicles, 5 min)")
-        ax.set_title("Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min")
+        ax.set_title(f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min (safety {safety})")
     else:
         s = summary(table, "accidents")
         scale = 60.0 if sweep.parameter == "sim_time" else 1.0
@@ -87,7 +102,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
                         alpha=0.75 if fedavg == "qtable" else 1.0, label=_label(mode, fedavg, fedavgs))
         ax.set_xlabel(sweep.x_label)
         ax.set_ylabel("accidents per run (mean, 95 % CI)")
-        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]}")
+        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]} (safety {safety})")
         ax.legend(fontsize=9)
         ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
@@ -103,6 +118,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.plot", description=__doc__)
     p.add_argument("sweeps", nargs="*", default=list(SWEEPS), help=f"which: {', '.join(SWEEPS)} (default all)")
     p.add_argument("--out", type=Path, default=Path("results"), help="folder of the CSVs and figures")
+    p.add_argument("--safety", default=None, help="the safety layer whose runs to draw (default: the CSV's only "
+                   "one, else informed)")
     args = p.parse_args(argv)
     unknown = [s for s in args.sweeps if s.removesuffix("-quick") not in SWEEPS]
     if unknown:
@@ -113,7 +130,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not csv.is_file():
             print(f"experiments.plot: no {csv}, skipped", file=sys.stderr)
             continue
-        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], pd.read_csv(csv), args.out))
+        table = pd.read_csv(csv)
+        safety = args.safety or default_safety(table)
+        if not (with_safety(table)["safety"] == safety).any():
+            raise UsageError(f"argument --safety: {csv} has no runs with safety {safety!r}")
+        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, safety))
         drawn += 1
     return 0 if drawn else 1
 

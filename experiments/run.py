@@ -13,6 +13,7 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
 from cosim.obu import RADIO_SCENARIOS
 from cosim.runconfig import RunConfig
+from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
 from experiments.cli import ArgumentParser, UsageError, number, run_cli
@@ -36,6 +37,12 @@ def parser() -> ArgumentParser:
     p.add_argument("--penetration", type=number(0, 1), default=1.0, help="share of learning vehicles (0 to 1)")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
                    help="update interval t_u, s (a multiple of the 0.1 s SUMO step)")
+    p.add_argument("--safety", default="informed",
+                   help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed; see cosim.safety)")
+    p.add_argument("--emergency-decel", type=number(0, strict_low=True), default=SafetyConfig.emergency_decel_m_s2,
+                   help="informed: the hardest braking, m/s^2 (> 0)")
+    p.add_argument("--sensor-range", type=number(0, strict_low=True), default=SafetyConfig.sensor_range_m,
+                   help="informed: the radar's range, m (> 0)")
     p.add_argument("--out", type=Path, default=None,
                    help="JSON record path (default results/runs/single/<run>.json)")
     return p
@@ -44,7 +51,8 @@ def parser() -> ArgumentParser:
 def default_out(cfg: RunConfig, mode: str) -> Path:
     t = cfg.traffic
     fedavg = cfg.app.fedavg if cfg.app else "none"
-    name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_flow{t.flow_rate_veh_h:g}"
+    safety = cfg.app.safety.mode if cfg.app else "sumo"
+    name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_{safety}_flow{t.flow_rate_veh_h:g}"
             f"_speed{t.departure_speed_m_s:g}_t{cfg.kernel.sim_time_s:g}_seed{cfg.seed}.json")
     return Path("results") / "runs" / "single" / name
 
@@ -64,7 +72,9 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     comm, app = mode_preset(args.mode)
     comm = replace(comm, kind=args.comm or comm.kind, scenario=args.scenario or comm.scenario,
                    shares=_shares(args.shares))
-    app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u)
+    safety = SafetyConfig(mode=args.safety, emergency_decel_m_s2=args.emergency_decel,
+                          sensor_range_m=args.sensor_range)
+    app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u, safety=safety)
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.sim_time), seed=int(args.seed),
                      app=app, comm=comm)
 

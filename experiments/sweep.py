@@ -26,6 +26,8 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
+from cosim.road_log import CAUSES
+from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, number, run_cli
 from experiments.plot import plot_sweep
@@ -35,9 +37,14 @@ from scenarios.merge import ROAD_SECTIONS, road_section
 
 #: Accidents per section of the road (`scenarios.merge.road_section` of the lane they happened on).
 SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.values())
-COLUMNS = ("sweep", "mode", "fedavg", "x", "seed_index", "seed", "flow_rate_veh_h", "departure_speed_m_s",
-           "sim_time_s", "status", "accidents", *SECTION_COLUMNS, "cumulative_reward", "departed", "arrived",
-           "learners", "merge_gap_known_share", "wall_s", "error")
+#: Accidents per cause (`cosim.road_log`): car following, merge conflict known / unknown to the vehicles.
+CAUSE_COLUMNS = tuple(f"accidents_{cause}" for cause in CAUSES)
+#: Throughput, so that a road that jams does not look safer (from the record's `traffic`).
+TRAFFIC_COLUMNS = ("accidents_per_1000_departed", "insertion_backlog", "mean_speed_m_s")
+COLUMNS = ("sweep", "mode", "fedavg", "safety", "x", "seed_index", "seed", "flow_rate_veh_h", "departure_speed_m_s",
+           "sim_time_s", "status", "accidents", *SECTION_COLUMNS, *CAUSE_COLUMNS, "cumulative_reward", "departed",
+           "arrived", *TRAFFIC_COLUMNS, "learners", "merge_gap_known_share", "safety_override_share", "wall_s",
+           "error")
 
 
 def simulate(spec: RunSpec) -> dict[str, Any]:
@@ -84,7 +91,10 @@ def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
               "accidents": record.get("accidents"), "cumulative_reward": metrics.get("cumulative_reward"),
               "departed": record.get("departed"), "arrived": record.get("arrived"),
               "learners": metrics.get("learners"), "merge_gap_known_share": metrics.get("merge_gap_known_share"),
-              "wall_s": record.get("wall_s")}
+              "safety_override_share": metrics.get("safety_override_share"), "wall_s": record.get("wall_s")}
+    by_cause = record.get("accidents_by_cause", {})  # (none in records made before the road log)
+    values |= {column: by_cause.get(cause) for column, cause in zip(CAUSE_COLUMNS, CAUSES, strict=True)}
+    values |= {column: record.get("traffic", {}).get(column) for column in TRAFFIC_COLUMNS}
     sections = Counter(road_section(c["lane"]) for c in record["collisions"]) if "collisions" in record else None
     values |= {column: None if sections is None else sections[s]
                for column, s in zip(SECTION_COLUMNS, ROAD_SECTIONS.values(), strict=True)}
@@ -162,7 +172,7 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    table = table.sort_values(["x", "mode", "fedavg", "seed_index"], kind="stable", ignore_index=True)
+    table = table.sort_values(["x", "mode", "fedavg", "safety", "seed_index"], kind="stable", ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
     table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found)
@@ -175,6 +185,9 @@ def parser() -> ArgumentParser:
     p.add_argument("--seeds", type=number(1, integer=True), default=None, help="seeds per point (default 10)")
     p.add_argument("--modes", default="none,v2n,v2x,oracle", help="comma-separated modes")
     p.add_argument("--fedavg", default="scalars", help="federation(s) of the modes with FL: scalars, qtable or both")
+    p.add_argument("--safety", default="informed",
+                   help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed; the committed "
+                   "records are off runs)")
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
     p.add_argument("--workers", type=number(1, integer=True), default=os.cpu_count() or 1,
@@ -211,7 +224,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sweep = SWEEPS[name]
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
-                     sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long)
+                     sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
+                     safety=args.safety)
         if args.quick:
             specs = [RunSpec(**{**asdict(s), "sweep": f"{name}-quick"}) for s in specs]
         plans[name] = specs
@@ -224,7 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                   progress=not args.no_progress)
             failures += failed
             table = aggregate(specs, args.out)
-            figure = plot_sweep(SWEEPS[name], table, args.out)
+            figure = plot_sweep(SWEEPS[name], table, args.out, args.safety)
             ok = table.attrs["planned_ok"]
             others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
             print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "

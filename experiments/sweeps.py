@@ -1,6 +1,6 @@
 """The paper's sweeps (Section IV) as data: which parameter, which values, which modes, and the run keys.
 
-Every (mode, federation, x, seed index) is one independent run. Its seed depends on (sweep, x,
+Every (mode, federation, safety layer, x, seed index) is one independent run. Its seed depends on (sweep, x,
 seed index) only, so the modes of one x and seed index drive the same traffic (common random
 numbers: their difference is the mode's, not the traffic's), and on nothing else, so the
 numbers never depend on the worker count or the order in which runs finish.
@@ -15,6 +15,7 @@ from cosim.appconfig import MODES, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
+from cosim.safety import SafetyConfig
 from radios.config import ConfigError, check_choice
 from scenarios.registry import DEFAULT_SCENARIO, make
 
@@ -67,6 +68,7 @@ class RunSpec:
     flow_rate_veh_h: float
     departure_speed_m_s: float
     sim_time_s: float
+    safety: str = "off"  # (records written before the safety layer existed are `off` runs)
 
     @property
     def seed(self) -> int:
@@ -75,7 +77,8 @@ class RunSpec:
 
     @property
     def key(self) -> str:
-        return f"{self.mode}_{self.fedavg}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
+        safety = "" if self.safety == "off" else f"_{self.safety}"
+        return f"{self.mode}_{self.fedavg}{safety}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
 
     def run_config(self) -> RunConfig:
         traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=self.flow_rate_veh_h,
@@ -83,13 +86,14 @@ class RunSpec:
         comm, app = mode_preset(self.mode)
         if self.mode != "none":  # "none" has no federation by definition
             app = replace(app, fedavg=self.fedavg)
+        app = replace(app, safety=SafetyConfig(mode=self.safety))
         return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=self.sim_time_s), seed=self.seed,
                          app=app, comm=comm)
 
 
 def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
-         long: bool = False) -> list[RunSpec]:
+         long: bool = False, safety: str = "informed") -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
     if seeds < 1:
         raise ConfigError("seeds", seeds, "an integer >= 1")
@@ -105,7 +109,7 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
         for mode in modes:
             for fedavg in (("none",) if mode == "none" else fedavgs):
                 for i in range(seeds):
-                    specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s))
+                    specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety))
     for spec in specs:
         spec.run_config()  # validates every value before anything runs
     return specs

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -16,7 +17,7 @@ from distributed import Client
 
 import experiments.sweep as sweep_module
 from experiments.sweep import aggregate, run_sweep
-from experiments.sweeps import SWEEPS, plan
+from experiments.sweeps import SWEEPS, RunSpec, plan
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -43,6 +44,11 @@ def test_quick_sweep_writes_one_row_per_run_and_the_figure(tmp_path):
     # every accident is placed on one section of the road
     assert table["accidents"].sum() > 0
     assert table[list(sweep_module.SECTION_COLUMNS)].sum(axis=1).tolist() == table["accidents"].tolist()
+    # ...and has a cause; the default safety layer is `informed`, and throughput is reported beside it
+    assert table[list(sweep_module.CAUSE_COLUMNS)].sum(axis=1).tolist() == table["accidents"].tolist()
+    assert (table["safety"] == "informed").all()
+    assert (table["accidents_per_1000_departed"] == 1000 * table["accidents"] / table["departed"]).all()
+    assert (table["mean_speed_m_s"] > 0).all() and (table["insertion_backlog"] >= 0).all()
     assert (tmp_path / "fig5_flow_rate-quick.png").stat().st_size > 10_000
     # the seeds pair the modes: same traffic for none and v2x at one (x, seed index)
     assert table.groupby(["x", "seed_index"])["seed"].nunique().eq(1).all()
@@ -145,3 +151,13 @@ def test_runs_are_submitted_longest_first():
     order = [(s.mode, s.fedavg, s.sim_time_s) for s in sorted(specs, key=sweep_module.expected_cost, reverse=True)]
     assert order[0] == ("v2x", "qtable", 600.0) and order[-1] == ("none", "none", 300.0)
     assert order.index(("v2x", "scalars", 600.0)) < order.index(("none", "none", 600.0))
+
+
+def test_records_made_before_the_safety_layer_are_off_runs_under_their_old_keys():
+    path = REPO / "results" / "runs" / "flow_rate" / "v2x_scalars_x1400_t300_seed0.json"
+    spec = RunSpec(**json.loads(path.read_text())["spec"])
+    assert spec.safety == "off" and spec.key == path.stem
+    assert spec.run_config().app.safety.mode == "off"
+    informed = replace(spec, safety="informed")
+    assert informed.key == "v2x_scalars_informed_x1400_t300_seed0"
+    assert informed.run_config().app.safety.mode == "informed"
