@@ -13,6 +13,12 @@ from collections.abc import Collection, Sequence
 
 import numpy as np
 
+#: The longest time a config may hold, in seconds (31.7 years): far inside the int64 nanoseconds of the kernel
+#: and the radios (9.2e9 s), so that times and sums of times never overflow.
+MAX_TIME_S = 1e9
+#: The shortest time a config may hold, in seconds: shorter ones round to (near) zero nanoseconds.
+MIN_TIME_S = 1e-6
+
 
 class ConfigError(ValueError):
     """A configuration value is out of range: names the field, the value and what is accepted."""
@@ -50,6 +56,13 @@ def check_range(field: str, value: object, low: float, high: float) -> None:
     v = _number(field, value)
     if not low <= v <= high:
         raise ConfigError(field, value, f"a number in [{low:g}, {high:g}]")
+
+
+def check_time_s(field: str, value: object, low: float = MIN_TIME_S, high: float = MAX_TIME_S) -> None:
+    """Require a time in seconds in [low, high], by default [1 us, 1e9 s] (which integer nanoseconds hold)."""
+    v = _number(field, value)
+    if not low <= v <= high:
+        raise ConfigError(field, value, f"a time in [{low:g}, {high:g}] s")
 
 
 def check_finite(field: str, value: object) -> None:

@@ -37,6 +37,13 @@ FLOW_END_S = 86_400
 #: The sections of the road, by the edge a lane belongs to; `junction` is the merge junction's internal lanes.
 ROAD_SECTIONS = {RAMP: "ramp", HIGHWAY_LEFT: "highway_before", MERGE_JUNCTION: "junction",
                  HIGHWAY_RIGHT: "highway_after"}
+#: Upper bounds of the physical parameters (the README lists them): beyond them netconvert or a SUMO step
+#: fails or all but hangs (a flow of 1e9 veh/h inserts 27,000 vehicles a step).
+MAX_FLOW_VEH_H_PER_LANE = 10_000.0  # over four times a lane's capacity
+MAX_LENGTH_M = 100_000.0  # each road section, and a vehicle or a gap
+MAX_LANES = 8
+MAX_SPEED_M_S = 100.0
+MAX_ACCEL_M_S2 = 20.0  # about 2 g
 
 
 def road_section(lane_id: str) -> str | None:
@@ -73,11 +80,19 @@ class MergeConfig:
         for name in ("highway_left_m", "highway_right_m", "ramp_m", "speed_limit_m_s", "max_accel_m_s2",
                      "max_decel_m_s2", "max_speed_m_s", "vehicle_length_m"):
             check_positive(name, getattr(self, name))
+        for name, high in (("highway_left_m", MAX_LENGTH_M), ("highway_right_m", MAX_LENGTH_M),
+                           ("ramp_m", MAX_LENGTH_M), ("vehicle_length_m", MAX_LENGTH_M),
+                           ("min_gap_m", MAX_LENGTH_M), ("speed_limit_m_s", MAX_SPEED_M_S),
+                           ("max_speed_m_s", MAX_SPEED_M_S), ("max_accel_m_s2", MAX_ACCEL_M_S2),
+                           ("max_decel_m_s2", MAX_ACCEL_M_S2)):
+            check_range(name, getattr(self, name), 0.0, high)
         check_range("merge_angle_deg", self.merge_angle_deg, 5.0, 85.0)
-        check_int("highway_lanes", self.highway_lanes, 1)
-        check_int("ramp_lanes", self.ramp_lanes, 1)
-        for name in ("highway_flow_veh_h", "flow_rate_veh_h", "min_gap_m"):
-            check_non_negative(name, getattr(self, name))
+        for name in ("highway_lanes", "ramp_lanes"):
+            check_int(name, getattr(self, name), 1)
+            if getattr(self, name) > MAX_LANES:
+                raise ConfigError(name, getattr(self, name), f"an integer in [1, {MAX_LANES}]")
+        for name, lanes in (("highway_flow_veh_h", self.highway_lanes), ("flow_rate_veh_h", self.ramp_lanes)):
+            check_range(name, getattr(self, name), 0.0, MAX_FLOW_VEH_H_PER_LANE * lanes)
         for name in ("highway_departure_speed_m_s", "departure_speed_m_s"):
             value = getattr(self, name)
             check_non_negative(name, value)
