@@ -1,7 +1,8 @@
-"""Run records on disk: JSON written atomically (temp file + rename), with provenance."""
+"""Run records on disk: JSON written atomically (temp file + rename), with provenance and a checksum."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -11,6 +12,8 @@ from pathlib import Path
 from typing import Any
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+#: The field holding a record's checksum: "sha256:" and the digest of the rest of the record.
+CHECKSUM = "checksum"
 
 
 def git_revision() -> str:
@@ -40,11 +43,42 @@ def provenance() -> dict[str, str]:
     return {"package_version": package_version(), "git_revision": git_revision()}
 
 
+def content_checksum(record: dict[str, Any]) -> str:
+    """The checksum of everything in `record` but its checksum: the SHA-256 of its canonical JSON (sorted
+    keys, no spaces), which a JSON round trip does not change."""
+    content = {name: value for name, value in record.items() if name != CHECKSUM}
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return "sha256:" + hashlib.sha256(text.encode()).hexdigest()
+
+
+def checksum_problem(record: dict[str, Any]) -> str | None:
+    """Why `record`'s checksum does not vouch for it (None: it matches, or the record has none, as the
+    records written before checksums existed)."""
+    if CHECKSUM not in record:
+        return None
+    if record[CHECKSUM] != content_checksum(record):
+        return "its checksum does not match its content"
+    return None
+
+
+def write_record(path: Path, record: dict[str, Any]) -> None:
+    """Write a run record atomically, with the checksum of its content."""
+    write_json_atomic(path, {**record, CHECKSUM: content_checksum(record)})
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_json_atomic(path: Path, record: dict[str, Any]) -> None:
-    """Write `record` to `path` so that readers see the old file or the whole new one, never a part."""
+    """Write `record` to `path` so that readers see the old file or the whole new one, never a part; with
+    the permissions of any new file (mkstemp's are 0600), as the process umask leaves them."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "w") as f:
             json.dump(record, f, indent=1, sort_keys=True, allow_nan=True)
             f.write("\n")

@@ -1,9 +1,13 @@
-"""Run records: atomic JSON and the revision they name."""
+"""Run records: atomic JSON, its permissions, its checksum and the revision it names."""
 
 from __future__ import annotations
 
 import json
+import os
+import stat
 import subprocess
+
+import pytest
 
 from experiments import records
 
@@ -34,3 +38,25 @@ def test_records_are_written_whole(tmp_path):
     records.write_json_atomic(path, {"accidents": 3})
     assert json.loads(path.read_text()) == {"accidents": 3}
     assert [p.name for p in path.parent.iterdir()] == ["b.json"]  # no temporary file left behind
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_records_get_the_permissions_the_umask_leaves(tmp_path, umask, mode):
+    previous = os.umask(umask)
+    try:
+        records.write_json_atomic(tmp_path / "r.json", {"accidents": 3})
+    finally:
+        os.umask(previous)
+    assert stat.S_IMODE((tmp_path / "r.json").stat().st_mode) == mode
+
+
+def test_a_record_is_written_with_the_checksum_of_its_content(tmp_path):
+    path = tmp_path / "r.json"
+    record = {"accidents": 3, "wall_s": 0.1 + 0.2, "metrics": {"aoi": float("nan"), "n": [1, 2]}, "error": "é"}
+    records.write_record(path, record)
+    read = json.loads(path.read_text())
+    assert read[records.CHECKSUM].startswith("sha256:")
+    assert records.checksum_problem(read) is None  # a JSON round trip keeps the checksum valid
+    assert records.checksum_problem(record) is None  # no checksum (the committed records): nothing to check
+    read["accidents"] = 999
+    assert records.checksum_problem(read) == "its checksum does not match its content"
