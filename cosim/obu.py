@@ -33,6 +33,10 @@ RADIO_SCENARIOS: dict[str, tuple[float, float, float]] = {
 }
 
 
+#: How far from 1 the given shares may sum (they are then scaled to sum to 1).
+SHARES_SUM_TOLERANCE = 1e-3
+
+
 def obu_shares(scenario: str, shares: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
     """The (type 1, type 2, type 3) shares of `scenario`; `shares` only for `mixed`."""
     check_choice("scenario", scenario, RADIO_SCENARIOS)
@@ -40,10 +44,16 @@ def obu_shares(scenario: str, shares: tuple[float, float, float] | None = None) 
         return RADIO_SCENARIOS[scenario]
     if scenario != "mixed":
         raise ConfigError("shares", shares, "no shares unless scenario is 'mixed'")
-    if (len(shares) != 3 or any(not isinstance(s, int | float) or not 0 <= s <= 1 for s in shares)
-            or not math.isclose(sum(shares), 1.0, abs_tol=1e-9)):
-        raise ConfigError("shares", shares, "three shares in [0, 1] (types 1, 2, 3) that sum to 1")
-    return tuple(float(s) for s in shares)  # type: ignore[return-value]
+    if (len(shares) != 3 or any(isinstance(s, bool) or not isinstance(s, int | float) or not 0 <= s <= 1
+                                for s in shares)
+            or not math.isclose(sum(shares), 1.0, abs_tol=SHARES_SUM_TOLERANCE)):
+        raise ConfigError("shares", shares, f"three shares in [0, 1] (types 1, 2, 3) that sum to 1 "
+                                            f"(within {SHARES_SUM_TOLERANCE:g})")
+    # Shares written to a few digits (0.3333 x 3) are scaled to sum to 1; shares that already do (to 1e-9, the
+    # tolerance before) are kept as given, so that the runs made with them are reproduced bit for bit.
+    total = math.fsum(shares)
+    scale = 1.0 if math.isclose(total, 1.0, abs_tol=1e-9) else total
+    return tuple(float(s) / scale for s in shares)  # type: ignore[return-value]
 
 
 def draw_obus(n: int, shares: tuple[float, float, float], rng: np.random.Generator) -> np.ndarray:

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import math
+import os
+import re
 import signal
 import sys
+import tempfile
 import threading
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from radios.config import ConfigError
 
@@ -32,8 +37,17 @@ def _raise_terminated(_signum: int, _frame: object) -> None:
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with a single-line error message instead of usage + error."""
 
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        # A negative number or a list starting with one (`--shares -0.5,1,0.5`, `--values -5`) is an option's
+        # value, for its own validator to judge, not an unknown option (argparse takes only "-5" or "-.5").
+        self._negative_number_matcher = _NEGATIVE_NUMBERS
+
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(message)
+
+
+_NEGATIVE_NUMBERS = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,.*)?$")
 
 
 def number(low: float | None = None, high: float | None = None, *, integer: bool = False,
@@ -61,14 +75,33 @@ def number(low: float | None = None, high: float | None = None, *, integer: bool
     return parse
 
 
+def check_output(option: str, path: Path) -> None:
+    """Fail now, before any work, if a file could not be written at `path` (it is a directory, a folder on
+    the way is a file, the folder is not writable); creates nothing (the folders are made when written)."""
+    try:
+        if path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
+        folder = path.absolute().parent
+        while not folder.exists():
+            folder = folder.parent
+        if not folder.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(folder))
+        fd, probe = tempfile.mkstemp(prefix=".probe-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise UsageError(f"argument {option}: cannot write {path}: {exc.strerror or exc}") from None
+
+
 def run_cli(prog: str, main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None) -> int:
-    """Run `main`, turning bad input (usage, ConfigError) into one stderr line and exit status 2, and an
-    interrupt (Ctrl-C) or SIGTERM into one line and status 130 or 143."""
+    """Run `main`, turning bad input (usage, ConfigError) and a file that cannot be read or written (OSError,
+    which names it) into one stderr line and exit status 2, and an interrupt (Ctrl-C) or SIGTERM into one
+    line and status 130 or 143."""
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return main(argv)
-    except (UsageError, ConfigError) as exc:
+    except (UsageError, ConfigError, OSError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return USAGE_ERROR
     except Terminated:

@@ -15,8 +15,8 @@ from cosim.obu import RADIO_SCENARIOS
 from cosim.runconfig import RunConfig
 from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
-from experiments.cli import ArgumentParser, UsageError, number, run_cli
-from experiments.records import provenance, write_json_atomic
+from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
+from experiments.records import provenance, write_record
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 
@@ -72,12 +72,13 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     cfg = config_from_args(args)
+    out = args.out or default_out(cfg, args.mode)
+    check_output("--out", out)  # before the run, not after it
     try:
         result = run(cfg)
     except SumoError as exc:
         raise UsageError(str(exc)) from exc
-    out = args.out or default_out(cfg, args.mode)
-    write_json_atomic(out, {**result.to_record(), **provenance()})
+    write_record(out, {**result.to_record(), **provenance()})
     print(f"{result.summary()} record={out}")
     return 0
 

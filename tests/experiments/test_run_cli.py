@@ -14,8 +14,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO), "COSIM_CACHE": str(cwd / "cache")}  # SUMO's files go there
     return subprocess.run([sys.executable, "-m", "experiments.run", *args], cwd=cwd, capture_output=True,
-                          text=True, env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=300, check=False)
+                          text=True, env=env, timeout=300, check=False)
 
 
 def test_a_short_run_prints_a_summary_and_writes_its_record(tmp_path):
@@ -51,10 +52,32 @@ def test_default_record_goes_under_results(tmp_path):
     (["--sim-time", "nan"], "--sim-time"),
     (["--seed", "-1"], "--seed"),
     (["--colour", "red"], "--colour"),
+    # huge finite values: out of the documented ranges, not an overflow or a hang inside SUMO
+    (["--sim-time", "1e300"], "sim_time_s"),
+    (["--t-u", "1e300"], "t_u_s"),
+    (["--t-u", "1e-12"], "t_u_s"),
+    (["--flow-rate", "1e9"], "flow_rate_veh_h"),
+    (["--flow-rate", "10001"], "flow_rate_veh_h"),
+    (["--shares", "-0.5,1,0.5"], "shares"),
+    (["--shares", "0.3,0.3,0.3"], "shares"),
+    # outputs that cannot be written are refused before the run
+    (["--out", "."], "--out"),
+    (["--out", "file/rec.json"], "--out"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, names):
+    (tmp_path / "file").write_text("")
     done = _run(*args, cwd=tmp_path)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and names in lines[0] and "Traceback" not in done.stderr
-    assert not (tmp_path / "results").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # no record, no results folder
+    assert not (tmp_path / "cache").exists()  # refused before SUMO's files were even built
+
+
+def test_shares_to_a_few_digits_are_accepted(tmp_path):
+    out = tmp_path / "rec.json"
+    done = _run("--mode", "v2x", "--shares", "0.3333,0.3333,0.3333", "--sim-time", "1", "--out", str(out),
+                cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    shares = json.loads(out.read_text())["config"]["comm"]["shares"]
+    assert shares == pytest.approx([1 / 3] * 3) and sum(shares) == pytest.approx(1.0, abs=1e-15)
