@@ -6,8 +6,10 @@ process), or an existing cluster with `--scheduler tcp://host:8786`. Each finish
 written atomically to `<out>/runs/<sweep>/<key>.json` as it arrives, so an interrupted sweep
 keeps every finished run; running the same command again skips what is on disk. A run that
 raises is recorded as failed with its error and does not stop the sweep (`--retry-failed`
-re-runs those). Then the tidy table `<out>/<sweep>.csv` (one row per run: the runs asked for, and any
-other run of the sweep already in the folder, such as a `--fedavg qtable` variant) and the figure.
+re-runs those). A record that is not valid (unreadable, not the run's, not matching its checksum) is
+never used: the run is done again and the record reported. Then the tidy table `<out>/<sweep>.csv` (one
+row per run: the runs asked for, and any other run of the sweep already in the folder, such as a
+`--fedavg qtable` variant) and the figure.
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ from __future__ import annotations
 import json
 import logging
 import os
+import signal
 import sys
 import traceback
+import warnings
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import asdict
@@ -27,9 +31,10 @@ import pandas as pd
 from tqdm import tqdm
 
 from cosim.simulation import run
-from experiments.cli import ArgumentParser, UsageError, number, run_cli
+from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.plot import plot_sweep
-from experiments.records import provenance, write_json_atomic
+from experiments.record_check import record_problem, spec_of
+from experiments.records import provenance, write_record
 from experiments.sweeps import QUICK_SEEDS, QUICK_SIM_TIME_S, SWEEPS, RunSpec, plan
 from scenarios.merge import ROAD_SECTIONS, road_section
 
@@ -50,6 +55,9 @@ def simulate(spec: RunSpec) -> dict[str, Any]:
     return {"status": "ok", "spec": asdict(spec), "seed": spec.seed, **result.to_record()}
 
 
+#: Upper bounds of --seeds and --workers: beyond them the plan or the cluster alone would exhaust the machine.
+MAX_SEEDS = 1000
+MAX_WORKERS = 1024
 #: Rough wall time of a run per simulated second, relative to `none` (measured on the flow_rate sweep).
 MODE_COST = {"none": 1.0, "oracle": 1.5, "v2n": 3.5, "v2x": 7.0}
 
@@ -63,17 +71,29 @@ def record_path(out: Path, spec: RunSpec) -> Path:
     return out / "runs" / spec.sweep / f"{spec.key}.json"
 
 
+class InvalidRecord(Exception):
+    """A record file that cannot be used: names the file and why."""
+
+
 def load_record(out: Path, spec: RunSpec) -> dict[str, Any] | None:
-    return read_record(record_path(out, spec))
+    """The record of `spec`, or None if it has none yet; InvalidRecord if the file is not a valid record of it."""
+    path = record_path(out, spec)
+    if not path.exists():
+        return None
+    record = read_record(path)
+    problem = "unreadable or not JSON" if record is None else record_problem(record, spec)
+    if problem is not None:
+        raise InvalidRecord(f"{path}: {problem}")
+    return record
 
 
-def read_record(path: Path) -> dict[str, Any] | None:
-    """A run record, or None if the file is missing or unreadable (the run is then done again)."""
+def read_record(path: Path) -> Any:
+    """A record file's JSON, or None if the file is missing, unreadable or not UTF-8 JSON."""
     if not path.is_file():
         return None
     try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
+        return json.loads(path.read_bytes().decode())
+    except (OSError, ValueError):  # UnicodeDecodeError and JSONDecodeError are ValueErrors
         return None
 
 
@@ -96,8 +116,17 @@ def connect(scheduler: str | None, workers: int):
     from distributed import Client, LocalCluster
 
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               silence_logs=logging.ERROR, dashboard_address=None)
+        # The workers share the terminal's process group, so Ctrl-C reaches them too; they ignore it (started
+        # with SIGINT ignored, they keep it so) and the client cancels them, with one line.
+        # (Its scheduler's HTTP server moves to a free port if another cluster has 8787: no warning for that.)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", "Port 8787 is already in use", UserWarning)
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       silence_logs=logging.ERROR, dashboard_address=None)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         return Client(cluster)
     try:
         return Client(scheduler, timeout="5s")
@@ -112,7 +141,11 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
 
     todo = []
     for spec in specs:
-        record = load_record(out, spec)
+        try:
+            record = load_record(out, spec)
+        except InvalidRecord as exc:
+            print(f"invalid record {exc}: run again", file=sys.stderr)
+            record = None
         if record is None or (retry_failed and record["status"] == "failed"):
             todo.append(spec)
     todo.sort(key=expected_cost, reverse=True)  # longest first: the last runs to finish are short ones
@@ -128,7 +161,10 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
                 record = future.result()
             except Exception as exc:
                 record = {"status": "failed", "spec": asdict(spec), "seed": spec.seed, "error": repr(exc)}
-            write_json_atomic(record_path(out, spec), {**record, **prov})
+            try:
+                write_record(record_path(out, spec), {**record, **prov})
+            except OSError as exc:  # reported with the failures; the other runs go on
+                record = {"status": "failed", "error": f"cannot write {record_path(out, spec)}: {exc}"}
             done += 1
             if record["status"] == "failed":
                 failed.append((spec, record["error"]))
@@ -144,19 +180,21 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     """The tidy table, one row per run, written to `<out>/<sweep>.csv`: every run of the sweep in the
     folder, the runs of `specs` and any other (e.g. a federation variant run by an earlier command), so
     that re-running the default command never drops them from the table and the figure. `attrs` holds
-    how many of `specs` are there and ok, and how many other runs the table has."""
-    planned = {spec.key for spec in specs}
-    rows, planned_found, planned_ok = [], 0, 0
+    how many of `specs` are there and ok, how many other runs the table has, and the records left out as
+    invalid (`invalid`: "<path>: <why>")."""
+    planned = {spec.key: spec for spec in specs}
+    rows, planned_found, planned_ok, invalid = [], 0, 0, []
     paths = sorted((out / "runs" / specs[0].sweep).glob("*.json")) if specs else []
     for path in paths:
-        record = read_record(path)
+        spec = planned.get(path.stem) or spec_of(read_record(path))
+        if spec is None or spec.key != path.stem or spec.sweep != path.parent.name:
+            continue  # not a run record of this sweep (e.g. notes)
         try:
-            spec = RunSpec(**record["spec"])  # type: ignore[index]
-        except (KeyError, TypeError):
-            continue  # unreadable, or not a run record of this sweep
-        if spec.key != path.stem:
+            record = load_record(out, spec)
+        except InvalidRecord as exc:
+            invalid.append(str(exc))
             continue
-        rows.append(row(spec, record))
+        rows.append(row(spec, record))  # type: ignore[arg-type]
         if spec.key in planned:
             planned_found += 1
             planned_ok += record["status"] == "ok"
@@ -165,20 +203,21 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     table = table.sort_values(["x", "mode", "fedavg", "seed_index"], kind="stable", ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
-    table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found)
+    table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found, invalid=invalid)
     return table
 
 
 def parser() -> ArgumentParser:
     p = ArgumentParser(prog="python -m experiments.sweep", description=__doc__)
     p.add_argument("sweep", help=f"{', '.join(SWEEPS)} or all")
-    p.add_argument("--seeds", type=number(1, integer=True), default=None, help="seeds per point (default 10)")
+    p.add_argument("--seeds", type=number(1, MAX_SEEDS, integer=True), default=None,
+                   help=f"seeds per point (default 10, at most {MAX_SEEDS})")
     p.add_argument("--modes", default="none,v2n,v2x,oracle", help="comma-separated modes")
     p.add_argument("--fedavg", default="scalars", help="federation(s) of the modes with FL: scalars, qtable or both")
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
-    p.add_argument("--workers", type=number(1, integer=True), default=os.cpu_count() or 1,
-                   help="local process workers (default: one per core)")
+    p.add_argument("--workers", type=number(1, MAX_WORKERS, integer=True), default=os.cpu_count() or 1,
+                   help=f"local process workers (default: one per core, at most {MAX_WORKERS})")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default results)")
     p.add_argument("--quick", action="store_true", help=f"{QUICK_SEEDS} seeds, {QUICK_SIM_TIME_S:g} s runs")
@@ -215,15 +254,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.quick:
             specs = [RunSpec(**{**asdict(s), "sweep": f"{name}-quick"}) for s in specs]
         plans[name] = specs
+    for specs in plans.values():  # before the cluster starts or anything runs
+        for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
+                     args.out / SWEEPS[name].figure):
+            check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))
     args.out.mkdir(parents=True, exist_ok=True)
-    failures = []
+    failures, invalid = [], []
     try:
         for name, specs in plans.items():
             _, failed = run_sweep(specs, args.out, client, retry_failed=args.retry_failed,
                                   progress=not args.no_progress)
             failures += failed
             table = aggregate(specs, args.out)
+            invalid += table.attrs["invalid"]
             figure = plot_sweep(SWEEPS[name], table, args.out)
             ok = table.attrs["planned_ok"]
             others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
@@ -233,7 +277,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         client.close()
     for spec, error in failures:
         print(f"failed: {spec.sweep}/{spec.key}: {error.splitlines()[-1] if error else ''}", file=sys.stderr)
-    return 1 if failures else 0
+    for problem in invalid:
+        print(f"invalid record {problem}: left out", file=sys.stderr)
+    return 1 if failures or invalid else 0
 
 
 if __name__ == "__main__":

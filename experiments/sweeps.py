@@ -97,8 +97,16 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
         check_choice("modes", mode, MODES)
     for fedavg in fedavgs:
         check_choice("fedavg", fedavg, [m for m in FEDAVG_MODES if m != "none"])
+    if values is not None and sweep.parameter == "reward":
+        raise ConfigError("values", values, f"no values: the {sweep.name} sweep has its one point")
     xs = values if values is not None else sweep.values + ((LONG_SIM_TIME_S,) if long and
                                                             sweep.parameter == "sim_time" else ())
+    # Each run once, however often it is asked for: x values alike in the key (1000 and 1e3) are one point.
+    modes, fedavgs = tuple(dict.fromkeys(modes)), tuple(dict.fromkeys(fedavgs))
+    points: dict[str, float] = {}
+    for x in xs:
+        points.setdefault(f"{float(x):g}", float(x))
+    xs = tuple(points.values())
     specs = []
     for x in xs:
         flow, speed, time_s = sweep.config(x, sim_time_s)

@@ -1,4 +1,5 @@
-"""`python -m experiments.sweep`: quick sweeps end to end, resuming after a kill, failures, worker count."""
+"""`python -m experiments.sweep`: quick sweeps end to end, resuming after a kill, failures, worker count, bad
+input and corrupt records."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -15,6 +17,8 @@ import pytest
 from distributed import Client
 
 import experiments.sweep as sweep_module
+from experiments.cli import run_cli
+from experiments.record_check import record_problem, spec_of
 from experiments.sweep import aggregate, run_sweep
 from experiments.sweeps import SWEEPS, plan
 
@@ -23,8 +27,9 @@ ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 
 def _sweep(*args: str, out: Path, **kwargs) -> subprocess.CompletedProcess[str]:
+    kwargs = {"env": ENV, **kwargs}
     return subprocess.run([sys.executable, "-m", "experiments.sweep", *args, "--out", str(out), "--no-progress"],
-                          capture_output=True, text=True, env=ENV, timeout=900, check=False, **kwargs)
+                          capture_output=True, text=True, timeout=900, check=False, **kwargs)
 
 
 def _records(out: Path, sweep: str) -> dict[str, dict]:
@@ -105,25 +110,55 @@ def test_worker_count_does_not_change_results(tmp_path):
     pd.testing.assert_frame_equal(tables[0], tables[1])
 
 
-@pytest.mark.parametrize(("args", "names"), [
-    (["fig9"], "fig9"), (["flow_rate", "--seeds", "0"], "--seeds"), (["flow_rate", "--modes", "v2v"], "modes"),
-    (["flow_rate", "--scheduler", "tcp://127.0.0.1:9"], "--scheduler"), (["flow_rate", "--values", "x"], "--values"),
-    (["departure_speed", "--values", "25"], "departure_speed"),
+@pytest.mark.parametrize(("args", "names", "out"), [
+    (["fig9"], "fig9", "out"), (["flow_rate", "--seeds", "0"], "--seeds", "out"),
+    (["flow_rate", "--modes", "v2v"], "modes", "out"),
+    (["flow_rate", "--scheduler", "tcp://127.0.0.1:9"], "--scheduler", "out"),
+    (["flow_rate", "--values", "x"], "--values", "out"),
+    (["departure_speed", "--values", "25"], "departure_speed", "out"),
+    # huge finite values, out of the documented ranges
+    (["sim_time", "--values", "1e300"], "sim_time_s", "out"), (["flow_rate", "--values", "1e300"], "flow_rate", "out"),
+    (["flow_rate", "--values", "-5,1000"], "flow_rate", "out"), (["flow_rate", "--seeds", "1000001"], "--seeds", "out"),
+    (["flow_rate", "--workers", "100000"], "--workers", "out"),
+    (["reward", "--values", "5"], "values", "out"),  # the reward sweep has no x to set
+    # an output folder that cannot be written: refused before the cluster starts
+    (["flow_rate", "--quick"], "--out", "file"), (["flow_rate", "--quick"], "--out", "file/out"),
 ])
-def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, names):
-    out = tmp_path / "out"
-    done = _sweep(*args, out=out)
-    assert done.returncode == 2, done.stderr
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and names in lines[0] and "Traceback" not in done.stderr
-    assert not out.exists()
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys, args, names, out):
+    (tmp_path / "file").write_text("")
+    (tmp_path / "tmp").mkdir()
+    monkeypatch.setenv("COSIM_CACHE", str(tmp_path / "cache"))  # SUMO's files would be made here
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))  # and Dask's worker scratch space here
+    status = run_cli("experiments.sweep", sweep_module.main, [*args, "--out", str(tmp_path / out), "--no-progress"])
+    stdout, stderr = capsys.readouterr()
+    assert status == 2 and stdout == ""
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0] and "Traceback" not in stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "tmp"]  # no output, no SUMO files
+    assert (tmp_path / "file").read_text() == "" and not any((tmp_path / "tmp").iterdir())  # no cluster
+
+
+def test_duplicate_values_and_modes_are_one_run_each():
+    specs = plan(SWEEPS["flow_rate"], seeds=2, modes=("none", "none", "v2x"), fedavgs=("scalars", "scalars"),
+                 values=(1000.0, 1e3, 1200.0))
+    keys = [s.key for s in specs]
+    assert len(keys) == len(set(keys)) == 2 * 2 * 2
+    assert sorted({s.x for s in specs}) == [1000.0, 1200.0]
+
+
+def _record(spec, accidents: int) -> dict:
+    """A record that passes the schema (without running anything)."""
+    return {"status": "ok", "spec": sweep_module.asdict(spec), "seed": spec.seed,
+            "config": spec.run_config().to_dict(), "loaded": 10, "departed": 9, "arrived": 5,
+            "accidents": accidents, "collisions": [{"lane": "ramp_0"}] * accidents,
+            "metrics": {"cumulative_reward": 1.0, "learners": 9, "merge_gap_known_share": 0.5}, "wall_s": 0.1}
 
 
 def test_the_table_keeps_runs_of_the_sweep_that_an_earlier_command_added(tmp_path):
     from experiments.records import write_json_atomic
 
     def record(spec):
-        return {"status": "ok", "spec": sweep_module.asdict(spec), "seed": spec.seed, "accidents": spec.seed_index}
+        return _record(spec, accidents=spec.seed_index)
 
     scalars = plan(SWEEPS["reward"], seeds=2, modes=("v2x",), fedavgs=("scalars",))
     qtable = plan(SWEEPS["reward"], seeds=2, modes=("v2x",), fedavgs=("qtable",))
@@ -145,3 +180,115 @@ def test_runs_are_submitted_longest_first():
     order = [(s.mode, s.fedavg, s.sim_time_s) for s in sorted(specs, key=sweep_module.expected_cost, reverse=True)]
     assert order[0] == ("v2x", "qtable", 600.0) and order[-1] == ("none", "none", 300.0)
     assert order.index(("v2x", "scalars", 600.0)) < order.index(("none", "none", 600.0))
+
+
+# Corrupt records: each is redone and reported, never used. The genuine record is made once, by a real run.
+SPEC = plan(SWEEPS["flow_rate"], seeds=1, modes=("none",), fedavgs=("scalars",), values=(1000.0,),
+            sim_time_s=20.0)[0]
+OTHER = plan(SWEEPS["flow_rate"], seeds=2, modes=("none",), fedavgs=("scalars",), values=(1000.0,),
+             sim_time_s=20.0)[1]
+
+
+@pytest.fixture(scope="module")
+def client():
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def genuine(client, tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp("genuine")
+    assert run_sweep([SPEC, OTHER], out, client, progress=False) == (2, [])
+    return {spec: json.loads(sweep_module.record_path(out, spec).read_text()) for spec in (SPEC, OTHER)}
+
+
+def _without(record: dict, *names: str, **changes) -> dict:
+    return {**{k: v for k, v in record.items() if k not in names}, **changes}
+
+
+CORRUPT = {
+    "binary": lambda r: b"\xff\xfe\x00\x81 not text",
+    "empty object": lambda r: b"{}",
+    "empty list": lambda r: b"[]",
+    "truncated": lambda r: json.dumps(r).encode()[:100],
+    "no metrics, 999 accidents, no checksum": lambda r: json.dumps(
+        _without(r, "metrics", "checksum", accidents=999)).encode(),
+    "999 accidents, no checksum": lambda r: json.dumps(_without(r, "checksum", accidents=999)).encode(),
+    "tampered under its checksum": lambda r: json.dumps(
+        {**r, "metrics": {**r["metrics"], "cumulative_reward": 1e9}}).encode(),
+    "another run's record": None,  # OTHER's genuine record under SPEC's name
+    "status unknown": lambda r: json.dumps(_without(r, "checksum", status="done")).encode(),
+    "failed without its error": lambda r: json.dumps(
+        {"status": "failed", "spec": r["spec"], "seed": r["seed"]}).encode(),
+}
+
+
+@pytest.mark.parametrize("case", CORRUPT)
+def test_a_corrupt_record_is_redone_and_reported_never_used(tmp_path, client, genuine, capsys, case):
+    path = sweep_module.record_path(tmp_path, SPEC)
+    path.parent.mkdir(parents=True)
+    corrupt = CORRUPT[case]
+    path.write_bytes(json.dumps(genuine[OTHER]).encode() if corrupt is None else corrupt(genuine[SPEC]))
+    done, failed = run_sweep([SPEC], tmp_path, client, retry_failed=True, progress=False)
+    assert (done, failed) == (1, [])
+    reports = capsys.readouterr().err.strip().splitlines()
+    assert len(reports) == 1 and reports[0].startswith(f"invalid record {path}: ") and "run again" in reports[0]
+    redone = json.loads(path.read_text())
+    assert record_problem(redone, SPEC) is None and redone["checksum"].startswith("sha256:")
+    assert _without(redone, "wall_s", "real_time_factor", "checksum") == \
+        _without(genuine[SPEC], "wall_s", "real_time_factor", "checksum")  # the run itself, done again
+    table = aggregate([SPEC], tmp_path)
+    assert table["accidents"].tolist() == [genuine[SPEC]["accidents"]] and table.attrs["invalid"] == []
+
+
+def test_a_corrupt_record_of_another_run_is_left_out_of_the_table_and_reported(tmp_path, genuine):
+    for spec in (SPEC, OTHER):
+        path = sweep_module.record_path(tmp_path, spec)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(genuine[spec]))
+    other = sweep_module.record_path(tmp_path, OTHER)
+    other.write_text(json.dumps({**genuine[OTHER], "accidents": genuine[OTHER]["accidents"] + 1}))
+    table = aggregate([SPEC], tmp_path)  # OTHER is not asked for, so it cannot be redone: left out
+    assert table["seed_index"].tolist() == [0]
+    assert table.attrs["invalid"] == [f"{other}: its checksum does not match its content"]
+
+
+def test_every_committed_record_is_valid():
+    paths = sorted((REPO / "results" / "runs").glob("*/*.json"))
+    assert len(paths) > 900
+    for path in paths:
+        record = json.loads(path.read_text())
+        spec = spec_of(record)
+        assert spec is not None and spec.key == path.stem and record_problem(record, spec) is None, path
+
+
+def test_a_record_that_cannot_be_written_is_a_failure_and_the_others_are_kept(tmp_path, client):
+    blocked = sweep_module.record_path(tmp_path, SPEC)
+    blocked.mkdir(parents=True)  # a folder where the record should go
+    done, failed = run_sweep([SPEC, OTHER], tmp_path, client, progress=False)
+    assert done == 2 and [s for s, _ in failed] == [SPEC] and f"cannot write {blocked}" in failed[0][1]
+    assert record_problem(json.loads(sweep_module.record_path(tmp_path, OTHER).read_text()), OTHER) is None
+
+
+def test_workers_of_a_local_cluster_ignore_ctrl_c():
+    client = sweep_module.connect(None, 1)
+    try:
+        assert set(client.run(lambda: signal.getsignal(signal.SIGINT)).values()) == {signal.SIG_IGN}
+    finally:
+        client.close()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the client's own Ctrl-C is back
+
+
+def test_ctrl_c_of_a_sweep_is_one_line(tmp_path):
+    cache = tmp_path / "cache"
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.sweep", "sim_time", "--values", "3000", "--modes",
+                             "none", "--seeds", "1", "--workers", "1", "--out", str(tmp_path / "out"),
+                             "--no-progress"], env={**ENV, "COSIM_CACHE": str(cache)}, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(cache.glob("merge-*")):  # a worker is in its run
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: to the command and its workers
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert stderr == "experiments.sweep: interrupted\n" and stdout == ""
