@@ -6,6 +6,7 @@ per mode (and federation variant).
 
 from __future__ import annotations
 
+import io
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,7 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from experiments.cli import ArgumentParser, UsageError, run_cli
+from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
 from experiments.sweeps import SWEEPS, Sweep
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
@@ -51,6 +52,38 @@ def summary(table: pd.DataFrame, metric: str) -> pd.DataFrame:
 def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     label = LABELS.get(mode, mode)
     return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
+
+
+def figure_path(sweep: Sweep, name: str, out: Path) -> Path:
+    """Where the figure of the sweep run as `name` goes (a `-quick` sweep has its own)."""
+    return out / (sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure)
+
+
+def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
+    """A sweep's tidy CSV, checked for what the figure needs; UsageError naming the file if it is not one."""
+    metric = "cumulative_reward" if sweep.parameter == "reward" else "accidents"
+    try:
+        text = csv.read_bytes().decode()
+        table = pd.read_csv(io.StringIO(text))
+    except UnicodeDecodeError:
+        raise UsageError(f"{csv}: not UTF-8 text") from None
+    except pd.errors.EmptyDataError:
+        raise UsageError(f"{csv}: empty") from None
+    except (pd.errors.ParserError, ValueError) as exc:
+        raise UsageError(f"{csv}: not a CSV ({str(exc).strip().splitlines()[0]})") from None
+    missing = [c for c in ("sweep", "mode", "fedavg", "x", "status", metric) if c not in table.columns]
+    if missing:
+        raise UsageError(f"{csv}: no column {missing[0]!r}: not a sweep table")
+    if table.empty:
+        raise UsageError(f"{csv}: no runs")
+    for column in ("x", metric):
+        if not pd.api.types.is_numeric_dtype(table[column]):
+            raise UsageError(f"{csv}: column {column!r} is not numeric")
+    unknown = sorted(set(table["mode"].astype(str)) - set(ORDER)) + \
+        sorted(set(table["fedavg"].astype(str)) - set(FED_ORDER))
+    if unknown:
+        raise UsageError(f"{csv}: mode or federation {unknown[0]!r} is unknown")
+    return table
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
@@ -92,8 +125,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path) -> Path:
         ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    path = out / (sweep.figure if not table["sweep"].iloc[0].endswith("-quick") else
-                  sweep.figure.replace(".png", "-quick.png"))
+    path = figure_path(sweep, str(table["sweep"].iloc[0]), out)
     fig.savefig(path)
     plt.close(fig)
     return path
@@ -107,15 +139,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [s for s in args.sweeps if s.removesuffix("-quick") not in SWEEPS]
     if unknown:
         raise UsageError(f"sweep {unknown[0]!r} is unknown: expected one of {', '.join(SWEEPS)}")
-    drawn = 0
-    for name in args.sweeps:
-        csv = args.out / f"{name}.csv"
+    tables = {}
+    for name in args.sweeps:  # every table and figure path is checked before anything is drawn
+        sweep, csv = SWEEPS[name.removesuffix("-quick")], args.out / f"{name}.csv"
         if not csv.is_file():
             print(f"experiments.plot: no {csv}, skipped", file=sys.stderr)
             continue
-        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], pd.read_csv(csv), args.out))
-        drawn += 1
-    return 0 if drawn else 1
+        tables[name] = read_table(csv, sweep)
+        check_output("--out", figure_path(sweep, name, args.out))
+    for name, table in tables.items():
+        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out))
+    return 0 if tables else 1
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
-from experiments.plot import plot_sweep
+from experiments.plot import figure_path, plot_sweep
 from experiments.record_check import record_problem, spec_of
 from experiments.records import provenance, write_record
 from experiments.sweeps import QUICK_SEEDS, QUICK_SIM_TIME_S, SWEEPS, RunSpec, plan
@@ -256,7 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         plans[name] = specs
     for specs in plans.values():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
-                     args.out / SWEEPS[name].figure):
+                     figure_path(SWEEPS[name], specs[0].sweep, args.out)):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))
     args.out.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""The figures are drawn from the tidy CSVs alone: summary statistics and the files."""
+"""The figures are drawn from the tidy CSVs alone: summary statistics, the files, and bad tables refused."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 from experiments import plot
+from experiments.cli import run_cli
 
 
 def _table(sweep: str) -> pd.DataFrame:
@@ -35,3 +36,33 @@ def test_plot_redraws_every_csv_it_finds(tmp_path):
     assert (tmp_path / "fig5_flow_rate.png").stat().st_size > 10_000
     assert (tmp_path / "reward.png").stat().st_size > 10_000
     assert plot.main(["sim_time", "--out", str(tmp_path)]) == 1  # no CSV: nothing drawn
+
+
+HEADER = "sweep,mode,fedavg,x,seed_index,status,accidents,cumulative_reward\n"
+BAD_CSVS = {
+    "empty": b"",
+    "header only": HEADER.encode(),
+    "not UTF-8": HEADER.encode() + b"reward,none,none,1400,0,ok,\xff\xfe,1.0\n",
+    "non-numeric metric": (HEADER + "reward,none,none,1400,0,ok,3,lots\n").encode(),
+    "non-numeric x": (HEADER + "reward,none,none,far,0,ok,3,1.0\n").encode(),
+    "not a sweep table": b"a,b\n1,2\n",
+    "ragged": (HEADER + 'reward,none,none,1400,0,ok,3,1.0,"x\n').encode(),
+    "unknown mode": (HEADER + "reward,v2v,none,1400,0,ok,3,1.0\n").encode(),
+}
+
+
+@pytest.mark.parametrize("case", [*BAD_CSVS, "figure path is a folder"])
+def test_a_bad_table_or_figure_path_is_one_line_exit_2_and_nothing_drawn(tmp_path, capsys, case):
+    _table("flow_rate").to_csv(tmp_path / "flow_rate.csv", index=False)  # a good one, drawn first if at all
+    if case in BAD_CSVS:
+        (tmp_path / "reward.csv").write_bytes(BAD_CSVS[case])
+    else:
+        _table("reward").to_csv(tmp_path / "reward.csv", index=False)
+        (tmp_path / "reward.png").mkdir()
+    before = sorted(p.name for p in tmp_path.iterdir())
+    status = run_cli("experiments.plot", plot.main, ["flow_rate", "reward", "--out", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("experiments.plot: error: ") and "Traceback" not in err
+    assert "reward" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no figure, not even the good one's
