@@ -17,7 +17,7 @@ import numpy as np
 import simpy
 
 from experiments.cli import ArgumentParser, UsageError, number, run_cli
-from radios.config import ConfigError
+from radios.config import MIN_TIME_S, ConfigError
 from radios.ieee80211p import constants as k
 from radios.ieee80211p.config import PATHLOSS_MODELS, ChannelConfig, Ieee80211pConfig, PhyConfig
 from radios.ieee80211p.frames import Reason
@@ -25,6 +25,13 @@ from radios.ieee80211p.medium import Medium
 from radios.units import s_to_ns
 
 PROBE_SPACING_M = 5.0
+#: The accepted ranges (the README lists them): a line of nodes, a day of beaconing, 100 km, a million bins
+#: and a hundred million frames at most, so that no setting overflows the nanosecond clock or all but hangs.
+MAX_NODES = 10_000
+MAX_DISTANCE_M = 100_000.0
+MAX_DURATION_S = 86_400.0
+MAX_BINS = 1_000_000
+MAX_FRAMES = 100_000_000
 OPTION_OF = {"rate_mbps": "--rate", "tx_power_dbm": "--tx-power", "sensitivity_dbm": "--sensitivity",
              "noise_figure_db": "--noise-figure", "pathloss": "--pathloss", "exponent": "--exponent",
              "ref_loss_db": "--ref-loss", "nakagami_m": "--nakagami-m"}
@@ -33,10 +40,12 @@ OPTION_OF = {"rate_mbps": "--rate", "tx_power_dbm": "--tx-power", "sensitivity_d
 def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog="python -m experiments.radio", description=__doc__.splitlines()[0])
     p.add_argument("--layout", choices=("probe", "line"), default="line")
-    p.add_argument("--nodes", type=number(1, integer=True), default=100, help="line: number of nodes")
-    p.add_argument("--length", type=number(0, strict_low=True), default=1000.0, help="line: metres")
-    p.add_argument("--duration", type=number(0, strict_low=True), default=10.0, help="seconds of beaconing")
-    p.add_argument("--interval", type=number(0, strict_low=True), default=0.1, help="beacon interval, s")
+    p.add_argument("--nodes", type=number(1, MAX_NODES, integer=True), default=100, help="line: number of nodes")
+    p.add_argument("--length", type=number(0, MAX_DISTANCE_M, strict_low=True), default=1000.0,
+                   help="line: metres")
+    p.add_argument("--duration", type=number(MIN_TIME_S, MAX_DURATION_S), default=10.0,
+                   help="seconds of beaconing")
+    p.add_argument("--interval", type=number(MIN_TIME_S, MAX_DURATION_S), default=0.1, help="beacon interval, s")
     p.add_argument("--payload", type=number(0, k.MAX_PAYLOAD_BYTES, integer=True), default=200, help="bytes")
     rates = ", ".join(f"{r:g}" for r in k.OFDM_RATES)
     p.add_argument("--rate", type=number(), default=6.0, help=f"Mbit/s: {rates}")
@@ -47,8 +56,9 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--exponent", type=number(), default=2.0, help="log-distance exponent / free-space alpha")
     p.add_argument("--ref-loss", type=number(), default=k.LOG_DISTANCE_REF_LOSS_DB, help="dB at 1 m")
     p.add_argument("--nakagami-m", type=number(), default=0.0, help="Nakagami m (0: no fading)")
-    p.add_argument("--bin", type=number(0, strict_low=True), default=25.0, help="distance bin, m")
-    p.add_argument("--max-distance", type=number(0, strict_low=True), default=1500.0, help="m")
+    p.add_argument("--bin", type=number(0, strict_low=True), default=25.0,
+                   help=f"distance bin, m (at most {MAX_BINS:,} bins up to --max-distance)")
+    p.add_argument("--max-distance", type=number(0, MAX_DISTANCE_M, strict_low=True), default=1500.0, help="m")
     p.add_argument("--seed", type=number(0, integer=True), default=1)
     return p
 
@@ -64,6 +74,18 @@ def radio_config(args) -> Ieee80211pConfig:
         raise UsageError(f"argument {OPTION_OF[error.field]}: {error.value!r} is invalid: "
                          f"expected {error.accepted}") from None
     return Ieee80211pConfig(phy=phy, channel=channel)
+
+
+def check_sizes(args) -> None:
+    """The bins and frames the options ask for, bounded before anything is allocated or run."""
+    if math.ceil(args.max_distance / args.bin) > MAX_BINS:
+        raise UsageError(f"argument --bin: {args.bin:g} is invalid: expected a bin of at least --max-distance / "
+                         f"{MAX_BINS:,} ({args.max_distance / MAX_BINS:g} m)")
+    senders = 1 if args.layout == "probe" else args.nodes
+    frames = senders * math.ceil(args.duration / args.interval)
+    if frames > MAX_FRAMES:
+        raise UsageError(f"argument --interval: {args.interval:g} is invalid: {frames:,} frames over --duration "
+                         f"{args.duration:g} s; expected at most {MAX_FRAMES:,}")
 
 
 def layout(args) -> tuple[np.ndarray, np.ndarray]:
@@ -116,6 +138,7 @@ def pdr_by_distance(receptions: dict[str, np.ndarray], bin_m: float,
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     config = radio_config(args)
+    check_sizes(args)
     xs, senders = layout(args)
     start = time.perf_counter()
     medium = simulate(config, xs, senders, args.duration, args.interval, args.payload, args.seed)

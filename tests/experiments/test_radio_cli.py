@@ -50,7 +50,17 @@ def test_an_empty_bin_has_no_ratio(capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.parametrize(("argv", "message"), [
     (["--layout", "grid"], "argument --layout: invalid choice: 'grid'"),
     (["--nodes", "2.5"], "argument --nodes: '2.5' is not an integer >= 1"),
-    (["--duration", "0"], "argument --duration: '0' is not a number > 0"),
+    (["--duration", "0"], "argument --duration: '0' is not a number >= 1e-06 and <= 86400"),
+    # huge or tiny finite values: bounded before anything is allocated or run
+    (["--interval", "1e-12"], "argument --interval: '1e-12' is not a number >= 1e-06 and <= 86400"),
+    (["--interval", "1e300"], "argument --interval: '1e300' is not a number >= 1e-06 and <= 86400"),
+    (["--duration", "1e300"], "argument --duration: '1e300' is not a number >= 1e-06 and <= 86400"),
+    (["--max-distance", "1e300"], "argument --max-distance: '1e300' is not a number > 0 and <= 100000"),
+    (["--length", "1e300"], "argument --length: '1e300' is not a number > 0 and <= 100000"),
+    (["--bin", "1e-9"], "argument --bin: 1e-09 is invalid: expected a bin of at least --max-distance / 1,000,000"),
+    (["--nodes", "1000000000"], "argument --nodes: '1000000000' is not an integer >= 1 and <= 10000"),
+    (["--interval", "1e-6", "--duration", "100"], "argument --interval: 1e-06 is invalid: 10,000,000,000 frames"),
+    (["--tx-power", "-1e300"], "argument --tx-power: -1e+300 is invalid"),  # a negative value is a value
     (["--payload", "5000"], "argument --payload: '5000' is not an integer >= 0 and <= 2296"),
     (["--rate", "7"], "argument --rate: 7.0 is invalid: expected one of 3.0, 4.5, 6.0"),
     (["--tx-power", "90"], "argument --tx-power: 90.0 is invalid: expected a number in [-30, 45]"),
@@ -73,4 +83,4 @@ def test_the_module_runs_as_a_command() -> None:
     done = subprocess.run([sys.executable, "-m", "experiments.radio", "--interval", "-1"],
                           capture_output=True, text=True, check=False)
     assert done.returncode == 2
-    assert done.stderr == "experiments.radio: error: argument --interval: '-1' is not a number > 0\n"
+    assert done.stderr == "experiments.radio: error: argument --interval: '-1' is not a number >= 1e-06 and <= 86400\n"
