@@ -7,6 +7,13 @@ import statistics
 import time
 from collections.abc import Callable
 
+#: Upper bounds of the benchmarks' options (their lower bounds are in their parsers): a day simulated, ten
+#: thousand UEs or vehicles, 1 MB messages, a thousand repeats.
+MAX_BENCH_S = 86_400.0
+MAX_UES = 10_000
+MAX_BYTES = 1_000_000
+MAX_REPEATS = 1_000
+
 
 def names() -> list[str]:
     """The available benchmarks: every module of this package."""

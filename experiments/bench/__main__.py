@@ -12,6 +12,10 @@ from experiments.cli import UsageError, run_cli
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     available = names()
+    if args[:1] in (["-h"], ["--help"]):
+        print(f"usage: python -m experiments.bench NAME [options]   (NAME --help for a benchmark's options)\n\n"
+              f"benchmarks: {', '.join(available)}")
+        return 0
     if not args or args[0] not in available:
         given = args[0] if args else "(none)"
         raise UsageError(f"benchmark {given!r} is unknown: expected one of {', '.join(available)}")

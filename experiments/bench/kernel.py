@@ -13,9 +13,10 @@ from collections.abc import Sequence
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.simulation import make_kernel
-from experiments.bench import median_wall_s
+from experiments.bench import MAX_REPEATS, median_wall_s
 from experiments.cli import ArgumentParser, number
-from scenarios.merge import MergeConfig
+from radios.config import MAX_TIME_S, MIN_TIME_S
+from scenarios.merge import MAX_FLOW_VEH_H_PER_LANE, MergeConfig
 
 TARGET_RATIO = 1.3
 
@@ -37,9 +38,9 @@ def _bare_run(cfg: RunConfig) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.bench kernel", description=__doc__)
-    p.add_argument("--repeats", type=number(1, integer=True), default=3, help="runs of each (median)")
-    p.add_argument("--sim-time", type=number(0, strict_low=True), default=300.0, help="simulated s")
-    p.add_argument("--flow-rate", type=number(0), default=1400.0, help="merge inflow, veh/h")
+    p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs of each (median)")
+    p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
+    p.add_argument("--flow-rate", type=number(0, MAX_FLOW_VEH_H_PER_LANE), default=1400.0, help="merge inflow, veh/h")
     args = p.parse_args(argv)
     cfg = RunConfig(traffic=MergeConfig(flow_rate_veh_h=args.flow_rate), kernel=KernelConfig(sim_time_s=args.sim_time))
     _bare_run(cfg)  # warm the scenario cache and the OS file cache

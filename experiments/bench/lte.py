@@ -15,8 +15,9 @@ from collections.abc import Sequence
 import numpy as np
 import simpy
 
-from experiments.bench import median_wall_s
+from experiments.bench import MAX_BENCH_S, MAX_BYTES, MAX_REPEATS, MAX_UES, median_wall_s
 from experiments.cli import ArgumentParser, number
+from radios.config import MIN_TIME_S
 from radios.lte import LteConfig, LteNetwork, expected_downlink_ms, expected_uplink_ms
 from radios.relay import RelayServer
 from radios.units import NS_PER_MS, s_to_ns
@@ -84,12 +85,12 @@ def report(net: LteNetwork) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = ArgumentParser(prog="python -m experiments.bench lte", description=__doc__.splitlines()[0])
-    parser.add_argument("--ues", type=number(1, integer=True), default=300, help="UEs in the cell (300)")
-    parser.add_argument("--seconds", type=number(0, strict_low=True), default=60.0, help="simulated s (60)")
+    parser.add_argument("--ues", type=number(1, MAX_UES, integer=True), default=300, help="UEs in the cell (300)")
+    parser.add_argument("--seconds", type=number(MIN_TIME_S, MAX_BENCH_S), default=60.0, help="simulated s (60)")
     parser.add_argument("--rate-hz", type=number(0, 1000, strict_low=True), default=10.0,
                         help="push and pull rate per UE (10)")
-    parser.add_argument("--bytes", type=number(1, integer=True), default=300, help="message size (300)")
-    parser.add_argument("--repeats", type=number(1, integer=True), default=3, help="timed runs (3)")
+    parser.add_argument("--bytes", type=number(1, MAX_BYTES, integer=True), default=300, help="message size (300)")
+    parser.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="timed runs (3)")
     parser.add_argument("--seed", type=number(0, integer=True), default=1, help="root seed (1)")
     args = parser.parse_args(argv)
     last: list[LteNetwork] = []  # only the last run's records are kept for the report

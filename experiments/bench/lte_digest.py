@@ -24,7 +24,7 @@ import simpy
 
 from experiments.bench.lte import run as run_static
 from experiments.bench.lte_vehicles import VehicleLoad, frame, run_vehicles
-from experiments.cli import ArgumentParser
+from experiments.cli import ArgumentParser, UsageError, check_output
 from radios.lte import LteConfig, LteInterface, LteNetwork, PullDelivery
 from radios.relay import RelayConfig
 from radios.units import s_to_ns
@@ -148,6 +148,19 @@ def scenarios(full: bool) -> dict[str, Callable[[], str]]:
     }
 
 
+def read_digests(path: Path) -> dict[str, str]:
+    """The digests of a file written by --save; UsageError naming the file if it cannot be read as one."""
+    try:
+        digests = json.loads(path.read_bytes().decode())["digests"]
+    except OSError as exc:
+        raise UsageError(f"argument --check: cannot read {path}: {exc.strerror or exc}") from None
+    except (ValueError, KeyError, TypeError):
+        digests = None
+    if not isinstance(digests, dict) or not all(isinstance(v, str) for v in digests.values()):
+        raise UsageError(f"argument --check: {path} is not a digest file (JSON with a 'digests' object)")
+    return digests
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = ArgumentParser(prog="python -m experiments.bench lte_digest", description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="long scenarios (300 s vehicle load)")
@@ -160,7 +173,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [n for n in names if n not in table]
     if unknown:
         parser.error(f"unknown scenario {unknown[0]!r}: expected one of {', '.join(table)}")
-    expected = json.loads(args.check.read_text())["digests"] if args.check else {}
+    expected = read_digests(args.check) if args.check else {}
+    if args.save:
+        check_output("--save", args.save)
     got: dict[str, str] = {}
     failed = 0
     for name in names:

@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import simpy
 
-from experiments.bench import median_wall_s
+from experiments.bench import MAX_BENCH_S, MAX_BYTES, MAX_REPEATS, MAX_UES, median_wall_s
 from experiments.cli import ArgumentParser, number
+from radios.config import MIN_TIME_S
 from radios.lte import LteConfig, LteInterface, LteNetwork, PullDelivery
 from radios.relay import RelayConfig, RelayServer
 from radios.units import NS_PER_MS, s_to_ns
@@ -172,11 +173,13 @@ def profile_split(load: VehicleLoad, seed: int) -> dict[str, float]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = ArgumentParser(prog="python -m experiments.bench lte_vehicles", description=__doc__.splitlines()[0])
-    parser.add_argument("--vehicles", type=number(1, integer=True), default=60, help="vehicles on the road (60)")
-    parser.add_argument("--interval-ms", type=number(1, integer=True), default=100, help="send period (100)")
-    parser.add_argument("--sim-time", type=number(0, strict_low=True), default=300.0, help="simulated s (300)")
-    parser.add_argument("--bytes", type=number(16, integer=True), default=200, help="frame size (200)")
-    parser.add_argument("--repeats", type=number(1, integer=True), default=5, help="timed runs (5)")
+    parser.add_argument("--vehicles", type=number(1, MAX_UES, integer=True), default=60,
+                        help="vehicles on the road (60)")
+    parser.add_argument("--interval-ms", type=number(1, MAX_BENCH_S * 1000, integer=True), default=100,
+                        help="send period (100)")
+    parser.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_BENCH_S), default=300.0, help="simulated s (300)")
+    parser.add_argument("--bytes", type=number(16, MAX_BYTES, integer=True), default=200, help="frame size (200)")
+    parser.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=5, help="timed runs (5)")
     parser.add_argument("--seed", type=number(0, integer=True), default=1, help="root seed (1)")
     parser.add_argument("--profile", action="store_true", help="also print the profiled split of one run")
     args = parser.parse_args(argv)

@@ -12,9 +12,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from experiments.bench import median_wall_s
+from experiments.bench import MAX_BENCH_S, MAX_REPEATS, median_wall_s
 from experiments.cli import ArgumentParser, number
 from experiments.radio import simulate
+from radios.config import MIN_TIME_S
 from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
 from radios.ieee80211p.medium import Medium
 
@@ -24,8 +25,8 @@ LENGTH_M, INTERVAL_S, PAYLOAD_BYTES = 1000.0, 0.1, 200
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.bench radio", description=__doc__.splitlines()[0])
-    p.add_argument("--repeats", type=number(1, integer=True), default=3, help="runs per size (median)")
-    p.add_argument("--duration", type=number(0, strict_low=True), default=20.0, help="simulated seconds")
+    p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs per size (median)")
+    p.add_argument("--duration", type=number(MIN_TIME_S, MAX_BENCH_S), default=20.0, help="simulated seconds")
     args = p.parse_args(argv)
     config = Ieee80211pConfig(channel=ChannelConfig(exponent=2.0, nakagami_m=3.0))
     print(f"radio bench: line of {LENGTH_M:g} m, {1 / INTERVAL_S:g} Hz, {PAYLOAD_BYTES} B, "

@@ -16,9 +16,10 @@ from cosim.appconfig import mode_preset
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.simulation import run
-from experiments.bench import median_wall_s
+from experiments.bench import MAX_REPEATS, median_wall_s
 from experiments.bench.kernel import _bare_run
 from experiments.cli import ArgumentParser, number
+from radios.config import MAX_TIME_S, MIN_TIME_S
 from scenarios.merge import MergeConfig
 
 TARGET_WALL_S = 10.0
@@ -44,8 +45,8 @@ def split(stats: pstats.Stats) -> dict[str, float]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.bench run", description=__doc__)
-    p.add_argument("--repeats", type=number(1, integer=True), default=3, help="runs (median)")
-    p.add_argument("--sim-time", type=number(0, strict_low=True), default=300.0, help="simulated s")
+    p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs (median)")
+    p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
     p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
     args = p.parse_args(argv)
     comm, app = mode_preset(args.mode)

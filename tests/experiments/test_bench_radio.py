@@ -22,4 +22,4 @@ def test_short_bench_prints_one_line_per_size(capsys: pytest.CaptureFixture[str]
 def test_bad_option_is_one_line_and_status_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert run_cli("experiments.bench", main, ["radio", "--repeats", "0"]) == 2
     error = capsys.readouterr().err
-    assert error == "experiments.bench: error: argument --repeats: '0' is not an integer >= 1\n"
+    assert error == "experiments.bench: error: argument --repeats: '0' is not an integer >= 1 and <= 1000\n"
