@@ -194,7 +194,9 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
         except InvalidRecord as exc:
             invalid.append(str(exc))
             continue
-        rows.append(row(spec, record))  # type: ignore[arg-type]
+        if record is None:
+            continue  # removed since the folder was listed
+        rows.append(row(spec, record))
         if spec.key in planned:
             planned_found += 1
             planned_ok += record["status"] == "ok"
@@ -254,7 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.quick:
             specs = [RunSpec(**{**asdict(s), "sweep": f"{name}-quick"}) for s in specs]
         plans[name] = specs
-    for specs in plans.values():  # before the cluster starts or anything runs
+    for name, specs in plans.items():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
                      figure_path(SWEEPS[name], specs[0].sweep, args.out)):
             check_output("--out", path)

@@ -138,6 +138,15 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, 
     assert (tmp_path / "file").read_text() == "" and not any((tmp_path / "tmp").iterdir())  # no cluster
 
 
+def test_every_sweep_s_outputs_are_checked_before_any_runs(tmp_path, capsys):
+    (tmp_path / "fig5_flow_rate.png").mkdir()  # the first sweep's figure could not be written
+    status = run_cli("experiments.sweep", sweep_module.main, ["all", "--out", str(tmp_path), "--no-progress"])
+    assert status == 2
+    assert capsys.readouterr().err == (f"experiments.sweep: error: argument --out: cannot write "
+                                       f"{tmp_path / 'fig5_flow_rate.png'}: Is a directory\n")
+    assert [p.name for p in tmp_path.iterdir()] == ["fig5_flow_rate.png"]
+
+
 def test_duplicate_values_and_modes_are_one_run_each():
     specs = plan(SWEEPS["flow_rate"], seeds=2, modes=("none", "none", "v2x"), fedavgs=("scalars", "scalars"),
                  values=(1000.0, 1e3, 1200.0))
