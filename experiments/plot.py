@@ -6,6 +6,7 @@ per mode (and federation variant).
 
 from __future__ import annotations
 
+import io
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,7 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from experiments.cli import ArgumentParser, UsageError, run_cli
+from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
 from experiments.sweeps import SWEEPS, Sweep
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
@@ -53,6 +54,38 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
 
 
+def figure_path(sweep: Sweep, name: str, out: Path) -> Path:
+    """Where the figure of the sweep run as `name` goes (a `-quick` sweep has its own)."""
+    return out / (sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure)
+
+
+def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
+    """A sweep's tidy CSV, checked for what the figure needs; UsageError naming the file if it is not one."""
+    metric = "cumulative_reward" if sweep.parameter == "reward" else "accidents"
+    try:
+        text = csv.read_bytes().decode()
+        table = pd.read_csv(io.StringIO(text))
+    except UnicodeDecodeError:
+        raise UsageError(f"{csv}: not UTF-8 text") from None
+    except pd.errors.EmptyDataError:
+        raise UsageError(f"{csv}: empty") from None
+    except (pd.errors.ParserError, ValueError) as exc:
+        raise UsageError(f"{csv}: not a CSV ({str(exc).strip().splitlines()[0]})") from None
+    missing = [c for c in ("sweep", "mode", "fedavg", "x", "status", metric) if c not in table.columns]
+    if missing:
+        raise UsageError(f"{csv}: no column {missing[0]!r}: not a sweep table")
+    if table.empty:
+        raise UsageError(f"{csv}: no runs")
+    for column in ("x", metric):
+        if not pd.api.types.is_numeric_dtype(table[column]):
+            raise UsageError(f"{csv}: column {column!r} is not numeric")
+    unknown = sorted(set(table["mode"].astype(str)) - set(ORDER)) + \
+        sorted(set(table["fedavg"].astype(str)) - set(FED_ORDER))
+    if unknown:
+        raise UsageError(f"{csv}: mode or federation {unknown[0]!r} is unknown")
+    return table
+
+
 def with_safety(table: pd.DataFrame) -> pd.DataFrame:
     """The table with its `safety` column (tables made before the safety layer existed hold `off` runs)."""
     return table if "safety" in table else table.assign(safety="off")
@@ -68,6 +101,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None 
     """Draw one sweep's figure from the runs of its tidy table under one safety layer (default:
     `default_safety`); returns the PNG path."""
     safety = safety or default_safety(table)
+    path = figure_path(sweep, str(table["sweep"].iloc[0]), out)
     table = with_safety(table)
     table = table[table["safety"] == safety]
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
@@ -107,8 +141,6 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None 
         ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    path = out / (sweep.figure if not table["sweep"].iloc[0].endswith("-quick") else
-                  sweep.figure.replace(".png", "-quick.png"))
     fig.savefig(path)
     plt.close(fig)
     return path
@@ -124,19 +156,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [s for s in args.sweeps if s.removesuffix("-quick") not in SWEEPS]
     if unknown:
         raise UsageError(f"sweep {unknown[0]!r} is unknown: expected one of {', '.join(SWEEPS)}")
-    drawn = 0
-    for name in args.sweeps:
-        csv = args.out / f"{name}.csv"
+    tables = {}
+    for name in args.sweeps:  # every table and figure path is checked before anything is drawn
+        sweep, csv = SWEEPS[name.removesuffix("-quick")], args.out / f"{name}.csv"
         if not csv.is_file():
             print(f"experiments.plot: no {csv}, skipped", file=sys.stderr)
             continue
-        table = pd.read_csv(csv)
+        table = read_table(csv, sweep)
         safety = args.safety or default_safety(table)
         if not (with_safety(table)["safety"] == safety).any():
             raise UsageError(f"argument --safety: {csv} has no runs with safety {safety!r}")
+        tables[name] = table, safety
+        check_output("--out", figure_path(sweep, name, args.out))
+    for name, (table, safety) in tables.items():
         print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, safety))
-        drawn += 1
-    return 0 if drawn else 1
+    return 0 if tables else 1
 
 
 if __name__ == "__main__":
