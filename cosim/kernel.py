@@ -1,5 +1,8 @@
 """The co-simulation kernel: a SimPy clock in integer nanoseconds that steps SUMO.
 
+`start()`, `advance(until_ns)` (as often as wanted) and `close()` drive a run step by step, as an
+experiment or an environment wrapper does; `run()` is the three of them to the end.
+
 One mobility process steps SUMO every `step_ns`; after each step it publishes the
 vehicles' kinematics and calls the lifecycle hooks in a fixed order (departed, collided,
 arrived, stepped), then applies the controller's accelerations for the next step. Radio
@@ -69,18 +72,46 @@ class Kernel:
         self.collisions: list[CollisionEvent] = []
         self.kinematics: Kinematics | None = None
         self._driven: set[str] = set()
+        self._mobility_process: simpy.Process | None = None
 
     @property
     def now_ns(self) -> int:
         return self.env.now
 
+    @property
+    def end_ns(self) -> int:
+        """The time of the run's last SUMO step."""
+        return self.config.n_steps * self.config.step_ns
+
+    @property
+    def finished(self) -> bool:
+        """True once the last SUMO step has been published."""
+        return self._mobility_process is not None and self._mobility_process.processed
+
+    def start(self) -> None:
+        """Start SUMO and the stepping process. libsumo holds one simulation per process: starting a
+        second kernel before the first is closed raises SumoError (run one process per simulation)."""
+        self.bridge.start()
+        self._mobility_process = self.env.process(self._mobility())
+
+    def advance(self, until_ns: int) -> None:
+        """Process every event (SUMO steps, radio events) due at or before `until_ns`, up to the last step."""
+        if self._mobility_process is None:
+            raise RuntimeError("advance() before start()")
+        while not self.finished and self.env.peek() <= until_ns:
+            self.env.step()
+
+    def close(self) -> None:
+        """Close SUMO (idempotent); the kernel cannot be advanced afterwards."""
+        self.bridge.close()
+
     def run(self) -> None:
         """Start SUMO, run all steps (and every radio event between them), close SUMO."""
-        self.bridge.start()
+        self.start()
         try:
-            self.env.run(until=self.env.process(self._mobility()))
+            self.advance(self.end_ns)
         finally:
-            self.bridge.close()
+            self.close()
 
     def _mobility(self):
         step_ns = self.config.step_ns

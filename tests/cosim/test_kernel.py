@@ -97,6 +97,42 @@ def test_same_seed_same_run_different_seed_differs(scenario_cache):
     assert traces[0] != traces[2]
 
 
+def test_a_kernel_advanced_in_pieces_runs_exactly_as_run(scenario_cache):
+    """start / advance / close, in uneven pieces (between steps and on them), give run()'s trace bit for bit."""
+    whole = make_kernel(_config(20.0, seed=3), cache_dir=scenario_cache)
+    expected = _trace_digest(whole)
+    whole.run()
+    stepped = make_kernel(_config(20.0, seed=3), cache_dir=scenario_cache)
+    digest = _trace_digest(stepped)
+    clocks = []
+    stepped.start()
+    try:
+        for until_ns in (0, 50_000_000, 100_000_000, 1_234_567_891, s_to_ns(7.0), s_to_ns(19.95), s_to_ns(60.0)):
+            stepped.advance(until_ns)
+            clocks.append(stepped.now_ns)
+            assert stepped.now_ns <= until_ns
+    finally:
+        stepped.close()
+    assert digest == expected and len(digest) == 200
+    assert clocks[:3] == [0, 0, 100_000_000]  # the step due at 0.1 s is processed by advance(0.1 s)
+    assert clocks[-1] == s_to_ns(20.0) and stepped.finished
+
+
+def test_a_second_simulation_in_one_process_fails_clearly(scenario_cache):
+    first = make_kernel(_config(5.0), cache_dir=scenario_cache)
+    second = make_kernel(_config(5.0), cache_dir=scenario_cache)
+    with pytest.raises(RuntimeError, match="before start"):
+        first.advance(s_to_ns(1.0))
+    first.start()
+    try:
+        with pytest.raises(SumoError, match="libsumo runs one simulation per process"):
+            second.start()
+    finally:
+        first.close()
+    second.run()  # once the first is closed, another can run
+    assert second.finished
+
+
 def test_lifecycle_hooks_see_every_vehicle_once(scenario_cache):
     kernel = make_kernel(_config(120.0), cache_dir=scenario_cache)
     departed, arrived, alive = [], [], set()
