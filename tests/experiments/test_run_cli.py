@@ -60,6 +60,14 @@ def test_default_record_goes_under_results(tmp_path):
     (["--flow-rate", "10001"], "flow_rate_veh_h"),
     (["--shares", "-0.5,1,0.5"], "shares"),
     (["--shares", "0.3,0.3,0.3"], "shares"),
+    # the safety layer
+    (["--safety", "strict"], "safety"),
+    (["--emergency-decel", "0"], "--emergency-decel"),
+    (["--emergency-decel", "nan"], "--emergency-decel"),
+    (["--emergency-decel", "-4.5"], "--emergency-decel"),
+    (["--sensor-range", "0"], "--sensor-range"),
+    (["--sensor-range", "-150"], "--sensor-range"),
+    (["--emergency-decel", "1e300"], "emergency_decel_m_s2"),
     # outputs that cannot be written are refused before the run
     (["--out", "."], "--out"),
     (["--out", "file/rec.json"], "--out"),

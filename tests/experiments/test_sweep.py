@@ -127,6 +127,7 @@ def test_worker_count_does_not_change_results(tmp_path):
     (["flow_rate", "--values", "-5,1000"], "flow_rate", "out"), (["flow_rate", "--seeds", "1000001"], "--seeds", "out"),
     (["flow_rate", "--workers", "100000"], "--workers", "out"),
     (["reward", "--values", "5"], "values", "out"),  # the reward sweep has no x to set
+    (["flow_rate", "--safety", "strict"], "safety", "out"),
     # an output folder that cannot be written: refused before the cluster starts
     (["flow_rate", "--quick"], "--out", "file"), (["flow_rate", "--quick"], "--out", "file/out"),
 ])
