@@ -25,7 +25,7 @@ from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
 from cosim.message_batch import RECORD_DTYPE
 from cosim.metrics import CommMetrics
 from cosim.qlearning import FleetQLearner
-from cosim.reward import headway_reward
+from cosim.reward import step_reward
 from cosim.safety import SafetyLayer
 from cosim.sumo_bridge import CollisionEvent
 from cosim.wire import QPart
@@ -85,6 +85,7 @@ class FleetApplication:
         self.freshness_ns = s_to_ns(config.freshness_s)
         self.action_accel = np.array([-max_decel_m_s2, 0.0, max_accel_m_s2])
         self.step_s = kernel.config.step_s
+        self.max_speed_m_s = max_speed_m_s  # also the desired speed of the `flow_merge` reward
         self.speed_mode = config.safety.speed_mode
         self.safety = SafetyLayer(config.safety, geometry, step_s=self.step_s, vehicle_length_m=vehicle_length_m,
                                   min_gap_m=min_gap_m, max_speed_m_s=max_speed_m_s,
@@ -243,7 +244,8 @@ class FleetApplication:
         self.totals.merge_gap_asked += int(approaching.sum())
         self.totals.merge_gap_known += int(known.sum())
         state = self.config.states.index(headway, speed, dv, merge_gap, known, approaching)
-        reward = headway_reward(headway, self.config.t_min_s, self.config.reward_form)
+        reward = step_reward(self.config.reward_form, headway, speed, t_min_s=self.config.t_min_s,
+                             desired_speed_m_s=self.max_speed_m_s)
         return {"speed": speed, "headway": headway, "road": road, "x": x, "y": y, "state": state,
                 "reward": reward, "accel": kin.accel_m_s2[rows], "heading": kin.heading_deg[rows]}
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.reward import headway_reward
+from cosim.reward import flow_merge_reward, headway_reward, step_reward
 from radios.config import ConfigError
 
 HEADWAYS_S = np.array([1.0, 2.0, 3.0, 4.0, 6.0, np.inf])
@@ -49,3 +49,20 @@ def test_bad_form_and_t_min_raise_config_error() -> None:
 def test_nan_headway_rejected() -> None:
     with pytest.raises(ValueError, match="NaN"):
         headway_reward(np.array([3.0, np.nan]))
+
+
+def test_flow_merge_reward_at_golden_points() -> None:
+    """Flow's merge reward, v_des 20 m/s, t_min 2 s: the velocity term, less 0.1 x the headway shortfall."""
+    speed = np.array([20.0, 10.0, 0.0, 20.0, 20.0, 30.0, 10.0])
+    headway = np.array([np.inf, np.inf, np.inf, 1.0, 3.0, np.inf, 0.0])
+    expected = np.array([1.0, 0.5, 0.0, 1.0 - 0.1 * 0.5, 1.0, 0.5, 0.5 - 0.1])
+    np.testing.assert_allclose(flow_merge_reward(headway, speed, 20.0, 2.0), expected)
+    assert flow_merge_reward(np.array([0.0]), np.array([0.5]), 20.0)[0] == 0.0  # floored at 0
+
+
+def test_standing_still_is_the_best_under_eq1_and_the_worst_under_flow_merge() -> None:
+    standing, driving = (np.array([np.inf]), np.array([0.0])), (np.array([2.5]), np.array([18.0]))
+    assert step_reward("capped", *standing, t_min_s=2.0, desired_speed_m_s=20.0)[0] == 1.0
+    assert step_reward("capped", *driving, t_min_s=2.0, desired_speed_m_s=20.0)[0] < 1.0
+    assert step_reward("flow_merge", *standing, t_min_s=2.0, desired_speed_m_s=20.0)[0] == 0.0
+    assert step_reward("flow_merge", *driving, t_min_s=2.0, desired_speed_m_s=20.0)[0] == pytest.approx(0.9)
