@@ -41,6 +41,7 @@ class QLearningConfig:
     epsilon_end: float = 0.05
     epsilon_decay: float = 0.999  # multiplicative, per update of the agent
     frozen: bool = False  # greedy actions, no learning (evaluation of a trained prior)
+    initial_q: float = 0.0  # every entry of a fresh table without prior; > 0 is optimistic (Sutton & Barto, 2.6)
     prior_path: str | None = None  # .npz from `save_q_table`: the Q-table fresh agents start from
 
     def __post_init__(self) -> None:
@@ -57,6 +58,7 @@ class QLearningConfig:
             raise ConfigError("epsilon_decay", self.epsilon_decay, "a number in (0, 1]")
         if not isinstance(self.frozen, bool):
             raise ConfigError("frozen", self.frozen, "True or False")
+        check_range("initial_q", self.initial_q, -1e6, 1e6)
         if self.prior_path is not None and (not isinstance(self.prior_path, str) or not self.prior_path):
             raise ConfigError("prior_path", self.prior_path, "None or a path to a .npz Q-table")
 
@@ -150,7 +152,7 @@ class FleetQLearner:
         cfg = self.config
         self.alpha0[slots] = rng.uniform(cfg.alpha_range[0], cfg.alpha_range[1], n)
         self.gamma[slots] = rng.uniform(cfg.gamma_range[0], cfg.gamma_range[1], n)
-        self.q[slots] = 0.0 if self.prior is None else self.prior
+        self.q[slots] = cfg.initial_q if self.prior is None else self.prior
         self._visits[slots] = 0
         self.updates[slots] = 0
         self.active[slots] = True
@@ -259,7 +261,7 @@ class FleetQLearner:
         """Visit-weighted average Q-table (and summed visits) of the slots (default: all active).
 
         With `include_removed`, removed agents' experience counts too. Entries nobody visited take the
-        prior's value (zero without a prior).
+        prior's value (`initial_q` without a prior).
         """
         slots = self.active_slots() if slots is None else self._slots(slots)
         v = self._visits[slots]
@@ -268,7 +270,7 @@ class FleetQLearner:
         if include_removed:
             weighted = weighted + self._archived_weighted_q
             total = total + self._archived_visits
-        fallback = np.zeros_like(weighted) if self.prior is None else self.prior
+        fallback = np.full_like(weighted, self.config.initial_q) if self.prior is None else self.prior
         merged = np.where(total > 0, weighted / np.maximum(total, 1), fallback)
         return merged, total
 

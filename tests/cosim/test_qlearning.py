@@ -161,6 +161,18 @@ def test_fresh_agents_start_from_the_prior() -> None:
     assert err.value.field == "prior"
 
 
+def test_an_optimistic_start_fills_fresh_tables_and_unvisited_merged_entries() -> None:
+    learner = FleetQLearner(QLearningConfig(n_actions=2, initial_q=10.0), 3)
+    slots = learner.add(2, np.random.default_rng(0))
+    assert (learner.q[slots] == 10.0).all()
+    visit(learner, slots[0], [[2, 0], [0, 0], [0, 0]])
+    learner.q[slots[0], 0, 0] = 3.0
+    merged, _ = learner.merged_table()
+    assert merged[0, 0] == 3.0 and (np.delete(merged.ravel(), 0) == 10.0).all()
+    with pytest.raises(ConfigError, match="initial_q"):
+        QLearningConfig(initial_q=float("nan"))
+
+
 def test_inactive_or_duplicate_slots_rejected() -> None:
     learner = FleetQLearner(QLearningConfig(), 3)
     slots = learner.add(2, np.random.default_rng(0))
