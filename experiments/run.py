@@ -12,11 +12,13 @@ from cosim.appconfig import COMM_KINDS, MODES, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
 from cosim.obu import RADIO_SCENARIOS
+from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
+from experiments.models import checked_prior, model_path
 from experiments.records import provenance, write_record
 from scenarios.registry import DEFAULT_SCENARIO, make
 
@@ -43,6 +45,13 @@ def parser() -> ArgumentParser:
                    help="informed: the hardest braking, m/s^2 (> 0)")
     p.add_argument("--sensor-range", type=number(0, strict_low=True), default=SafetyConfig.sensor_range_m,
                    help="informed: the radar's range, m (> 0)")
+    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
+                   "Eq. (1))")
+    p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
+                   help="every entry of a fresh table without prior (> 0: optimistic; default 0)")
+    p.add_argument("--prior", default="none",
+                   help="what every vehicle starts from: none (an empty table, the default), trained (the model of "
+                   "this mode, federation and safety layer made by experiments.train) or a model's .npz path")
     p.add_argument("--out", type=Path, default=None,
                    help="JSON record path (default results/runs/single/<run>.json)")
     return p
@@ -52,6 +61,8 @@ def default_out(cfg: RunConfig, mode: str) -> Path:
     t = cfg.traffic
     fedavg = cfg.app.fedavg if cfg.app else "none"
     safety = cfg.app.safety.mode if cfg.app else "sumo"
+    prior = cfg.app.qlearning.prior_path if cfg.app else None
+    safety += f"_prior-{Path(prior).stem}" if prior else ""
     name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_{safety}_flow{t.flow_rate_veh_h:g}"
             f"_speed{t.departure_speed_m_s:g}_t{cfg.kernel.sim_time_s:g}_seed{cfg.seed}.json")
     return Path("results") / "runs" / "single" / name
@@ -74,7 +85,14 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                    shares=_shares(args.shares))
     safety = SafetyConfig(mode=args.safety, emergency_decel_m_s2=args.emergency_decel,
                           sensor_range_m=args.sensor_range)
-    app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u, safety=safety)
+    app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u, safety=safety,
+                  reward_form=args.reward, qlearning=replace(app.qlearning, initial_q=args.initial_q))
+    if args.prior != "none":
+        model = model_path(args.mode, app.fedavg, safety.mode) if args.prior == "trained" else Path(args.prior)
+        train = (f"python -m experiments.train --mode {args.mode} --fedavg {app.fedavg} --safety {safety.mode} "
+                 "--episodes K --episode-time S")
+        checked_prior("--prior", model, app.states, train)
+        app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.sim_time), seed=int(args.seed),
                      app=app, comm=comm)
 

@@ -1,0 +1,66 @@
+"""Trained models (Algorithm 1's getTrainedModel): where they live and how a run checks one before using it.
+
+A model is a Q-table `.npz` (`cosim.qlearning.save_q_table`) beside a JSON sidecar holding the SHA-256 of
+the table file, the state space it was trained for, the training settings and the learning curve.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from cosim.qlearning import load_q_table
+from cosim.state import StateSpace
+from experiments.cli import UsageError
+
+MODELS_DIR = Path("results") / "models"
+
+
+def model_name(mode: str, fedavg: str, safety: str) -> str:
+    """`<mode>_<fedavg>_<safety>`: one trained model per mode, federation and safety layer."""
+    return f"{mode}_{fedavg}_{safety}"
+
+
+def model_path(mode: str, fedavg: str, safety: str, models_dir: Path = MODELS_DIR) -> Path:
+    return models_dir / f"{model_name(mode, fedavg, safety)}.npz"
+
+
+def sidecar_path(model: Path) -> Path:
+    return model.with_suffix(".json")
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: list[dict[str, Any]]) -> dict[str, Any]:
+    """What is written beside a model: its table's digest, its state space, how it was trained, its curve."""
+    return {"model": model.name, "sha256": file_sha256(model), "state_space": asdict(states),
+            "training": training, "curve": curve}
+
+
+def checked_prior(option: str, model: Path, states: StateSpace, train_command: str) -> Path:
+    """`model` if it is a whole Q-table trained for `states`; else UsageError naming `option` (and, for a
+    missing model, the command that trains it)."""
+    if not model.is_file():
+        raise UsageError(f"argument {option}: no trained model {model}: train it with `{train_command}`")
+    side = sidecar_path(model)
+    try:
+        meta = json.loads(side.read_text())
+        digest, space = meta["sha256"], meta["state_space"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise UsageError(f"argument {option}: {side} is missing or not a model sidecar") from None
+    if file_sha256(model) != digest:
+        raise UsageError(f"argument {option}: {model} does not match its sidecar's digest (truncated or changed)")
+    if {k: list(v) for k, v in space.items()} != {k: list(v) for k, v in asdict(states).items()}:
+        raise UsageError(f"argument {option}: {model} was trained for another state space")
+    try:
+        q, _ = load_q_table(model)
+    except (OSError, ValueError, KeyError) as exc:
+        raise UsageError(f"argument {option}: {model} is not a Q-table ({exc})") from None
+    if q.shape[0] != states.n_states:
+        raise UsageError(f"argument {option}: {model} has {q.shape[0]} states, not {states.n_states}")
+    return model

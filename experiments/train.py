@@ -1,0 +1,144 @@
+"""`python -m experiments.train --mode M --episodes K --episode-time S`: Algorithm 1's getTrainedModel.
+
+Trains one Q-table per mode, federation and safety layer over K episodes of S simulated seconds on the
+Table II merge, with the mode's own information in the state. Every vehicle of an episode starts from
+the model so far and learns online as in a run; at the end of the episode the fleet's tables are pooled
+(visit-weighted over every vehicle of the episode) into the next model: the fleet's experience is
+shared between episodes, as Flow trains one policy for all its RL vehicles. Writes
+`<out>/models/<mode>_<fedavg>_<safety>.npz` with a JSON sidecar (digest, state space, settings, curve)
+and `<out>/train_<safety>.png`, the learning curves of every model of that safety layer.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+import zlib
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from cosim.appconfig import MODES, mode_preset
+from cosim.fedavg import FEDAVG_MODES
+from cosim.kernel import KernelConfig
+from cosim.reward import REWARD_FORMS
+from cosim.runconfig import RunConfig
+from cosim.safety import SAFETY_MODES, SafetyConfig
+from cosim.simulation import run
+from experiments.cli import ArgumentParser, check_output, number, run_cli
+from experiments.models import model_name, model_path, sidecar, sidecar_path
+from experiments.records import provenance, write_record
+from radios.config import MAX_TIME_S, check_choice
+from scenarios.registry import DEFAULT_SCENARIO, make
+
+MAX_EPISODES = 10_000
+
+
+def parser() -> ArgumentParser:
+    p = ArgumentParser(prog="python -m experiments.train", description=__doc__.splitlines()[0])
+    p.add_argument("--mode", default="v2x", help=f"{', '.join(MODES)} (default v2x)")
+    p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
+    p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
+    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
+                   "Eq. (1))")
+    p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
+                   help="every entry of the first model (> 0: optimistic; default 0)")
+    p.add_argument("--episodes", type=number(1, MAX_EPISODES, integer=True), required=True, help="episodes (>= 1)")
+    p.add_argument("--episode-time", type=number(0, MAX_TIME_S, strict_low=True), required=True,
+                   help="simulated seconds per episode (> 0)")
+    p.add_argument("--flow-rate", type=number(0, 10_000), default=1400.0, help="merge-lane inflow, veh/h")
+    p.add_argument("--departure-speed", type=number(0, 20), default=7.5, help="merge-lane departure speed, m/s")
+    p.add_argument("--seed", type=number(0, integer=True), default=0, help="training seed (integer >= 0)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="results folder (models/ and the figure)")
+    return p
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The traffic seed of one episode: the same for every mode (their curves see the same traffic)."""
+    return zlib.crc32(f"train|{seed}|{episode}".encode()) & 0x7FFFFFFF
+
+
+def episode_config(args: Any, episode: int, prior: Path | None) -> RunConfig:
+    """The run of one episode: the mode's preset with the options, starting from `prior`."""
+    comm, app = mode_preset(args.mode)
+    if args.fedavg is not None and args.mode != "none":
+        app = replace(app, fedavg=args.fedavg)
+    check_choice("reward", args.reward, REWARD_FORMS)
+    qlearning = replace(app.qlearning, initial_q=args.initial_q, prior_path=None if prior is None else str(prior))
+    app = replace(app, safety=SafetyConfig(mode=args.safety), reward_form=args.reward, qlearning=qlearning)
+    traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed)
+    return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.episode_time),
+                     seed=episode_seed(int(args.seed), episode), app=app, comm=comm)
+
+
+def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
+    """Run the episodes; return the model's path and the learning curve (one row per episode)."""
+    first = episode_config(args, 0, None)  # every value is checked before anything runs or is written
+    name = model_name(args.mode, first.app.fedavg, args.safety)
+    model = model_path(args.mode, first.app.fedavg, args.safety, args.out / "models")
+    for path in (model, sidecar_path(model), args.out / f"train_{args.safety}.png"):
+        check_output("--out", path)
+    curve: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory(prefix=f"train-{name}-") as scratch:
+        prior: Path | None = None
+        for episode in range(int(args.episodes)):
+            pooled = Path(scratch) / f"episode{episode}.npz"
+            result = run(episode_config(args, episode, prior), save_q_table=pooled)
+            m = result.metrics
+            curve.append({"episode": episode, "seed": result.config.seed, "departed": result.departed,
+                          "arrived": result.arrived, "accidents": result.accidents,
+                          "cumulative_reward": m["cumulative_reward"],
+                          "mean_reward": m["cumulative_reward"] / max(m["q_updates"], 1),
+                          "mean_speed_m_s": result.mean_speed_m_s})
+            print(f"{name} episode {episode}: {result.summary()}", file=sys.stderr)
+            prior = pooled
+        model.parent.mkdir(parents=True, exist_ok=True)
+        model.write_bytes(prior.read_bytes())  # type: ignore[union-attr]
+    training = {"mode": args.mode, "fedavg": first.app.fedavg, "safety": args.safety, "reward": args.reward,
+                "initial_q": args.initial_q, "episodes": int(args.episodes), "episode_time_s": args.episode_time,
+                "flow_rate_veh_h": args.flow_rate, "departure_speed_m_s": args.departure_speed,
+                "seed": int(args.seed), "run_config": first.to_dict()}
+    write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), **provenance()})
+    return model, curve
+
+
+def plot_curves(models_dir: Path, safety: str, out: Path) -> Path:
+    """The learning curves of every model of one safety layer, side by side: reward and accidents per episode."""
+    fig, (reward_ax, accident_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), dpi=120)
+    for side in sorted(models_dir.glob(f"*_{safety}.json")):
+        meta = json.loads(side.read_text())
+        episodes = [row["episode"] for row in meta["curve"]]
+        label = f"{meta['training']['mode']} ({meta['training']['fedavg']})"
+        reward_ax.plot(episodes, [row["mean_reward"] for row in meta["curve"]], marker="o", label=label)
+        accident_ax.plot(episodes, [row["accidents"] for row in meta["curve"]], marker="o", label=label)
+    reward_ax.set(xlabel="episode", ylabel="mean reward per update", title=f"Training (safety {safety})")
+    accident_ax.set(xlabel="episode", ylabel="accidents per episode")
+    for ax in (reward_ax, accident_ax):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / f"train_{safety}.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    model, curve = train(args)
+    figure = plot_curves(model.parent, args.safety, args.out)
+    last = curve[-1]
+    print(f"{model} ({len(curve)} episodes; last: accidents={last['accidents']} departed={last['departed']} "
+          f"mean_reward={last['mean_reward']:.3f}) {figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli("experiments.train", main))

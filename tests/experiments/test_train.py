@@ -1,0 +1,102 @@
+"""`python -m experiments.train`: models trained over episodes, checked before a run starts from them."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cosim.qlearning import load_q_table
+from cosim.state import StateSpace
+
+REPO = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": str(REPO)}
+
+
+def _cli(module: str, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, env=ENV,
+                          cwd=cwd, timeout=600, check=False)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    """A v2x model of two 30 s episodes (the README's quick command), in its own results folder."""
+    root = tmp_path_factory.mktemp("trained")
+    done = _cli("experiments.train", "--mode", "v2x", "--episodes", "2", "--episode-time", "30", cwd=root)
+    assert done.returncode == 0, done.stderr
+    return root
+
+
+def test_training_writes_the_model_its_sidecar_and_the_curves(trained):
+    model = trained / "results" / "models" / "v2x_scalars_informed.npz"
+    meta = json.loads(model.with_suffix(".json").read_text())
+    q, visits = load_q_table(model)
+    assert visits.sum() > 0 and q.shape == (StateSpace().n_states, 3)
+    assert meta["sha256"] == hashlib.sha256(model.read_bytes()).hexdigest()
+    assert [row["episode"] for row in meta["curve"]] == [0, 1]
+    assert len({row["seed"] for row in meta["curve"]}) == 2  # each episode its own traffic
+    assert meta["training"]["mode"] == "v2x" and meta["training"]["safety"] == "informed"
+    assert (trained / "results" / "train_informed.png").stat().st_size > 10_000
+
+
+def test_a_run_starts_from_the_trained_model(trained):
+    done = _cli("experiments.run", "--mode", "v2x", "--sim-time", "10", "--prior", "trained", "--out", "run.json",
+                cwd=trained)
+    assert done.returncode == 0, done.stderr
+    record = json.loads((trained / "run.json").read_text())
+    assert record["config"]["app"]["qlearning"]["prior_path"] == "results/models/v2x_scalars_informed.npz"
+
+
+def test_a_model_for_another_state_space_or_a_changed_file_is_refused(trained, tmp_path):
+    model = trained / "results" / "models" / "v2x_scalars_informed.npz"
+    meta = json.loads(model.with_suffix(".json").read_text())
+    (tmp_path / "other.npz").write_bytes(model.read_bytes())
+    meta["state_space"]["headway_edges_s"] = [1.0, 2.0]
+    (tmp_path / "other.json").write_text(json.dumps(meta))
+    (tmp_path / "cut.npz").write_bytes(model.read_bytes()[:200])
+    (tmp_path / "cut.json").write_text(model.with_suffix(".json").read_text())
+    for name, says in (("other.npz", "another state space"), ("cut.npz", "digest"), ("none.npz", "train it with")):
+        done = _cli("experiments.run", "--sim-time", "10", "--prior", str(tmp_path / name), "--out", "r.json",
+                    cwd=tmp_path)
+        assert done.returncode == 2 and says in done.stderr and len(done.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "r.json").exists()
+
+
+def test_a_missing_trained_model_names_the_train_command(tmp_path):
+    done = _cli("experiments.run", "--mode", "oracle", "--prior", "trained", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "python -m experiments.train --mode oracle --fedavg scalars --safety informed" in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "names"), [
+    (["--episodes", "0", "--episode-time", "30"], "--episodes"),
+    (["--episodes", "2", "--episode-time", "0"], "--episode-time"),
+    (["--episodes", "2", "--episode-time", "nan"], "--episode-time"),
+    (["--episodes", "2", "--episode-time", "30", "--mode", "v2v"], "mode"),
+    (["--episodes", "2", "--episode-time", "30", "--reward", "speed"], "reward"),
+    (["--episodes", "2", "--episode-time", "30", "--out", "file"], "--out"),
+])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, names):
+    (tmp_path / "file").write_text("")
+    done = _cli("experiments.train", *args, cwd=tmp_path)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0] and "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_training_improves_the_oracle_fleet(tmp_path):
+    """Five 60 s episodes in mode oracle with Flow's merge reward (which does not reward standing still):
+    the last two episodes earn more per update than the first, because each starts from the pooled model."""
+    done = _cli("experiments.train", "--mode", "oracle", "--episodes", "5", "--episode-time", "60", "--reward",
+                "flow_merge", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    curve = json.loads((tmp_path / "results" / "models" / "oracle_scalars_informed.json").read_text())["curve"]
+    rewards = [row["mean_reward"] for row in curve]
+    assert sum(rewards[-2:]) / 2 > rewards[0] + 0.05, rewards
