@@ -86,24 +86,35 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
     return table
 
 
-def with_safety(table: pd.DataFrame) -> pd.DataFrame:
-    """The table with its `safety` column (tables made before the safety layer existed hold `off` runs)."""
-    return table if "safety" in table else table.assign(safety="off")
+#: The columns that tell one variant of a run from another, with the value of the records made before
+#: each existed (no safety layer, Eq. (1), empty tables), and the default a figure shows otherwise.
+VARIANT_COLUMNS = {"safety": "off", "reward": "capped", "prior": "none"}
+VARIANT_DEFAULTS = {"safety": "informed", "reward": "capped", "prior": "none"}
 
 
-def default_safety(table: pd.DataFrame) -> str:
-    """The safety layer a figure shows by default: the table's only one, else `informed`."""
-    present = set(with_safety(table)["safety"])
-    return present.pop() if len(present) == 1 else "informed"
+def with_variants(table: pd.DataFrame) -> pd.DataFrame:
+    """The table with every variant column (filled for rows of records made before it existed)."""
+    return table.assign(**{c: table[c].fillna(old) if c in table else old for c, old in VARIANT_COLUMNS.items()})
 
 
-def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None = None) -> Path:
-    """Draw one sweep's figure from the runs of its tidy table under one safety layer (default:
-    `default_safety`); returns the PNG path."""
-    safety = safety or default_safety(table)
+def default_variant(table: pd.DataFrame) -> dict[str, str]:
+    """The variant a figure shows by default: per column, the table's only value, else the sweep's default."""
+    table = with_variants(table)
+    present = {c: set(table[c]) for c in VARIANT_COLUMNS}
+    return {c: values.pop() if len(values) == 1 else VARIANT_DEFAULTS[c] for c, values in present.items()}
+
+
+def variant_label(variant: dict[str, str]) -> str:
+    return ", ".join(f"{c} {variant[c]}" for c in VARIANT_COLUMNS)
+
+
+def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str] | None = None) -> Path:
+    """Draw one sweep's figure from the runs of one variant (safety layer, reward, prior) of its tidy table
+    (default: `default_variant`); returns the PNG path."""
+    variant = {**default_variant(table), **(variant or {})}
     path = figure_path(sweep, str(table["sweep"].iloc[0]), out)
-    table = with_safety(table)
-    table = table[table["safety"] == safety]
+    table = with_variants(table)
+    table = table[(table[list(variant)] == pd.Series(variant)).all(axis=1)]
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
     if sweep.parameter == "reward":
@@ -120,7 +131,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None 
                      bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none"})
         ax.set_xticks(range(len(s)), labels, fontsize=9)
         ax.set_ylabel("cumulative reward (all vehicles, 5 min)")
-        ax.set_title(f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min (safety {safety})")
+        ax.set_title(f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min\n({variant_label(variant)})")
     else:
         s = summary(table, "accidents")
         scale = 60.0 if sweep.parameter == "sim_time" else 1.0
@@ -136,7 +147,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None 
                         alpha=0.75 if fedavg == "qtable" else 1.0, label=_label(mode, fedavg, fedavgs))
         ax.set_xlabel(sweep.x_label)
         ax.set_ylabel("accidents per run (mean, 95 % CI)")
-        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]} (safety {safety})")
+        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]}\n({variant_label(variant)})")
         ax.legend(fontsize=9)
         ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
@@ -150,8 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.plot", description=__doc__)
     p.add_argument("sweeps", nargs="*", default=list(SWEEPS), help=f"which: {', '.join(SWEEPS)} (default all)")
     p.add_argument("--out", type=Path, default=Path("results"), help="folder of the CSVs and figures")
-    p.add_argument("--safety", default=None, help="the safety layer whose runs to draw (default: the CSV's only "
-                   "one, else informed)")
+    for column in VARIANT_COLUMNS:
+        p.add_argument(f"--{column}", default=None, help=f"draw the runs of this {column} (default: the CSV's only "
+                       f"one, else {VARIANT_DEFAULTS[column]})")
     args = p.parse_args(argv)
     unknown = [s for s in args.sweeps if s.removesuffix("-quick") not in SWEEPS]
     if unknown:
@@ -163,13 +175,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"experiments.plot: no {csv}, skipped", file=sys.stderr)
             continue
         table = read_table(csv, sweep)
-        safety = args.safety or default_safety(table)
-        if not (with_safety(table)["safety"] == safety).any():
-            raise UsageError(f"argument --safety: {csv} has no runs with safety {safety!r}")
-        tables[name] = table, safety
+        variant = {c: getattr(args, c) or v for c, v in default_variant(table).items()}
+        chosen = with_variants(table)[list(variant)] == pd.Series(variant)
+        if not chosen.all(axis=1).any():
+            raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
+        tables[name] = table, variant
         check_output("--out", figure_path(sweep, name, args.out))
-    for name, (table, safety) in tables.items():
-        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, safety))
+    for name, (table, variant) in tables.items():
+        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, variant))
     return 0 if tables else 1
 
 

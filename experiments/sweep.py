@@ -30,6 +30,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
+from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
@@ -46,10 +47,10 @@ SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.valu
 CAUSE_COLUMNS = tuple(f"accidents_{cause}" for cause in CAUSES)
 #: Throughput, so that a road that jams does not look safer (from the record's `traffic`).
 TRAFFIC_COLUMNS = ("accidents_per_1000_departed", "insertion_backlog", "mean_speed_m_s")
-COLUMNS = ("sweep", "mode", "fedavg", "safety", "x", "seed_index", "seed", "flow_rate_veh_h", "departure_speed_m_s",
-           "sim_time_s", "status", "accidents", *SECTION_COLUMNS, *CAUSE_COLUMNS, "cumulative_reward", "departed",
-           "arrived", *TRAFFIC_COLUMNS, "learners", "merge_gap_known_share", "safety_override_share", "wall_s",
-           "error")
+COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "x", "seed_index", "seed", "flow_rate_veh_h",
+           "departure_speed_m_s", "sim_time_s", "status", "accidents", *SECTION_COLUMNS, *CAUSE_COLUMNS,
+           "cumulative_reward", "departed", "arrived", *TRAFFIC_COLUMNS, "learners", "merge_gap_known_share",
+           "safety_override_share", "wall_s", "error")
 
 
 def simulate(spec: RunSpec) -> dict[str, Any]:
@@ -212,7 +213,8 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    table = table.sort_values(["x", "mode", "fedavg", "safety", "seed_index"], kind="stable", ignore_index=True)
+    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "seed_index"]
+    table = table.sort_values(order, kind="stable", ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
     table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found, invalid=invalid)
@@ -229,6 +231,9 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed",
                    help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed; the committed "
                    "records are off runs)")
+    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped)")
+    p.add_argument("--prior", default="none", help="what every vehicle starts from: none (an empty table, the "
+                   "default) or trained (results/models/<mode>_<fedavg>_<safety>.npz from experiments.train)")
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
     p.add_argument("--workers", type=number(1, MAX_WORKERS, integer=True), default=os.cpu_count() or 1,
@@ -266,7 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
-                     safety=args.safety)
+                     safety=args.safety, reward=args.reward, prior=args.prior)
         if args.quick:
             specs = [RunSpec(**{**asdict(s), "sweep": f"{name}-quick"}) for s in specs]
         plans[name] = specs
@@ -284,7 +289,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
-            figure = plot_sweep(SWEEPS[name], table, args.out, args.safety)
+            figure = plot_sweep(SWEEPS[name], table, args.out,
+                                {"safety": args.safety, "reward": args.reward, "prior": args.prior})
             ok = table.attrs["planned_ok"]
             others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
             print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "

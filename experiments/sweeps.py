@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from cosim.appconfig import MODES, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
+from experiments.models import checked_prior, model_path
 from radios.config import ConfigError, check_choice
 from scenarios.registry import DEFAULT_SCENARIO, make
 
@@ -52,6 +54,7 @@ SWEEPS: dict[str, Sweep] = {
     "reward": Sweep("reward", "reward", (1400,), "mode", "reward.png"),
 }
 LONG_SIM_TIME_S = 2700.0
+PRIORS = ("none", "trained")
 QUICK_SEEDS = 2
 QUICK_SIM_TIME_S = 60.0
 
@@ -69,6 +72,8 @@ class RunSpec:
     departure_speed_m_s: float
     sim_time_s: float
     safety: str = "off"  # (records written before the safety layer existed are `off` runs)
+    reward: str = "capped"
+    prior: str = "none"  # none | trained (the model of experiments.train for this mode, federation, safety)
 
     @property
     def seed(self) -> int:
@@ -77,8 +82,9 @@ class RunSpec:
 
     @property
     def key(self) -> str:
-        safety = "" if self.safety == "off" else f"_{self.safety}"
-        return f"{self.mode}_{self.fedavg}{safety}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
+        variant = "".join(f"_{v}" for v, default in ((self.safety, "off"), (self.reward, "capped"),
+                                                      (self.prior, "none")) if v != default)
+        return f"{self.mode}_{self.fedavg}{variant}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
 
     def run_config(self) -> RunConfig:
         traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=self.flow_rate_veh_h,
@@ -86,14 +92,19 @@ class RunSpec:
         comm, app = mode_preset(self.mode)
         if self.mode != "none":  # "none" has no federation by definition
             app = replace(app, fedavg=self.fedavg)
-        app = replace(app, safety=SafetyConfig(mode=self.safety))
+        app = replace(app, safety=SafetyConfig(mode=self.safety), reward_form=self.reward)
+        check_choice("prior", self.prior, PRIORS)
+        if self.prior == "trained":
+            model = model_path(self.mode, app.fedavg, self.safety)
+            app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
         return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=self.sim_time_s), seed=self.seed,
                          app=app, comm=comm)
 
 
 def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
-         long: bool = False, safety: str = "informed") -> list[RunSpec]:
+         long: bool = False, safety: str = "informed", reward: str = "capped",
+         prior: str = "none") -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
     if seeds < 1:
         raise ConfigError("seeds", seeds, "an integer >= 1")
@@ -117,7 +128,12 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
         for mode in modes:
             for fedavg in (("none",) if mode == "none" else fedavgs):
                 for i in range(seeds):
-                    specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety))
+                    specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
+                                         reward, prior))
     for spec in specs:
-        spec.run_config()  # validates every value before anything runs
+        config = spec.run_config()  # validates every value before anything runs
+        if config.app.qlearning.prior_path is not None:
+            checked_prior("--prior", Path(config.app.qlearning.prior_path), config.app.states,
+                          f"python -m experiments.train --mode {spec.mode} --fedavg {config.app.fedavg} "
+                          f"--safety {spec.safety} --reward {spec.reward} --episodes K --episode-time S")
     return specs
