@@ -19,13 +19,14 @@ from experiments.cli import UsageError
 MODELS_DIR = Path("results") / "models"
 
 
-def model_name(mode: str, fedavg: str, safety: str) -> str:
-    """`<mode>_<fedavg>_<safety>`: one trained model per mode, federation and safety layer."""
-    return f"{mode}_{fedavg}_{safety}"
+def model_name(mode: str, fedavg: str, safety: str, reward: str) -> str:
+    """`<mode>_<fedavg>_<safety>_<reward>`: one trained model per mode, federation, safety layer and reward
+    (what a table learnt depends on all four)."""
+    return f"{mode}_{fedavg}_{safety}_{reward}"
 
 
-def model_path(mode: str, fedavg: str, safety: str, models_dir: Path = MODELS_DIR) -> Path:
-    return models_dir / f"{model_name(mode, fedavg, safety)}.npz"
+def model_path(mode: str, fedavg: str, safety: str, reward: str, models_dir: Path = MODELS_DIR) -> Path:
+    return models_dir / f"{model_name(mode, fedavg, safety, reward)}.npz"
 
 
 def sidecar_path(model: Path) -> Path:

@@ -51,7 +51,7 @@ def parser() -> ArgumentParser:
                    help="every entry of a fresh table without prior (> 0: optimistic; default 0)")
     p.add_argument("--prior", default="none",
                    help="what every vehicle starts from: none (an empty table, the default), trained (the model of "
-                   "this mode, federation and safety layer made by experiments.train) or a model's .npz path")
+                   "this mode, federation, safety layer and reward made by experiments.train) or a model's .npz")
     p.add_argument("--out", type=Path, default=None,
                    help="JSON record path (default results/runs/single/<run>.json)")
     return p
@@ -88,9 +88,10 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u, safety=safety,
                   reward_form=args.reward, qlearning=replace(app.qlearning, initial_q=args.initial_q))
     if args.prior != "none":
-        model = model_path(args.mode, app.fedavg, safety.mode) if args.prior == "trained" else Path(args.prior)
+        trained = model_path(args.mode, app.fedavg, safety.mode, args.reward)
+        model = trained if args.prior == "trained" else Path(args.prior)
         train = (f"python -m experiments.train --mode {args.mode} --fedavg {app.fedavg} --safety {safety.mode} "
-                 "--episodes K --episode-time S")
+                 f"--reward {args.reward} --episodes K --episode-time S")
         checked_prior("--prior", model, app.states, train)
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.sim_time), seed=int(args.seed),

@@ -233,7 +233,7 @@ def parser() -> ArgumentParser:
                    "records are off runs)")
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped)")
     p.add_argument("--prior", default="none", help="what every vehicle starts from: none (an empty table, the "
-                   "default) or trained (results/models/<mode>_<fedavg>_<safety>.npz from experiments.train)")
+                   "default) or trained (results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train)")
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
     p.add_argument("--workers", type=number(1, MAX_WORKERS, integer=True), default=os.cpu_count() or 1,

@@ -73,7 +73,7 @@ class RunSpec:
     sim_time_s: float
     safety: str = "off"  # (records written before the safety layer existed are `off` runs)
     reward: str = "capped"
-    prior: str = "none"  # none | trained (the model of experiments.train for this mode, federation, safety)
+    prior: str = "none"  # none | trained (experiments.train's model of this mode, federation, safety, reward)
 
     @property
     def seed(self) -> int:
@@ -95,7 +95,7 @@ class RunSpec:
         app = replace(app, safety=SafetyConfig(mode=self.safety), reward_form=self.reward)
         check_choice("prior", self.prior, PRIORS)
         if self.prior == "trained":
-            model = model_path(self.mode, app.fedavg, self.safety)
+            model = model_path(self.mode, app.fedavg, self.safety, self.reward)
             app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
         return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=self.sim_time_s), seed=self.seed,
                          app=app, comm=comm)

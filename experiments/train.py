@@ -5,7 +5,7 @@ Table II merge, with the mode's own information in the state. Every vehicle of a
 the model so far and learns online as in a run; at the end of the episode the fleet's tables are pooled
 (visit-weighted over every vehicle of the episode) into the next model: the fleet's experience is
 shared between episodes, as Flow trains one policy for all its RL vehicles. Writes
-`<out>/models/<mode>_<fedavg>_<safety>.npz` with a JSON sidecar (digest, state space, settings, curve)
+`<out>/models/<mode>_<fedavg>_<safety>_<reward>.npz` with a JSON sidecar (digest, state space, settings, curve)
 and `<out>/train_<safety>.png`, the learning curves of every model of that safety layer.
 """
 
@@ -81,8 +81,8 @@ def episode_config(args: Any, episode: int, prior: Path | None) -> RunConfig:
 def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     """Run the episodes; return the model's path and the learning curve (one row per episode)."""
     first = episode_config(args, 0, None)  # every value is checked before anything runs or is written
-    name = model_name(args.mode, first.app.fedavg, args.safety)
-    model = model_path(args.mode, first.app.fedavg, args.safety, args.out / "models")
+    name = model_name(args.mode, first.app.fedavg, args.safety, args.reward)
+    model = model_path(args.mode, first.app.fedavg, args.safety, args.reward, args.out / "models")
     for path in (model, sidecar_path(model), args.out / f"train_{args.safety}.png"):
         check_output("--out", path)
     curve: list[dict[str, Any]] = []
@@ -112,10 +112,10 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
 def plot_curves(models_dir: Path, safety: str, out: Path) -> Path:
     """The learning curves of every model of one safety layer, side by side: reward and accidents per episode."""
     fig, (reward_ax, accident_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), dpi=120)
-    for side in sorted(models_dir.glob(f"*_{safety}.json")):
+    for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
         meta = json.loads(side.read_text())
         episodes = [row["episode"] for row in meta["curve"]]
-        label = f"{meta['training']['mode']} ({meta['training']['fedavg']})"
+        label = f"{meta['training']['mode']} ({meta['training']['fedavg']}, {meta['training']['reward']})"
         reward_ax.plot(episodes, [row["mean_reward"] for row in meta["curve"]], marker="o", label=label)
         accident_ax.plot(episodes, [row["accidents"] for row in meta["curve"]], marker="o", label=label)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update", title=f"Training (safety {safety})")

@@ -33,7 +33,7 @@ def trained(tmp_path_factory) -> Path:
 
 
 def test_training_writes_the_model_its_sidecar_and_the_curves(trained):
-    model = trained / "results" / "models" / "v2x_scalars_informed.npz"
+    model = trained / "results" / "models" / "v2x_scalars_informed_capped.npz"
     meta = json.loads(model.with_suffix(".json").read_text())
     q, visits = load_q_table(model)
     assert visits.sum() > 0 and q.shape == (StateSpace().n_states, 3)
@@ -49,11 +49,11 @@ def test_a_run_starts_from_the_trained_model(trained):
                 cwd=trained)
     assert done.returncode == 0, done.stderr
     record = json.loads((trained / "run.json").read_text())
-    assert record["config"]["app"]["qlearning"]["prior_path"] == "results/models/v2x_scalars_informed.npz"
+    assert record["config"]["app"]["qlearning"]["prior_path"] == "results/models/v2x_scalars_informed_capped.npz"
 
 
 def test_a_model_for_another_state_space_or_a_changed_file_is_refused(trained, tmp_path):
-    model = trained / "results" / "models" / "v2x_scalars_informed.npz"
+    model = trained / "results" / "models" / "v2x_scalars_informed_capped.npz"
     meta = json.loads(model.with_suffix(".json").read_text())
     (tmp_path / "other.npz").write_bytes(model.read_bytes())
     meta["state_space"]["headway_edges_s"] = [1.0, 2.0]
@@ -70,7 +70,7 @@ def test_a_model_for_another_state_space_or_a_changed_file_is_refused(trained, t
 def test_a_missing_trained_model_names_the_train_command(tmp_path):
     done = _cli("experiments.run", "--mode", "oracle", "--prior", "trained", cwd=tmp_path)
     assert done.returncode == 2
-    assert "python -m experiments.train --mode oracle --fedavg scalars --safety informed" in done.stderr
+    assert "python -m experiments.train --mode oracle --fedavg scalars --safety informed --reward capped" in done.stderr
     assert list(tmp_path.iterdir()) == []
 
 
@@ -97,6 +97,7 @@ def test_training_improves_the_oracle_fleet(tmp_path):
     done = _cli("experiments.train", "--mode", "oracle", "--episodes", "5", "--episode-time", "60", "--reward",
                 "flow_merge", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    curve = json.loads((tmp_path / "results" / "models" / "oracle_scalars_informed.json").read_text())["curve"]
+    model = tmp_path / "results" / "models" / "oracle_scalars_informed_flow_merge.json"
+    curve = json.loads(model.read_text())["curve"]
     rewards = [row["mean_reward"] for row in curve]
     assert sum(rewards[-2:]) / 2 > rewards[0] + 0.05, rewards
