@@ -88,11 +88,11 @@ class SafetyLayer:
     def __init__(self, config: SafetyConfig, geometry: MergeGeometry, *, step_s: float, vehicle_length_m: float,
                  min_gap_m: float, max_speed_m_s: float, freshness_ns: int) -> None:
         self.config = config
-        self.max_speed_m_s = max_speed_m_s
         self.geometry = geometry
         self.step_s = step_s
         self.vehicle_length_m = vehicle_length_m
         self.min_gap_m = min_gap_m
+        self.max_speed_m_s = max_speed_m_s
         self.freshness_ns = freshness_ns
         self.totals = SafetyTotals()
 
@@ -104,16 +104,12 @@ class SafetyLayer:
         radar_speed = np.where(leader >= 0, kin.speed_m_s[leader], 0.0)
         road = self.geometry.roads([kin.edge[i] for i in rows])
         approaching = np.flatnonzero(before_merge(road))
-        virtual_gap = np.full((rows.size, 0), np.inf)
-        virtual_speed = virtual_gap
+        virtual_gap = np.full((rows.size, knowledge.capacity), np.inf)  # (past the merge: no virtual leader)
+        virtual_speed = np.zeros_like(virtual_gap)
         if approaching.size:
             distance = self.geometry.distance_to_merge_m(kin.x_m[rows[approaching]], kin.y_m[rows[approaching]])
-            gap, foe_speed = self.virtual_leaders(knowledge, slots[approaching], road[approaching], distance,
-                                                  speed[approaching], kin.time_ns)
-            virtual_gap = np.full((rows.size, gap.shape[1]), np.inf)
-            virtual_gap[approaching] = gap
-            virtual_speed = np.zeros_like(virtual_gap)
-            virtual_speed[approaching] = foe_speed
+            virtual_gap[approaching], virtual_speed[approaching] = self.virtual_leaders(
+                knowledge, slots[approaching], road[approaching], distance, speed[approaching], kin.time_ns)
         return self.cap(wanted_m_s, speed, kin.leader_gap_m[rows], radar_speed, virtual_gap, virtual_speed)
 
     def cap(self, wanted_m_s: np.ndarray, speed_m_s: np.ndarray, radar_gap_m: np.ndarray,
