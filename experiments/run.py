@@ -103,11 +103,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     cfg = config_from_args(args)
     out = args.out or default_out(cfg, args.mode)
     check_output("--out", out)  # before the run, not after it
+    revision = provenance()  # of the code that runs, taken before it runs
     try:
         result = run(cfg)
     except SumoError as exc:
         raise UsageError(str(exc)) from exc
-    write_record(out, {**result.to_record(), **provenance()})
+    write_record(out, {**result.to_record(), **revision})
     print(f"{result.summary()} record={out}")
     return 0
 

@@ -85,6 +85,7 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     model = model_path(args.mode, first.app.fedavg, args.safety, args.reward, args.out / "models")
     for path in (model, sidecar_path(model), args.out / f"train_{args.safety}.png"):
         check_output("--out", path)
+    revision = provenance()  # of the code that runs, taken before it runs
     curve: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix=f"train-{name}-") as scratch:
         prior: Path | None = None
@@ -105,7 +106,7 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
                 "initial_q": args.initial_q, "episodes": int(args.episodes), "episode_time_s": args.episode_time,
                 "flow_rate_veh_h": args.flow_rate, "departure_speed_m_s": args.departure_speed,
                 "seed": int(args.seed), "run_config": first.to_dict()}
-    write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), **provenance()})
+    write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), **revision})
     return model, curve
 
 
