@@ -150,6 +150,10 @@ class Edca:
             self._active[slot].append(c)
             self.counting[slot] = True
 
+    def queued(self) -> int:
+        """How many frames wait in the queues of every node (at the end of a run: never sent)."""
+        return sum(len(c.queue) for counters in self._counters for c in counters)
+
     def next_due_ns(self) -> int:
         """When the next queued frame's counter reaches 0 (FOREVER_NS if none)."""
         return min(self._ready.values(), default=FOREVER_NS)

@@ -195,6 +195,10 @@ class Medium:
             ratio = np.where(observed > 0, busy / observed, np.nan)
         return {"node_id": node, "observed_ns": observed, "busy_ns": busy, "busy_ratio": ratio}
 
+    def queued_frames(self) -> int:
+        """Frames still waiting in a MAC queue (neither on air nor dropped): "pending" at the end of a run."""
+        return self.mac.queued()
+
     # --- sending -----------------------------------------------------------------------------------
 
     def _send(self, radio: Radio, payload: bytes, ac: AccessCategory, replace_key: Hashable | None) -> Frame:

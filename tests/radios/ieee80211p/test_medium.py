@@ -59,6 +59,18 @@ def test_queue_bound_drops_and_replace_key_replaces_in_place(env: simpy.Environm
     assert sent["frame_id"].tolist() == [0, 3, 2]  # the replacement kept the replaced frame's place
 
 
+def test_frames_still_queued_when_the_run_stops_are_counted_pending(env: simpy.Environment) -> None:
+    medium, (a, b) = line(env, [0.0, 100.0])
+    send_at(env, a, 0)  # on air: B's frames queue behind its busy medium
+    for i in range(3):
+        send_at(env, b, 10_000 + i, payload=bytes([i]) * 50)
+    env.run(until=20_000)  # A's frame lasts longer than this
+    assert medium.queued_frames() == 3
+    assert len(medium.records.transmissions()["frame_id"]) == 1 and len(medium.records.drops()["frame_id"]) == 0
+    env.run()
+    assert medium.queued_frames() == 0 and len(medium.records.transmissions()["frame_id"]) == 4
+
+
 def test_a_leaving_node_drops_its_queue_abandons_receptions(env: simpy.Environment) -> None:
     medium, (a, b, c) = line(env, [0.0, 100.0, 200.0])
     send_at(env, a, 0)
