@@ -355,11 +355,15 @@ class FleetApplication:
         """Deliveries as pairs: `receiver_nodes[k]` got `records[record[k]]` at `arrival_ns[k]`.
 
         `path` is per record. Messages from or to vehicles no longer learning are not kept, nor a
-        vehicle's own message coming back to it (through a relay).
+        vehicle's own message coming back to it (through a relay); each such pair is counted with its
+        reason (`CommMetrics.dropped`), the kept ones with their latency.
         """
         receivers = self.slots_of(receiver_nodes)
         senders = self.slots_of(records["sender_id"])[record]
         keep = (receivers >= 0) & (senders >= 0) & (receivers != senders)
+        if not keep.all():
+            lost = ~keep
+            self.comm_metrics.dropped(path[record[lost]], receivers[lost] < 0, senders[lost] < 0)
         if not keep.any():
             return
         receivers, senders, record, arrival_ns = receivers[keep], senders[keep], record[keep], arrival_ns[keep]

@@ -5,6 +5,8 @@ information is, at each t_u, now minus the timestamp of the latest message a lea
 each learner within `neighbour_range_m`. Connectivity: the communication graph (a networkx
 DiGraph, sender -> receiver, labelled by the path of the latest fresh message) is sampled every
 `graph_every_s`; from it, the share of learner pairs within range that are connected, by path.
+Every (receiver, message) pair the channel hands over is either delivered (with its latency) or
+dropped with one of `DROP_REASONS`, counted per batch by path.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ from radios.units import NS_PER_MS, s_to_ns
 
 NEIGHBOUR_RANGE_M = 300.0
 _PATH_NAMES = [p.name.lower() for p in sorted(Path)]  # by path value
+#: Why a delivered pair is not kept, in this precedence: the receiver, then the sender, is no longer a
+#: learner (left the road, or never was one), or the message is the receiver's own, come back by a relay.
+DROP_REASONS = ("receiver left", "sender left", "own message")
 
 
 def summary_ms(values_ns: np.ndarray) -> dict[str, float]:
@@ -42,11 +47,23 @@ class CommMetrics:
     _connected: dict[str, list[float]] = field(default_factory=dict)
     _next_graph_ns: int = 0
     graphs_sampled: int = 0
+    _dropped: np.ndarray = field(default_factory=lambda: np.zeros((len(Path), len(DROP_REASONS)), np.int64))
 
     def delivered(self, latency_ns: np.ndarray, path: np.ndarray) -> None:
         """Deliveries to learners: one latency and path per (receiver, message)."""
         for p in np.unique(path).tolist():
             self._latency[int(p)].append(latency_ns[path == p])
+
+    def dropped(self, path: np.ndarray, receiver_gone: np.ndarray, sender_gone: np.ndarray) -> None:
+        """Pairs handed over but not kept: receiver no longer learning, else sender, else its own message."""
+        reason = np.where(receiver_gone, 0, np.where(sender_gone, 1, 2))
+        np.add.at(self._dropped, (path, reason), 1)
+
+    def outcomes_by_path(self) -> dict[str, dict[str, int]]:
+        """Per path: the pairs delivered and those dropped, by reason."""
+        return {_PATH_NAMES[p]: {"delivered": int(sum(v.size for v in self._latency[p])),
+                                 **dict(zip(DROP_REASONS, self._dropped[p].tolist(), strict=True))}
+                for p in sorted(self._latency)}
 
     def tick(self, now_ns: int, slots: np.ndarray, nodes: np.ndarray, xy_m: np.ndarray, knowledge: Knowledge,
              freshness_ns: int) -> None:

@@ -8,10 +8,16 @@ the fresh messages it heard over 802.11p from senders it does not hear over LTE.
 messages keep their sender and timestamp, travel without Q-tables, are never piggybacked again,
 and each (relay, message) is forwarded at most once. Every vehicle sends at its own fixed offset
 within the SUMO step (drawn by the application), so beacons are not synchronised.
+
+Accounting: the channel counts, per batch and never per message, what it loses on the way (a sender
+that left before its send time, relay queue entries superseded, stale, over the cap or left behind by
+a relay that left) and the (receiver, message) pairs it hands to the application per path;
+`cosim.accounting` puts them beside the radios' records at the end of the run.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -36,6 +42,17 @@ if TYPE_CHECKING:
 # The OBU types are bit sets (DUAL = DSRC | CELLULAR), so "has this radio" is one AND.
 _HAS_80211P, _HAS_LTE = int(Obu.DSRC), int(Obu.CELLULAR)
 NEVER = -1
+
+
+@dataclass
+class RelayQueueCounts:
+    """What became of the messages a relay queued for its other technology (but those it forwarded)."""
+
+    queued: int = 0
+    superseded: int = 0  # a newer message of the same sender took its place in the queue
+    stale: int = 0  # older than the freshness window at the relay's next send
+    over_cap: int = 0  # beyond `relay_max_messages` at that send
+    relay_left: int = 0  # the relay left the road with the message queued
 
 
 class RadioChannel:
@@ -70,6 +87,15 @@ class RadioChannel:
         self._to_80211p: dict[int, dict[int, tuple[int, bytes]]] = {}  # relay slot -> sender -> (ts, record)
         self._to_lte: dict[int, dict[int, tuple[int, bytes]]] = {}
         self.sent = {"80211p": 0, "lte_push": 0, "lte_pull": 0, "relayed_to_80211p": 0, "relayed_to_lte": 0}
+        # Accounting (cosim.accounting): messages handed to the channel, those whose sender left before its
+        # send time, the send times of the last batch (those after the end are pending), the relay queues'
+        # fates, and the (receiver, message) pairs handed to the application, by path.
+        self.generated = 0
+        self.to_radios = 0
+        self.sender_left = 0
+        self.last_send_ns = np.zeros(0, dtype=np.int64)
+        self.relay_counts = {"relayed_to_80211p": RelayQueueCounts(), "relayed_to_lte": RelayQueueCounts()}
+        self.handed_over = np.zeros(len(Path), dtype=np.int64)
 
     def bind(self, app: FleetApplication) -> None:
         self.app = app
@@ -116,8 +142,10 @@ class RadioChannel:
                 self.medium.remove_radio(node)
             if obu & _HAS_LTE:
                 self.lte.remove_ue(node)
-            self._to_80211p.pop(slot, None)
-            self._to_lte.pop(slot, None)
+            for queue, counts in ((self._to_80211p.pop(slot, None), self.relay_counts["relayed_to_80211p"]),
+                                  (self._to_lte.pop(slot, None), self.relay_counts["relayed_to_lte"])):
+                if queue:
+                    counts.relay_left += len(queue)
             self.obu[slot] = 0
             self.node[slot] = -1
 
@@ -146,8 +174,11 @@ class RadioChannel:
             columns = {name: records[name] for name in ("sender_id", "timestamp_ns", *FLOAT_FIELDS, "road")}
             frames = encode_many(MessageBatch.from_columns(q_row=q.row, q_index=q.index, q_value=q.value,
                                                            q_visits=q.visits, **columns))
+        send_ns = records["timestamp_ns"]
+        self.generated += slots.size
+        self.last_send_ns = send_ns
         timeout, on_send = self.env.timeout, self._on_send
-        for slot, frame, ts in zip(slots.tolist(), frames, records["timestamp_ns"].tolist(), strict=True):
+        for slot, frame, ts in zip(slots.tolist(), frames, send_ns.tolist(), strict=True):
             timeout(ts - now_ns, (slot, frame)).callbacks.append(on_send)
 
     def _on_send(self, event: simpy.Event) -> None:
@@ -155,7 +186,9 @@ class RadioChannel:
 
     def _send(self, slot: int, frame: bytes) -> None:
         if self.node[slot] < 0:  # left the road before its send time
+            self.sender_left += 1
             return
+        self.to_radios += 1
         node, obu = int(self.node[slot]), int(self.obu[slot])
         if obu & _HAS_80211P:
             payload = self._with_relayed(frame, self._to_80211p.get(slot), slot, "relayed_to_80211p")
@@ -175,7 +208,10 @@ class RadioChannel:
             return frame
         oldest = self.env.now - self._freshness_ns
         fresh = [(sender, ts, rec) for sender, (ts, rec) in queue.items() if ts >= oldest]
+        counts = self.relay_counts[counter]
+        counts.stale += len(queue) - len(fresh)
         queue.clear()
+        counts.over_cap += max(0, len(fresh) - self.config.relay_max_messages)
         fresh = fresh[: self.config.relay_max_messages]
         if not fresh:
             return frame
@@ -211,7 +247,8 @@ class RadioChannel:
             receiver, record = frame_pairs(fanout, sizes)
             self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
                             np.concatenate([f[2] for f in frames])[receiver], Path.DIRECT_80211P,
-                            heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte)
+                            np.repeat(fanout, sizes), heard=self._heard_80211p, other=self._heard_lte,
+                            queues=self._to_lte, counts=self.relay_counts["relayed_to_lte"])
         carried = [m.payload for d in pulls for m in d.messages]
         if carried:
             parsed, sizes = self._parse.many(carried)
@@ -220,19 +257,22 @@ class RadioChannel:
                                            minlength=len(pulls)).astype(np.int64)
             receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
             arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
-            self._hand_over(receiver, parsed, np.arange(parsed.records.size), arrival, Path.CELLULAR,
-                            heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p)
+            self._hand_over(receiver, parsed, np.arange(parsed.records.size), arrival, Path.CELLULAR, None,
+                            heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
+                            counts=self.relay_counts["relayed_to_80211p"])
 
     def _hand_over(self, receiver: np.ndarray, parsed: Parsed, record: np.ndarray, arrival: np.ndarray,
-                   path: Path, **relay: object) -> None:
+                   path: Path, copies: np.ndarray | None, **relay: object) -> None:
+        """Deliver the pairs to the application (`copies[j]`: pairs of record j, None: one each)."""
         paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
+        self.handed_over += np.bincount(paths, weights=copies, minlength=len(Path)).astype(np.int64)
         self.app.receive_pairs(receiver, parsed.records, record, arrival, paths, parsed.q)
         if self.config.relay:
             self._queue_for_relay(receiver, parsed, record, **relay)  # type: ignore[arg-type]
 
     def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Parsed, record: np.ndarray, *,
                          heard: np.ndarray, other: np.ndarray,
-                         queues: dict[int, dict[int, tuple[int, bytes]]]) -> None:
+                         queues: dict[int, dict[int, tuple[int, bytes]]], counts: RelayQueueCounts) -> None:
         """Note who each dual-OBU receiver heard on this technology; queue for the other one the
         messages whose sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
         rec = parsed.records
@@ -253,17 +293,41 @@ class RadioChannel:
         if forward.size == 0:
             return
         wire = _plain_records(rec[record[forward]])
+        relays = np.unique(relay[forward]).tolist()
+        before = sum(len(queues[r]) for r in relays)
         for k, r, s, t in zip(range(forward.size), relay[forward].tolist(), sender[forward].tolist(),
                               ts[forward].tolist(), strict=True):
             queues[r][s] = (t, wire[k])
+        counts.queued += forward.size
+        counts.superseded += forward.size - (sum(len(queues[r]) for r in relays) - before)
 
     # --- metrics ----------------------------------------------------------------------------------
 
+    def relay_queues(self, counter: str) -> dict[int, dict[int, tuple[int, bytes]]]:
+        """The relays' queues towards one technology ("relayed_to_80211p" or "relayed_to_lte")."""
+        return self._to_80211p if counter == "relayed_to_80211p" else self._to_lte
+
+    def waiting_pairs(self) -> np.ndarray:
+        """(receiver, message) pairs received since the last drain, by path: at the end, never handed over."""
+        waiting = np.zeros(len(Path), dtype=np.int64)
+        if self._frames:
+            parsed, sizes = self._parse.many([f[0] for f in self._frames])
+            fanout = np.array([f[1].size for f in self._frames], dtype=np.int64)
+            paths = np.where(parsed.relayed, Path.RELAYED, Path.DIRECT_80211P)
+            waiting += np.bincount(paths, weights=np.repeat(fanout, sizes), minlength=len(Path)).astype(np.int64)
+        carried = [m.payload for d in self._pulls for m in d.messages]
+        if carried:
+            parsed, _ = self._parse.many(carried)
+            waiting += np.bincount(np.where(parsed.relayed, Path.RELAYED, Path.CELLULAR), minlength=len(Path))
+        return waiting
+
     def metrics(self) -> dict[str, object]:
-        """Radio-level counters: frames, outcomes, channel busy ratio, LTE latency and outcomes."""
+        """Radio-level counters: frames, outcomes, channel busy ratio, LTE latency and outcomes, and the
+        accounting of every message (`cosim.accounting`)."""
+        from cosim.accounting import accounting
         from cosim.radio_metrics import radio_metrics
 
-        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte)}
+        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte), "accounting": accounting(self)}
 
 
 def frame_pairs(fanout: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,91 @@
+"""Every awareness message's outcome, per level and path, from the records and counters at the end of a run.
+
+DESIGN: every message is delivered (with its times) or dropped with a reason. Each entry here is
+`{"sent": n, <outcome>: count, ...}` with `sent` equal to the sum of the outcomes; what was still on its
+way when the run ended is "pending at end". The levels, in the order a message meets them:
+
+- application sends: messages the learners handed to the channel -> to radios, sender left (before its
+  send time), pending at end (its send time after the end);
+- transport: 802.11p frames handed to the MAC -> on air, dropped by `Reason` (IEEE 802.11 EDCA queues),
+  pending at end (still queued); LTE pushes and pulls -> their `Outcome`;
+- relays (Table I, type 3): messages a relay queued for its other technology -> forwarded, superseded,
+  stale, over cap, relay left, pending at end;
+- application deliveries, by path: (receiver, message) pairs the radios delivered -> delivered (to the
+  receiver's knowledge), receiver left, sender left, own message, pending at end (not yet handed over).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from cosim.knowledge import Path
+from radios.ieee80211p.frames import Reason
+from radios.outcomes import Outcome
+
+if TYPE_CHECKING:
+    from cosim.radio_channel import RadioChannel
+
+PENDING = "pending at end"
+#: The paths a modelled radio delivers over (the oracle is not one).
+RADIO_PATHS = (Path.DIRECT_80211P, Path.CELLULAR, Path.RELAYED)
+
+
+def _label(reason: str) -> str:
+    return reason.lower().replace("_", " ")
+
+
+def _lte_outcomes(outcome: np.ndarray) -> dict[str, int]:
+    counts = pd.Series(outcome).value_counts()
+    return {PENDING if k == Outcome.PENDING.label else str(k): int(v) for k, v in counts.items()}
+
+
+def accounting(channel: RadioChannel) -> dict[str, Any]:
+    """The accounting of a run on the modelled radios (read once, at its end)."""
+    sends = {"sent": channel.generated, "to radios": channel.to_radios, "sender left": channel.sender_left,
+             PENDING: int(np.count_nonzero(channel.last_send_ns > channel.env.now))}
+    records = channel.medium.records
+    drops = pd.Series(records.drops()["reason"]).value_counts()
+    frames = {"sent": channel.sent["80211p"], "on air": len(records.transmissions()["frame_id"]),
+              **{_label(Reason(int(k)).name): int(v) for k, v in drops.items()},
+              PENDING: channel.medium.queued_frames()}
+    transport = {"ieee80211p_frames": frames,
+                 "lte_pushes": {"sent": channel.sent["lte_push"],
+                                **_lte_outcomes(channel.lte.push_table()["outcome"])},
+                 "lte_pulls": {"sent": channel.sent["lte_pull"],
+                               **_lte_outcomes(channel.lte.pull_table()["outcome"])}}
+    relays = {}
+    for name, counts in channel.relay_counts.items():
+        queues = channel.relay_queues(name)
+        relays[name] = {"sent": counts.queued, "forwarded": channel.sent[name], "superseded": counts.superseded,
+                        "stale": counts.stale, "over cap": counts.over_cap, "relay left": counts.relay_left,
+                        PENDING: sum(len(q) for q in queues.values())}
+    outcomes = channel.app.comm_metrics.outcomes_by_path()
+    waiting = channel.waiting_pairs()
+    deliveries = {}
+    for path in RADIO_PATHS:
+        name = path.name.lower()
+        deliveries[name] = {"sent": int(channel.handed_over[path] + waiting[path]), **outcomes[name],
+                            PENDING: int(waiting[path])}
+    return {"application_sends": sends, "transport": transport, "relays": relays,
+            "application_deliveries": deliveries}
+
+
+def entries(tree: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, dict[str, int]]]:
+    """Every accounting entry (a dict with "sent") of `tree`, with its dotted name."""
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            name = f"{prefix}{key}"
+            if "sent" in value:
+                yield name, value
+            else:
+                yield from entries(value, f"{name}.")
+
+
+def unbalanced(tree: dict[str, Any]) -> list[str]:
+    """The entries whose outcomes do not sum to what was sent (empty: every message is accounted for)."""
+    return [f"{name}: sent {e['sent']}, outcomes sum to {sum(v for k, v in e.items() if k != 'sent')}"
+            for name, e in entries(tree) if e["sent"] != sum(v for k, v in e.items() if k != "sent")]
