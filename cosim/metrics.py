@@ -45,6 +45,7 @@ class CommMetrics:
     _latency: dict[int, list[np.ndarray]] = field(default_factory=lambda: {p.value: [] for p in Path})
     _aoi_ns: list[np.ndarray] = field(default_factory=list)
     _connected: dict[str, list[float]] = field(default_factory=dict)
+    _sampled_ns: list[int] = field(default_factory=list)  # when each graph sample was taken
     _next_graph_ns: int = 0
     graphs_sampled: int = 0
     _dropped: np.ndarray = field(default_factory=lambda: np.zeros((len(Path), len(DROP_REASONS)), np.int64))
@@ -79,6 +80,7 @@ class CommMetrics:
             self._next_graph_ns = now_ns + s_to_ns(self.graph_every_s)
             graph = self.graph(nodes, fresh, knowledge.path[np.ix_(slots, slots)])
             self._sample(graph, nodes, near)
+            self._sampled_ns.append(now_ns)
 
     @staticmethod
     def graph(nodes: np.ndarray, fresh: np.ndarray, path: np.ndarray) -> nx.DiGraph:
@@ -106,6 +108,11 @@ class CommMetrics:
             self._connected.setdefault(name, []).append(by_path.get(name, 0) / pairs)
         self._connected.setdefault("components", []).append(nx.number_weakly_connected_components(graph))
         self.graphs_sampled += 1
+
+    def connectivity_samples(self) -> dict[str, list[float]]:
+        """Every graph sample: its time (`time_ns`) and connected shares (`any` and by path)."""
+        return {"time_ns": list(self._sampled_ns), **{k: list(v) for k, v in self._connected.items()
+                                                      if k != "components"}}
 
     def to_dict(self) -> dict[str, object]:
         latency = {_PATH_NAMES[p]: summary_ms(np.concatenate(v) if v else np.empty(0))

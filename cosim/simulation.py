@@ -16,6 +16,7 @@ from cosim.road_log import AccidentCause, RoadLog, count_by_cause
 from cosim.runconfig import RunConfig
 from cosim.seeding import component_rng, sumo_seed
 from cosim.sumo_bridge import CollisionEvent, SumoBridge
+from cosim.timeline import Timeline
 from radios.units import ns_to_s, s_to_ns
 from scenarios.merge import build_merge
 
@@ -34,6 +35,7 @@ class RunResult:
     metrics: dict[str, Any] = field(default_factory=dict)
     causes: tuple[AccidentCause, ...] = ()  # one per collision, in the same order
     mean_speed_m_s: float = float("nan")
+    timeline: dict[str, list[Any]] = field(default_factory=dict)  # per second (cosim.timeline); {} without learners
 
     @property
     def accidents(self) -> int:
@@ -57,7 +59,7 @@ class RunResult:
                 f"wall={self.wall_s:.2f}s real_time_factor={self.real_time_factor:.0f}x")
 
     def to_record(self) -> dict[str, Any]:
-        """The JSON record: full config, counts, every accident, metrics, timings."""
+        """The JSON record: full config, counts, every accident, metrics, the timeline, timings."""
         return {
             "config": self.config.to_dict(),
             "loaded": self.loaded,
@@ -69,6 +71,7 @@ class RunResult:
             "traffic": {"insertion_backlog": self.loaded - self.departed, "mean_speed_m_s": self.mean_speed_m_s,
                         "accidents_per_1000_departed": self.accidents_per_1000_departed},
             "metrics": self.metrics,
+            "timeline": self.timeline,
             "sim_time_s": self.sim_time_s,
             "wall_s": self.wall_s,
             "real_time_factor": self.real_time_factor,
@@ -115,6 +118,7 @@ def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path
     app = make_application(config, kernel)
     freshness_ns = s_to_ns(config.app.freshness_s) if config.app is not None else 0
     road = RoadLog(kernel, freshness_ns, app.message_age_ns if app is not None else None)
+    timeline = Timeline(kernel, app) if app is not None else None
     start = time.perf_counter()
     kernel.run()
     wall_s = time.perf_counter() - start
@@ -125,4 +129,4 @@ def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path
             app.learner.save(save_q_table)
     return RunResult(config, len(kernel.loaded), len(kernel.departed), len(kernel.arrived),
                      tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s, metrics, tuple(road.causes),
-                     road.mean_speed_m_s)
+                     road.mean_speed_m_s, timeline.to_dict() if timeline is not None else {})
