@@ -47,7 +47,7 @@ class ArgumentParser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-_NEGATIVE_NUMBERS = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,.*)?$")
+_NEGATIVE_NUMBERS = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([,:].*)?$")
 
 
 def number(low: float | None = None, high: float | None = None, *, integer: bool = False,
@@ -73,6 +73,32 @@ def number(low: float | None = None, high: float | None = None, *, integer: bool
 
     parse.__name__ = kind
     return parse
+
+
+def interval(text: str) -> tuple[float, float]:
+    """An argparse type accepting "START:END", in seconds, with 0 <= START < END (an outage, fault injection)."""
+    start, colon, end = text.partition(":")
+    try:
+        pair = (float(start), float(end)) if colon else None
+    except ValueError:
+        pair = None
+    if pair is None or not all(math.isfinite(v) for v in pair):
+        raise argparse.ArgumentTypeError(f"{text!r} is not START:END in seconds")
+    if pair[0] < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} starts before 0 s")
+    if pair[1] <= pair[0]:
+        raise argparse.ArgumentTypeError(f"{text!r} does not end after it starts (END <= START)")
+    return pair
+
+
+interval.__name__ = "START:END"
+
+
+def check_intervals(option: str, intervals: Sequence[tuple[float, float]], sim_time_s: float) -> None:
+    """UsageError naming `option` if an interval ends after the run (of `sim_time_s` seconds)."""
+    for start, end in intervals:
+        if end > sim_time_s:
+            raise UsageError(f"argument {option}: '{start:g}:{end:g}' ends after the run ({sim_time_s:g} s)")
 
 
 def check_output(option: str, path: Path) -> None:

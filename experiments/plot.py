@@ -54,9 +54,10 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
 
 
-def figure_path(sweep: Sweep, name: str, out: Path) -> Path:
-    """Where the figure of the sweep run as `name` goes (a `-quick` sweep has its own)."""
-    return out / (sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure)
+def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none") -> Path:
+    """Where the figure of the sweep run as `name` goes (a `-quick` sweep, and runs with outages, have their own)."""
+    figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
+    return out / (figure if outages == "none" else figure.replace(".png", f"-{outages}.png"))
 
 
 def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
@@ -91,19 +92,31 @@ def with_safety(table: pd.DataFrame) -> pd.DataFrame:
     return table if "safety" in table else table.assign(safety="off")
 
 
+def with_outages(table: pd.DataFrame) -> pd.DataFrame:
+    """The table with its `outages` column (tables made before outages could be set hold fault-free runs)."""
+    return table if "outages" in table else table.assign(outages="none")
+
+
+def default_outages(table: pd.DataFrame) -> str:
+    """The outages a figure shows by default: none (the fault-free runs) if the table has any, else its first."""
+    present = with_outages(table)["outages"]
+    return "none" if (present == "none").any() else str(present.iloc[0])
+
+
 def default_safety(table: pd.DataFrame) -> str:
     """The safety layer a figure shows by default: the table's only one, else `informed`."""
     present = set(with_safety(table)["safety"])
     return present.pop() if len(present) == 1 else "informed"
 
 
-def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None = None) -> Path:
+def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, safety: str | None = None,
+               outages: str = "none") -> Path:
     """Draw one sweep's figure from the runs of its tidy table under one safety layer (default:
-    `default_safety`); returns the PNG path."""
+    `default_safety`) and one outage setting (default: the fault-free runs); returns the PNG path."""
     safety = safety or default_safety(table)
-    path = figure_path(sweep, str(table["sweep"].iloc[0]), out)
-    table = with_safety(table)
-    table = table[table["safety"] == safety]
+    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, outages)
+    table = with_outages(with_safety(table))
+    table = table[(table["safety"] == safety) & (table["outages"] == outages)]
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
     if sweep.parameter == "reward":
@@ -169,7 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         tables[name] = table, safety
         check_output("--out", figure_path(sweep, name, args.out))
     for name, (table, safety) in tables.items():
-        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, safety))
+        print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, safety, default_outages(table)))
     return 0 if tables else 1
 
 

@@ -1,4 +1,8 @@
-"""`python -m experiments.run`: one run of the merge scenario, a one-line summary and a JSON record."""
+"""`python -m experiments.run`: one run of the merge scenario, a one-line summary and a JSON record.
+
+With `--bs-outage` or `--server-outage` (fault injection, repeatable), one more line per outage: the
+connectivity and the merge-gap-known share before, during and after it (from the record's timeline).
+"""
 
 from __future__ import annotations
 
@@ -16,8 +20,10 @@ from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
-from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
+from cosim.timeline import around
+from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
 from experiments.records import provenance, write_record
+from experiments.sweeps import outage_name
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 
@@ -43,17 +49,28 @@ def parser() -> ArgumentParser:
                    help="informed: the hardest braking, m/s^2 (> 0)")
     p.add_argument("--sensor-range", type=number(0, strict_low=True), default=SafetyConfig.sensor_range_m,
                    help="informed: the radar's range, m (> 0)")
+    p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
+                   help="every LTE base station down from START to END s (repeatable; needs radios)")
+    p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
+                   help="the relay server down from START to END s, restarting empty (repeatable; needs radios)")
     p.add_argument("--out", type=Path, default=None,
                    help="JSON record path (default results/runs/single/<run>.json)")
     return p
+
+
+#: The outage options and the config fields they set.
+OUTAGE_OPTIONS = (("--bs-outage", "bs_outage", "bs"), ("--server-outage", "server_outage", "server"))
 
 
 def default_out(cfg: RunConfig, mode: str) -> Path:
     t = cfg.traffic
     fedavg = cfg.app.fedavg if cfg.app else "none"
     safety = cfg.app.safety.mode if cfg.app else "sumo"
+    outages = outage_name(cfg.comm.lte.base_station_outages_s, cfg.comm.relay_server.outages_s)
+    outages = "" if outages == "none" else f"_{outages}"
     name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_{safety}_flow{t.flow_rate_veh_h:g}"
-            f"_speed{t.departure_speed_m_s:g}_t{cfg.kernel.sim_time_s:g}_seed{cfg.seed}.json")
+            f"_speed{t.departure_speed_m_s:g}_t{cfg.kernel.sim_time_s:g}_seed{cfg.seed}"
+            f"{outages}.json")
     return Path("results") / "runs" / "single" / name
 
 
@@ -72,6 +89,14 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     comm, app = mode_preset(args.mode)
     comm = replace(comm, kind=args.comm or comm.kind, scenario=args.scenario or comm.scenario,
                    shares=_shares(args.shares))
+    for option, name, _ in OUTAGE_OPTIONS:
+        intervals = getattr(args, name)
+        if intervals and comm.kind != "radio":
+            raise UsageError(f"argument {option}: the {comm.kind!r} communication has no radios to take down "
+                             f"(use --mode v2n or v2x, or --comm radio)")
+        check_intervals(option, intervals, args.sim_time)
+    comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=tuple(args.bs_outage)),
+                   relay_server=replace(comm.relay_server, outages_s=tuple(args.server_outage)))
     safety = SafetyConfig(mode=args.safety, emergency_decel_m_s2=args.emergency_decel,
                           sensor_range_m=args.sensor_range)
     app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u, safety=safety)
@@ -90,7 +115,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise UsageError(str(exc)) from exc
     write_record(out, {**result.to_record(), **provenance()})
     print(f"{result.summary()} record={out}")
+    for _, name, label in OUTAGE_OPTIONS:
+        for start, end in getattr(args, name):
+            print(outage_line(result.timeline, label, start, end))
     return 0
+
+
+def outage_line(timeline: dict, label: str, start_s: float, end_s: float) -> str:
+    """How connectivity and the merge-gap-known share fared before, during and after one outage."""
+    def three(column: str) -> str:
+        return " / ".join("n/a" if v != v else f"{v:.2f}" for v in around(timeline, column, start_s, end_s))
+
+    return (f"{label} outage {start_s:g}-{end_s:g} s, before / during / after: connectivity "
+            f"{three('connectivity_any')} (cellular {three('connectivity_cellular')}), "
+            f"merge gap known {three('merge_gap_known_share')}")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ raises is recorded as failed with its error and does not stop the sweep (`--retr
 re-runs those). A record that is not valid (unreadable, not the run's, not matching its checksum) is
 never used: the run is done again and the record reported. Then the tidy table `<out>/<sweep>.csv` (one
 row per run: the runs asked for, and any other run of the sweep already in the folder, such as a
-`--fedavg qtable` variant) and the figure.
+`--fedavg qtable` variant) and the figure. With `--bs-outage` / `--server-outage` every radio run of the
+sweep has those outages (its key and the table's `outages` column name them; its seed is the fault-free
+run's), and the figure, drawn from those runs only, gets the outages' name.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from tqdm import tqdm
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
-from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
+from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
 from experiments.plot import figure_path, plot_sweep
 from experiments.record_check import record_problem, spec_of
 from experiments.records import provenance, write_record
@@ -46,10 +48,10 @@ SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.valu
 CAUSE_COLUMNS = tuple(f"accidents_{cause}" for cause in CAUSES)
 #: Throughput, so that a road that jams does not look safer (from the record's `traffic`).
 TRAFFIC_COLUMNS = ("accidents_per_1000_departed", "insertion_backlog", "mean_speed_m_s")
-COLUMNS = ("sweep", "mode", "fedavg", "safety", "x", "seed_index", "seed", "flow_rate_veh_h", "departure_speed_m_s",
-           "sim_time_s", "status", "accidents", *SECTION_COLUMNS, *CAUSE_COLUMNS, "cumulative_reward", "departed",
-           "arrived", *TRAFFIC_COLUMNS, "learners", "merge_gap_known_share", "safety_override_share", "wall_s",
-           "error")
+COLUMNS = ("sweep", "mode", "fedavg", "safety", "outages", "x", "seed_index", "seed", "flow_rate_veh_h",
+           "departure_speed_m_s", "sim_time_s", "status", "accidents", *SECTION_COLUMNS, *CAUSE_COLUMNS,
+           "cumulative_reward", "departed", "arrived", *TRAFFIC_COLUMNS, "learners", "merge_gap_known_share",
+           "safety_override_share", "wall_s", "error")
 
 
 def simulate(spec: RunSpec) -> dict[str, Any]:
@@ -107,7 +109,8 @@ def read_record(path: Path) -> Any:
 def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
     """One tidy CSV row of a run record."""
     metrics = record.get("metrics", {})
-    values = {**asdict(spec), "seed": spec.seed, "status": record["status"], "error": record.get("error", ""),
+    values = {**asdict(spec), "outages": spec.outages, "seed": spec.seed, "status": record["status"],
+              "error": record.get("error", ""),
               "accidents": record.get("accidents"), "cumulative_reward": metrics.get("cumulative_reward"),
               "departed": record.get("departed"), "arrived": record.get("arrived"),
               "learners": metrics.get("learners"), "merge_gap_known_share": metrics.get("merge_gap_known_share"),
@@ -212,7 +215,8 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    table = table.sort_values(["x", "mode", "fedavg", "safety", "seed_index"], kind="stable", ignore_index=True)
+    table = table.sort_values(["x", "mode", "fedavg", "safety", "outages", "seed_index"], kind="stable",
+                              ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
     table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found, invalid=invalid)
@@ -229,6 +233,10 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed",
                    help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed; the committed "
                    "records are off runs)")
+    p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
+                   help="every LTE base station down from START to END s in every radio run (repeatable)")
+    p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
+                   help="the relay server down from START to END s in every radio run (repeatable)")
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
     p.add_argument("--workers", type=number(1, MAX_WORKERS, integer=True), default=os.cpu_count() or 1,
@@ -266,13 +274,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
-                     safety=args.safety)
+                     safety=args.safety, bs_outages_s=tuple(args.bs_outage),
+                     server_outages_s=tuple(args.server_outage))
+        shortest = min(spec.sim_time_s for spec in specs)
+        check_intervals("--bs-outage", args.bs_outage, shortest)
+        check_intervals("--server-outage", args.server_outage, shortest)
         if args.quick:
             specs = [RunSpec(**{**asdict(s), "sweep": f"{name}-quick"}) for s in specs]
         plans[name] = specs
     for name, specs in plans.items():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
-                     figure_path(SWEEPS[name], specs[0].sweep, args.out)):
+                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages)):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -284,7 +296,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
-            figure = plot_sweep(SWEEPS[name], table, args.out, args.safety)
+            figure = plot_sweep(SWEEPS[name], table, args.out, args.safety, specs[0].outages)
             ok = table.attrs["planned_ok"]
             others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
             print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "

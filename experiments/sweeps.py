@@ -3,12 +3,15 @@
 Every (mode, federation, safety layer, x, seed index) is one independent run. Its seed depends on (sweep, x,
 seed index) only, so the modes of one x and seed index drive the same traffic (common random
 numbers: their difference is the mode's, not the traffic's), and on nothing else, so the
-numbers never depend on the worker count or the order in which runs finish.
+numbers never depend on the worker count or the order in which runs finish. Outages (fault injection: every
+LTE base station, or the relay server, down for a while) are part of a run's spec and key when set, and
+leave its seed alone, so a faulty run drives the same traffic as its fault-free twin.
 """
 
 from __future__ import annotations
 
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from cosim.appconfig import MODES, mode_preset
@@ -69,6 +72,18 @@ class RunSpec:
     departure_speed_m_s: float
     sim_time_s: float
     safety: str = "off"  # (records written before the safety layer existed are `off` runs)
+    bs_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of every base station's outages
+    server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
+
+    def __post_init__(self) -> None:
+        # A record's JSON holds lists: the spec read back from it is the same value as the one that ran.
+        for name in ("bs_outages_s", "server_outages_s"):
+            object.__setattr__(self, name, tuple((float(a), float(b)) for a, b in getattr(self, name)))
+
+    @property
+    def outages(self) -> str:
+        """The outages as a name ("none" without any), e.g. "bs100-130_server200-230"."""
+        return outage_name(self.bs_outages_s, self.server_outages_s)
 
     @property
     def seed(self) -> int:
@@ -78,7 +93,9 @@ class RunSpec:
     @property
     def key(self) -> str:
         safety = "" if self.safety == "off" else f"_{self.safety}"
-        return f"{self.mode}_{self.fedavg}{safety}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
+        outages = "" if self.outages == "none" else f"_{self.outages}"
+        return (f"{self.mode}_{self.fedavg}{safety}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
+                f"{outages}")
 
     def run_config(self) -> RunConfig:
         traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=self.flow_rate_veh_h,
@@ -87,13 +104,24 @@ class RunSpec:
         if self.mode != "none":  # "none" has no federation by definition
             app = replace(app, fedavg=self.fedavg)
         app = replace(app, safety=SafetyConfig(mode=self.safety))
+        if comm.kind == "radio" and self.outages != "none":  # the reference modes have no radios to take down
+            comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=self.bs_outages_s),
+                           relay_server=replace(comm.relay_server, outages_s=self.server_outages_s))
         return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=self.sim_time_s), seed=self.seed,
                          app=app, comm=comm)
 
 
+def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: Sequence[tuple[float, float]]) -> str:
+    """Outages as a name for keys, tables and figures: "none", or e.g. "bs100-130_server200-230"."""
+    parts = [f"{kind}{start:g}-{end:g}" for kind, intervals in (("bs", bs_outages_s), ("server", server_outages_s))
+             for start, end in intervals]
+    return "_".join(parts) or "none"
+
+
 def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
-         long: bool = False, safety: str = "informed") -> list[RunSpec]:
+         long: bool = False, safety: str = "informed", bs_outages_s: tuple[tuple[float, float], ...] = (),
+         server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
     if seeds < 1:
         raise ConfigError("seeds", seeds, "an integer >= 1")
@@ -117,7 +145,8 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
         for mode in modes:
             for fedavg in (("none",) if mode == "none" else fedavgs):
                 for i in range(seeds):
-                    specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety))
+                    specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
+                                         bs_outages_s, server_outages_s))
     for spec in specs:
         spec.run_config()  # validates every value before anything runs
     return specs

@@ -60,6 +60,17 @@ def test_default_record_goes_under_results(tmp_path):
     (["--flow-rate", "10001"], "flow_rate_veh_h"),
     (["--shares", "-0.5,1,0.5"], "shares"),
     (["--shares", "0.3,0.3,0.3"], "shares"),
+    # outages: START:END seconds within the run, on a mode with radios
+    (["--bs-outage", "5:3"], "--bs-outage"),
+    (["--bs-outage", "3:3"], "--bs-outage"),
+    (["--server-outage", "-1:2"], "--server-outage"),
+    (["--server-outage", "a:b"], "--server-outage"),
+    (["--bs-outage", "10"], "--bs-outage"),
+    (["--bs-outage", "1:inf"], "--bs-outage"),
+    (["--server-outage", "10:400"], "--server-outage"),  # the run lasts 300 s
+    (["--sim-time", "20", "--bs-outage", "1:2", "--bs-outage", "15:25"], "--bs-outage"),
+    (["--mode", "none", "--bs-outage", "1:2"], "--bs-outage"),
+    (["--mode", "v2x", "--comm", "oracle", "--server-outage", "1:2"], "--server-outage"),
     # outputs that cannot be written are refused before the run
     (["--out", "."], "--out"),
     (["--out", "file/rec.json"], "--out"),
@@ -81,3 +92,28 @@ def test_shares_to_a_few_digits_are_accepted(tmp_path):
     assert done.returncode == 0, done.stderr
     shares = json.loads(out.read_text())["config"]["comm"]["shares"]
     assert shares == pytest.approx([1 / 3] * 3) and sum(shares) == pytest.approx(1.0, abs=1e-15)
+
+
+def test_an_outage_shows_in_the_timeline_and_in_one_line_of_its_own(tmp_path):
+    out = tmp_path / "rec.json"
+    done = _run("--sim-time", "30", "--seed", "3", "--bs-outage", "15:20", "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary, outage = done.stdout.strip().splitlines()
+    assert summary.startswith("departed=") and outage.startswith("bs outage 15-20 s, before / during / after:")
+    record = json.loads(out.read_text())
+    assert record["config"]["comm"]["lte"]["base_station_outages_s"] == [[15.0, 20.0]]
+    timeline = record["timeline"]
+    assert timeline["t_s"] == list(range(30))
+    cellular = timeline["connectivity_cellular"]
+    assert all(cellular[t] == 0 for t in range(16, 20))  # no fresh message over LTE a second into the outage
+    assert min(cellular[10:15]) > 0 and min(cellular[22:30]) > 0  # before it, and back after it
+    known = timeline["merge_gap_known_share"]
+    assert max(known[16:20]) < min(known[10:15])
+
+
+def test_an_outage_names_the_default_record(tmp_path):
+    done = _run("--sim-time", "2", "--server-outage", "0.5:1", "--server-outage", "1.5:2", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    records = list((tmp_path / "results").rglob("*.json"))
+    assert len(records) == 1 and records[0].stem.endswith("_seed0_server0.5-1_server1.5-2")
+    assert len(done.stdout.strip().splitlines()) == 3

@@ -10,7 +10,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pandas as pd
@@ -19,6 +19,7 @@ from distributed import Client
 
 import experiments.sweep as sweep_module
 from experiments.cli import run_cli
+from experiments.plot import figure_path
 from experiments.record_check import record_problem, spec_of
 from experiments.sweep import aggregate, run_sweep
 from experiments.sweeps import SWEEPS, RunSpec, plan
@@ -127,6 +128,12 @@ def test_worker_count_does_not_change_results(tmp_path):
     (["flow_rate", "--values", "-5,1000"], "flow_rate", "out"), (["flow_rate", "--seeds", "1000001"], "--seeds", "out"),
     (["flow_rate", "--workers", "100000"], "--workers", "out"),
     (["reward", "--values", "5"], "values", "out"),  # the reward sweep has no x to set
+    # outages: START:END seconds within every run of the sweep
+    (["flow_rate", "--bs-outage", "5:3"], "--bs-outage", "out"),
+    (["flow_rate", "--server-outage", "x:1"], "--server-outage", "out"),
+    (["flow_rate", "--server-outage", "-2:1"], "--server-outage", "out"),
+    (["flow_rate", "--quick", "--bs-outage", "50:70"], "--bs-outage", "out"),  # quick runs last 60 s
+    (["sim_time", "--values", "100,300", "--server-outage", "150:200"], "--server-outage", "out"),
     # an output folder that cannot be written: refused before the cluster starts
     (["flow_rate", "--quick"], "--out", "file"), (["flow_rate", "--quick"], "--out", "file/out"),
 ])
@@ -205,6 +212,24 @@ def test_records_made_before_the_safety_layer_are_off_runs_under_their_old_keys(
     informed = replace(spec, safety="informed")
     assert informed.key == "v2x_scalars_informed_x1400_t300_seed0"
     assert informed.run_config().app.safety.mode == "informed"
+
+
+def test_outages_are_in_the_key_and_the_radio_runs_only_and_keep_the_fault_free_seed():
+    plain = plan(SWEEPS["flow_rate"], seeds=1, modes=("none", "v2x"), fedavgs=("scalars",), values=(1400.0,))
+    faulty = plan(SWEEPS["flow_rate"], seeds=1, modes=("none", "v2x"), fedavgs=("scalars",), values=(1400.0,),
+                  bs_outages_s=((100.0, 130.0),), server_outages_s=((200.0, 230.0), (250.0, 260.0)))
+    assert [s.key for s in faulty] == [f"{s.key}_bs100-130_server200-230_server250-260" for s in plain]
+    assert [s.seed for s in faulty] == [s.seed for s in plain]
+    assert [s.outages for s in plain] == ["none", "none"]
+    none, v2x = (s.run_config() for s in faulty)
+    assert none == plain[0].run_config()  # no radios to take down
+    assert v2x.comm.lte.base_station_outages_s == ((100.0, 130.0),)
+    assert v2x.comm.relay_server.outages_s == ((200.0, 230.0), (250.0, 260.0))
+    for spec in faulty:  # read back from a record's JSON, it is the spec that ran
+        assert spec_of(json.loads(json.dumps({"spec": asdict(spec)}))) == spec
+    assert sweep_module.row(faulty[1], {"status": "failed", "error": "x"})["outages"] == faulty[1].outages
+    assert figure_path(SWEEPS["flow_rate"], "flow_rate", REPO, faulty[1].outages).name == \
+        "fig5_flow_rate-bs100-130_server200-230_server250-260.png"
 
 
 # Corrupt records: each is redone and reported, never used. The genuine record is made once, by a real run.
