@@ -8,6 +8,9 @@ way when the run ended is "pending at end". The levels, in the order a message m
   send time), pending at end (its send time after the end);
 - transport: 802.11p frames handed to the MAC -> on air, dropped by `Reason` (IEEE 802.11 EDCA queues),
   pending at end (still queued); LTE pushes and pulls -> their `Outcome`;
+- the relay server: messages it stored -> delivered (to at least one receiver), or, delivered to none,
+  replaced unread (by the sender's next message), expired unread (its TTL), lost in a restart (an
+  outage), in store at end; from the push and delivery tables;
 - relays (Table I, type 3): messages a relay queued for its other technology -> forwarded, superseded,
   stale, over cap, relay left, pending at end;
 - application deliveries, by path: (receiver, message) pairs the radios delivered -> delivered (to the
@@ -25,6 +28,7 @@ import pandas as pd
 from cosim.knowledge import Path
 from radios.ieee80211p.frames import Reason
 from radios.outcomes import Outcome
+from radios.units import s_to_ns
 
 if TYPE_CHECKING:
     from cosim.radio_channel import RadioChannel
@@ -56,7 +60,8 @@ def accounting(channel: RadioChannel) -> dict[str, Any]:
                  "lte_pushes": {"sent": channel.sent["lte_push"],
                                 **_lte_outcomes(channel.lte.push_table()["outcome"])},
                  "lte_pulls": {"sent": channel.sent["lte_pull"],
-                               **_lte_outcomes(channel.lte.pull_table()["outcome"])}}
+                               **_lte_outcomes(channel.lte.pull_table()["outcome"])},
+                 "relay_server": relay_server_fates(channel)}
     relays = {}
     for name, counts in channel.relay_counts.items():
         queues = channel.relay_queues(name)
@@ -72,6 +77,29 @@ def accounting(channel: RadioChannel) -> dict[str, Any]:
                             PENDING: int(waiting[path])}
     return {"application_sends": sends, "transport": transport, "relays": relays,
             "application_deliveries": deliveries}
+
+
+def relay_server_fates(channel: RadioChannel) -> dict[str, int]:
+    """What became of each message the relay server stored: delivered to some receiver, or why to none. A
+    message leaves the store when the sender's next one arrives, when its TTL runs out or when an outage
+    starts (the server restarts empty), whichever comes first."""
+    pushes = pd.DataFrame(channel.lte.push_table())
+    stored = pushes.loc[pushes["outcome"] == Outcome.DELIVERED.label, ["node", "push_ns", "server_ns"]]
+    stored = stored.sort_values(["node", "server_ns"], kind="stable", ignore_index=True)
+    got = pd.DataFrame(channel.lte.delivery_table())[["sender", "push_ns"]].drop_duplicates()
+    got = got.rename(columns={"sender": "node"}).assign(reached=True)
+    reached = stored.merge(got, on=["node", "push_ns"], how="left")["reached"].eq(True).to_numpy()
+    config = channel.server.config
+    never = 1 << 62  # later than any run (and exact as a float, which the shift below makes of it)
+    replaced = stored.groupby("node")["server_ns"].shift(-1).fillna(never).to_numpy(dtype=np.int64)
+    expired = stored["push_ns"].to_numpy() + s_to_ns(config.ttl_s)
+    starts = np.array([*sorted(s_to_ns(start) for start, _ in config.outages_s), never], dtype=np.int64)
+    restart = starts[np.searchsorted(starts[:-1], stored["server_ns"].to_numpy(), side="right")]
+    ends = np.vstack([replaced, expired, restart])
+    fate = np.where(reached, 0, np.where(ends.min(axis=0) > channel.env.now, 1, 2 + ends.argmin(axis=0)))
+    names = ("delivered", "in store at end", "replaced unread", "expired unread", "lost in restart")
+    counts = np.bincount(fate, minlength=len(names))
+    return {"sent": len(stored), **dict(zip(names, counts.tolist(), strict=True))}
 
 
 def entries(tree: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, dict[str, int]]]:

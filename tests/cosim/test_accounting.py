@@ -37,7 +37,8 @@ def test_every_message_of_a_v2x_run_has_one_outcome_at_every_level(faulty_run) -
     acc = faulty_run["accounting"]
     names = [name for name, _ in entries(acc)]
     assert names == ["application_sends", "transport.ieee80211p_frames", "transport.lte_pushes",
-                     "transport.lte_pulls", "relays.relayed_to_80211p", "relays.relayed_to_lte",
+                     "transport.lte_pulls", "transport.relay_server", "relays.relayed_to_80211p",
+                     "relays.relayed_to_lte",
                      "application_deliveries.direct_80211p", "application_deliveries.cellular",
                      "application_deliveries.relayed"]
     assert unbalanced(acc) == []
@@ -61,6 +62,9 @@ def test_outages_and_relays_lose_messages_under_their_own_reasons(faulty_run) ->
     transport = faulty_run["accounting"]["transport"]
     assert transport["lte_pushes"].get("server down", 0) > 0 and transport["lte_pulls"].get("server down", 0) > 0
     assert transport["lte_pushes"].get("base station down", 0) > 0
+    server = transport["relay_server"]
+    assert server["sent"] == transport["lte_pushes"]["delivered"]  # every message the server stored
+    assert server["lost in restart"] > 0 and server["replaced unread"] > 0
     relayed = faulty_run["accounting"]["application_deliveries"]["relayed"]
     assert relayed["own message"] > 0  # a relay's piggyback of a sender's message back to that sender
 
