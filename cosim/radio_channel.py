@@ -9,10 +9,11 @@ messages keep their sender and timestamp, travel without Q-tables, are never pig
 and each (relay, message) is forwarded at most once. Every vehicle sends at its own fixed offset
 within the SUMO step (drawn by the application), so beacons are not synchronised.
 
-Accounting: the channel counts, per batch and never per message, what it loses on the way (a sender
-that left before its send time, relay queue entries superseded, stale, over the cap or left behind by
-a relay that left) and the (receiver, message) pairs it hands to the application per path;
-`cosim.accounting` puts them beside the radios' records at the end of the run.
+Accounting: the channel keeps a few counters (one increment per send, or per batch, never a record per
+message) of what it loses on the way (a sender that left before its send time, relay queue entries
+superseded, stale, over the cap or left behind by a relay that left) and of the (receiver, message)
+pairs it hands to the application per path; `cosim.accounting` puts them beside the radios' records at
+the end of the run.
 """
 
 from __future__ import annotations
