@@ -38,7 +38,7 @@ def spec_of(record: object) -> RunSpec | None:
     """The run spec a record says it is of (None: it names none that could be)."""
     try:
         return RunSpec(**record["spec"])  # type: ignore[index]
-    except (KeyError, TypeError):
+    except (KeyError, TypeError, ValueError):  # (ValueError: outages that are not (start, end) numbers)
         return None
 
 

@@ -227,6 +227,8 @@ def test_outages_are_in_the_key_and_the_radio_runs_only_and_keep_the_fault_free_
     assert v2x.comm.relay_server.outages_s == ((200.0, 230.0), (250.0, 260.0))
     for spec in faulty:  # read back from a record's JSON, it is the spec that ran
         assert spec_of(json.loads(json.dumps({"spec": asdict(spec)}))) == spec
+    for bad in ([[1, 2, 3]], [["a", 2]], 5):  # a corrupt record names no spec
+        assert spec_of({"spec": {**asdict(faulty[1]), "bs_outages_s": bad}}) is None
     assert sweep_module.row(faulty[1], {"status": "failed", "error": "x"})["outages"] == faulty[1].outages
     assert figure_path(SWEEPS["flow_rate"], "flow_rate", REPO, faulty[1].outages).name == \
         "fig5_flow_rate-bs100-130_server200-230_server250-260.png"
