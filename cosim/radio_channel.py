@@ -246,10 +246,13 @@ class RadioChannel:
             parsed, sizes = self._parse.many([f[0] for f in frames])
             fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
             receiver, record = frame_pairs(fanout, sizes)
+            # a frame's head is its sender's own message, the rest piggybacked: pairs by path, per frame
+            self.handed_over[Path.DIRECT_80211P] += int(fanout.sum())
+            self.handed_over[Path.RELAYED] += int((fanout * (sizes - 1)).sum())
             self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
                             np.concatenate([f[2] for f in frames])[receiver], Path.DIRECT_80211P,
-                            np.repeat(fanout, sizes), heard=self._heard_80211p, other=self._heard_lte,
-                            queues=self._to_lte, counts=self.relay_counts["relayed_to_lte"])
+                            heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte,
+                            counts=self.relay_counts["relayed_to_lte"])
         carried = [m.payload for d in pulls for m in d.messages]
         if carried:
             parsed, sizes = self._parse.many(carried)
@@ -258,15 +261,15 @@ class RadioChannel:
                                            minlength=len(pulls)).astype(np.int64)
             receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
             arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
-            self._hand_over(receiver, parsed, np.arange(parsed.records.size), arrival, Path.CELLULAR, None,
+            self.handed_over[Path.CELLULAR] += len(carried)  # one head per carried message, as above
+            self.handed_over[Path.RELAYED] += parsed.records.size - len(carried)
+            self._hand_over(receiver, parsed, np.arange(parsed.records.size), arrival, Path.CELLULAR,
                             heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
                             counts=self.relay_counts["relayed_to_80211p"])
 
     def _hand_over(self, receiver: np.ndarray, parsed: Parsed, record: np.ndarray, arrival: np.ndarray,
-                   path: Path, copies: np.ndarray | None, **relay: object) -> None:
-        """Deliver the pairs to the application (`copies[j]`: pairs of record j, None: one each)."""
+                   path: Path, **relay: object) -> None:
         paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
-        self.handed_over += np.bincount(paths, weights=copies, minlength=len(Path)).astype(np.int64)
         self.app.receive_pairs(receiver, parsed.records, record, arrival, paths, parsed.q)
         if self.config.relay:
             self._queue_for_relay(receiver, parsed, record, **relay)  # type: ignore[arg-type]
