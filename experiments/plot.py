@@ -54,9 +54,10 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
 
 
-def figure_path(sweep: Sweep, name: str, out: Path) -> Path:
-    """Where the figure of the sweep run as `name` goes (a `-quick` sweep has its own)."""
-    return out / (sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure)
+def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none") -> Path:
+    """Where the figure of the sweep run as `name` goes (a `-quick` sweep, and runs with outages, have their own)."""
+    figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
+    return out / (figure if outages == "none" else figure.replace(".png", f"-{outages}.png"))
 
 
 def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
@@ -87,9 +88,9 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 
 
 #: The columns that tell one variant of a run from another, with the value of the records made before
-#: each existed (no safety layer, Eq. (1), empty tables), and the default a figure shows otherwise.
-VARIANT_COLUMNS = {"safety": "off", "reward": "capped", "prior": "none"}
-VARIANT_DEFAULTS = {"safety": "informed", "reward": "capped", "prior": "none"}
+#: each existed (no safety layer, Eq. (1), empty tables, no outages), and the default a figure shows otherwise.
+VARIANT_COLUMNS = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none"}
+VARIANT_DEFAULTS = {"safety": "informed", "reward": "capped", "prior": "none", "outages": "none"}
 
 
 def with_variants(table: pd.DataFrame) -> pd.DataFrame:
@@ -109,10 +110,10 @@ def variant_label(variant: dict[str, str]) -> str:
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str] | None = None) -> Path:
-    """Draw one sweep's figure from the runs of one variant (safety layer, reward, prior) of its tidy table
-    (default: `default_variant`); returns the PNG path."""
+    """Draw one sweep's figure from the runs of one variant (safety layer, reward, prior, outages) of its tidy
+    table (default: `default_variant`); returns the PNG path."""
     variant = {**default_variant(table), **(variant or {})}
-    path = figure_path(sweep, str(table["sweep"].iloc[0]), out)
+    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, variant["outages"])
     table = with_variants(table)
     table = table[(table[list(variant)] == pd.Series(variant)).all(axis=1)]
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
@@ -180,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not chosen.all(axis=1).any():
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant
-        check_output("--out", figure_path(sweep, name, args.out))
+        check_output("--out", figure_path(sweep, name, args.out, variant["outages"]))
     for name, (table, variant) in tables.items():
         print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, variant))
     return 0 if tables else 1

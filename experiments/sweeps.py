@@ -3,12 +3,15 @@
 Every (mode, federation, safety layer, x, seed index) is one independent run. Its seed depends on (sweep, x,
 seed index) only, so the modes of one x and seed index drive the same traffic (common random
 numbers: their difference is the mode's, not the traffic's), and on nothing else, so the
-numbers never depend on the worker count or the order in which runs finish.
+numbers never depend on the worker count or the order in which runs finish. Outages (fault injection: every
+LTE base station, or the relay server, down for a while) are part of a run's spec and key when set, and
+leave its seed alone, so a faulty run drives the same traffic as its fault-free twin.
 """
 
 from __future__ import annotations
 
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -74,6 +77,18 @@ class RunSpec:
     safety: str = "off"  # (records written before the safety layer existed are `off` runs)
     reward: str = "capped"
     prior: str = "none"  # none | trained (experiments.train's model of this mode, federation, safety, reward)
+    bs_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of every base station's outages
+    server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
+
+    def __post_init__(self) -> None:
+        # A record's JSON holds lists: the spec read back from it is the same value as the one that ran.
+        for name in ("bs_outages_s", "server_outages_s"):
+            object.__setattr__(self, name, tuple((float(a), float(b)) for a, b in getattr(self, name)))
+
+    @property
+    def outages(self) -> str:
+        """The outages as a name ("none" without any), e.g. "bs100-130_server200-230"."""
+        return outage_name(self.bs_outages_s, self.server_outages_s)
 
     @property
     def seed(self) -> int:
@@ -84,7 +99,9 @@ class RunSpec:
     def key(self) -> str:
         variant = "".join(f"_{v}" for v, default in ((self.safety, "off"), (self.reward, "capped"),
                                                       (self.prior, "none")) if v != default)
-        return f"{self.mode}_{self.fedavg}{variant}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
+        outages = "" if self.outages == "none" else f"_{self.outages}"
+        return (f"{self.mode}_{self.fedavg}{variant}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
+                f"{outages}")
 
     def run_config(self) -> RunConfig:
         traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=self.flow_rate_veh_h,
@@ -97,14 +114,25 @@ class RunSpec:
         if self.prior == "trained":
             model = model_path(self.mode, app.fedavg, self.safety, self.reward)
             app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
+        if comm.kind == "radio" and self.outages != "none":  # the reference modes have no radios to take down
+            comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=self.bs_outages_s),
+                           relay_server=replace(comm.relay_server, outages_s=self.server_outages_s))
         return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=self.sim_time_s), seed=self.seed,
                          app=app, comm=comm)
 
 
+def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: Sequence[tuple[float, float]]) -> str:
+    """Outages as a name for keys, tables and figures: "none", or e.g. "bs100-130_server200-230"."""
+    parts = [f"{kind}{start:g}-{end:g}" for kind, intervals in (("bs", bs_outages_s), ("server", server_outages_s))
+             for start, end in intervals]
+    return "_".join(parts) or "none"
+
+
 def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
-         long: bool = False, safety: str = "informed", reward: str = "capped",
-         prior: str = "none") -> list[RunSpec]:
+         long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none",
+         bs_outages_s: tuple[tuple[float, float], ...] = (),
+         server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
     if seeds < 1:
         raise ConfigError("seeds", seeds, "an integer >= 1")
@@ -129,7 +157,7 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
             for fedavg in (("none",) if mode == "none" else fedavgs):
                 for i in range(seeds):
                     specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
-                                         reward, prior))
+                                         reward, prior, bs_outages_s, server_outages_s))
     for spec in specs:
         config = spec.run_config()  # validates every value before anything runs
         if config.app.qlearning.prior_path is not None:
