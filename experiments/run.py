@@ -74,12 +74,14 @@ OUTAGE_OPTIONS = (("--bs-outage", "bs_outage", "bs"), ("--server-outage", "serve
 def default_out(cfg: RunConfig, mode: str) -> Path:
     t = cfg.traffic
     fedavg = cfg.app.fedavg if cfg.app else "none"
-    safety = cfg.app.safety.mode if cfg.app else "sumo"
-    prior = cfg.app.qlearning.prior_path if cfg.app else None
-    safety += f"_prior-{Path(prior).stem}" if prior else ""
+    variant = cfg.app.safety.mode if cfg.app else "sumo"  # and the reward and prior when not the defaults
+    if cfg.app is not None and cfg.app.reward_form != "capped":
+        variant += f"_{cfg.app.reward_form}"
+    if cfg.app is not None and cfg.app.qlearning.prior_path:
+        variant += f"_prior-{Path(cfg.app.qlearning.prior_path).stem}"
     outages = outage_name(cfg.comm.lte.base_station_outages_s, cfg.comm.relay_server.outages_s)
     outages = "" if outages == "none" else f"_{outages}"
-    name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_{safety}_flow{t.flow_rate_veh_h:g}"
+    name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_{variant}_flow{t.flow_rate_veh_h:g}"
             f"_speed{t.departure_speed_m_s:g}_t{cfg.kernel.sim_time_s:g}_seed{cfg.seed}"
             f"{outages}.json")
     return Path("results") / "runs" / "single" / name
