@@ -12,6 +12,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from cosim.appconfig import AppConfig
 from cosim.qlearning import load_q_table
 from cosim.state import StateSpace
 from experiments.cli import UsageError
@@ -43,11 +44,18 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
             "training": training, "curve": curve}
 
 
-def checked_prior(option: str, model: Path, states: StateSpace, train_command: str) -> Path:
-    """`model` if it is a whole Q-table trained for `states`; else UsageError naming `option` (and, for a
-    missing model, the command that trains it)."""
+def train_command(mode: str, app: AppConfig) -> str:
+    """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
+    return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode} "
+            f"--reward {app.reward_form} --episodes K --episode-time S")
+
+
+def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:
+    """`model` if it is a whole Q-table trained for the state space of `app`; else UsageError naming `option`
+    (and, for a missing model, the command that trains it)."""
+    states = app.states
     if not model.is_file():
-        raise UsageError(f"argument {option}: no trained model {model}: train it with `{train_command}`")
+        raise UsageError(f"argument {option}: no trained model {model}: train it with `{train_command(mode, app)}`")
     side = sidecar_path(model)
     try:
         meta = json.loads(side.read_text())

@@ -117,9 +117,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     if args.prior != "none":
         trained = model_path(args.mode, app.fedavg, safety.mode, args.reward)
         model = trained if args.prior == "trained" else Path(args.prior)
-        train = (f"python -m experiments.train --mode {args.mode} --fedavg {app.fedavg} --safety {safety.mode} "
-                 f"--reward {args.reward} --episodes K --episode-time S")
-        checked_prior("--prior", model, app.states, train)
+        checked_prior("--prior", model, args.mode, app)
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.sim_time), seed=int(args.seed),
                      app=app, comm=comm)

@@ -161,7 +161,5 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
     for spec in specs:
         config = spec.run_config()  # validates every value before anything runs
         if config.app.qlearning.prior_path is not None:
-            checked_prior("--prior", Path(config.app.qlearning.prior_path), config.app.states,
-                          f"python -m experiments.train --mode {spec.mode} --fedavg {config.app.fedavg} "
-                          f"--safety {spec.safety} --reward {spec.reward} --episodes K --episode-time S")
+            checked_prior("--prior", Path(config.app.qlearning.prior_path), spec.mode, config.app)
     return specs
