@@ -86,7 +86,6 @@ class FleetApplication:
         self.action_accel = np.array([-max_decel_m_s2, 0.0, max_accel_m_s2])
         self.step_s = kernel.config.step_s
         self.max_speed_m_s = max_speed_m_s  # also the desired speed of the `flow_merge` reward
-        self.speed_mode = config.safety.speed_mode
         self.safety = SafetyLayer(config.safety, geometry, step_s=self.step_s, vehicle_length_m=vehicle_length_m,
                                   min_gap_m=min_gap_m, max_speed_m_s=max_speed_m_s,
                                   freshness_ns=self.freshness_ns) \
@@ -156,6 +155,11 @@ class FleetApplication:
         self._slot_by_node[nodes] = slots
         self.channel.attach(slots, nodes)
         return learners
+
+    @property
+    def speed_mode(self) -> int:
+        """The SUMO speed mode of the learners: the safety layer's."""
+        return self.config.safety.speed_mode
 
     def _node_id(self, vehicle_id: str) -> int:
         """A radio node id per vehicle: its order of departure among learners, never reused."""

@@ -2,11 +2,11 @@
 
 Every SUMO step it notes each vehicle's lane (and since when it has been on it), the road it came
 from (its first edge) and the speeds. At a collision the two vehicles' last lanes, sections and
-origins give the cause: `car_following` when both came from the same road, `merge_conflict` when
-they came from different ones; `same_lane_1s` says whether they had shared one lane for the whole
-last second (a plain rear-end). For each vehicle it also notes the age of the freshest message it
-held of the other at that moment (None: never heard, or not a learner); a merge conflict is
-`known` if either held one no older than the freshness horizon.
+origins give the cause: `car_following` when both came from the same road, else a merge conflict,
+`merge_known` if either held a message of the other no older than the freshness horizon and
+`merge_unknown` if not; `same_lane_1s` says whether they had shared one lane for the whole last
+second (a plain rear-end). For each vehicle it also notes the age of the freshest message it held of
+the other at that moment (None: never heard, or not a learner).
 """
 
 from __future__ import annotations
