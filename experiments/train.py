@@ -35,7 +35,7 @@ from cosim.simulation import run
 from experiments.cli import ArgumentParser, check_output, number, run_cli
 from experiments.models import model_name, model_path, sidecar, sidecar_path
 from experiments.records import provenance, write_record
-from radios.config import MAX_TIME_S, check_choice
+from radios.config import MAX_TIME_S
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 MAX_EPISODES = 10_000
@@ -70,7 +70,6 @@ def episode_config(args: Any, episode: int, prior: Path | None) -> RunConfig:
     comm, app = mode_preset(args.mode)
     if args.fedavg is not None and args.mode != "none":
         app = replace(app, fedavg=args.fedavg)
-    check_choice("reward", args.reward, REWARD_FORMS)
     qlearning = replace(app.qlearning, initial_q=args.initial_q, prior_path=None if prior is None else str(prior))
     app = replace(app, safety=SafetyConfig(mode=args.safety), reward_form=args.reward, qlearning=qlearning)
     traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed)
