@@ -4,7 +4,11 @@ Trains one Q-table per mode, federation and safety layer over K episodes of S si
 Table II merge, with the mode's own information in the state. Every vehicle of an episode starts from
 the model so far and learns online as in a run; at the end of the episode the fleet's tables are pooled
 (visit-weighted over every vehicle of the episode) into the next model: the fleet's experience is
-shared between episodes, as Flow trains one policy for all its RL vehicles. Writes
+shared between episodes, as Flow trains one policy for all its RL vehicles. `--pooling cumulative`
+(default) makes the model the visit-weighted average of every episode's pooled table so far (the
+sample average of Sutton and Barto, 2nd ed., 2.4: each episode moves an entry by its share of all
+visits, so the model settles instead of following the last episode's traffic); `last` keeps the
+last episode's table alone (the models trained before this option existed). Writes
 `<out>/models/<mode>_<fedavg>_<safety>_<reward>.npz` with a JSON sidecar (digest, state space, settings, curve)
 and `<out>/train_<safety>.png`, the learning curves of every model of that safety layer.
 """
@@ -21,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -28,6 +33,7 @@ import matplotlib.pyplot as plt
 from cosim.appconfig import MODES, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
+from cosim.qlearning import load_q_table, save_q_table
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
@@ -39,6 +45,7 @@ from radios.config import MAX_TIME_S
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 MAX_EPISODES = 10_000
+POOLINGS = ("cumulative", "last")
 
 
 def parser() -> ArgumentParser:
@@ -55,6 +62,9 @@ def parser() -> ArgumentParser:
                    help="simulated seconds per episode (> 0)")
     p.add_argument("--flow-rate", type=number(0, 10_000), default=1400.0, help="merge-lane inflow, veh/h")
     p.add_argument("--departure-speed", type=number(0, 20), default=7.5, help="merge-lane departure speed, m/s")
+    p.add_argument("--pooling", default="cumulative", choices=POOLINGS,
+                   help="the next model: the visit-weighted average of every episode so far (cumulative, default) "
+                   "or the last episode's table (last)")
     p.add_argument("--seed", type=number(0, integer=True), default=0, help="training seed (integer >= 0)")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (models/ and the figure)")
     return p
@@ -91,6 +101,8 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
         for episode in range(int(args.episodes)):
             pooled = Path(scratch) / f"episode{episode}.npz"
             result = run(episode_config(args, episode, prior), save_q_table=pooled)
+            if args.pooling == "cumulative" and prior is not None:
+                save_q_table(pooled, *visit_weighted(load_q_table(prior), load_q_table(pooled)))
             m = result.metrics
             curve.append({"episode": episode, "seed": result.config.seed, "departed": result.departed,
                           "arrived": result.arrived, "accidents": result.accidents,
@@ -102,11 +114,20 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
         model.parent.mkdir(parents=True, exist_ok=True)
         model.write_bytes(prior.read_bytes())  # type: ignore[union-attr]
     training = {"mode": args.mode, "fedavg": first.app.fedavg, "safety": args.safety, "reward": args.reward,
-                "initial_q": args.initial_q, "episodes": int(args.episodes), "episode_time_s": args.episode_time,
+                "initial_q": args.initial_q, "pooling": args.pooling, "episodes": int(args.episodes),
+                "episode_time_s": args.episode_time,
                 "flow_rate_veh_h": args.flow_rate, "departure_speed_m_s": args.departure_speed,
                 "seed": int(args.seed), "run_config": first.to_dict()}
     write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), **revision})
     return model, curve
+
+
+def visit_weighted(*tables: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The visit-weighted average of (q, visits) tables and their summed visits; an entry nobody
+    visited keeps the first table's value."""
+    visits = sum(v for _, v in tables)
+    weighted = sum(v * q for q, v in tables)
+    return np.where(visits > 0, weighted / np.maximum(visits, 1), tables[0][0]), visits
 
 
 def plot_curves(models_dir: Path, safety: str, out: Path) -> Path:

@@ -9,10 +9,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cosim.qlearning import load_q_table
 from cosim.state import StateSpace
+from experiments.train import visit_weighted
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -81,6 +83,7 @@ def test_a_missing_trained_model_names_the_train_command(tmp_path):
     (["--episodes", "2", "--episode-time", "30", "--mode", "v2v"], "mode"),
     (["--episodes", "2", "--episode-time", "30", "--reward", "speed"], "reward"),
     (["--episodes", "2", "--episode-time", "30", "--out", "file"], "--out"),
+    (["--episodes", "2", "--episode-time", "30", "--pooling", "mean"], "--pooling"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, names):
     (tmp_path / "file").write_text("")
@@ -101,3 +104,12 @@ def test_training_improves_the_oracle_fleet(tmp_path):
     curve = json.loads(model.read_text())["curve"]
     rewards = [row["mean_reward"] for row in curve]
     assert sum(rewards[-2:]) / 2 > rewards[0] + 0.05, rewards
+
+
+def test_cumulative_pooling_is_the_visit_weighted_average_of_the_episodes():
+    """Entry by entry: (3 * 1.0 + 1 * 5.0) / 4 = 2.0; an entry one episode visited takes its value; one
+    nobody visited keeps the earlier model's."""
+    earlier = (np.array([[1.0, 7.0, 9.0]]), np.array([[3, 0, 0]]))
+    episode = (np.array([[5.0, 4.0, 8.0]]), np.array([[1, 2, 0]]))
+    q, visits = visit_weighted(earlier, episode)
+    assert q.tolist() == [[2.0, 4.0, 9.0]] and visits.tolist() == [[4, 2, 0]]
