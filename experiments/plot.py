@@ -1,7 +1,8 @@
 """`python -m experiments.plot [SWEEP ...]`: redraw the figures from the sweeps' CSVs, without running anything.
 
 Each figure shows the mean over seeds with its 95 % confidence interval (Student's t), one line
-per mode (and federation variant).
+per mode (and federation variant). The reward sweep's table also gives `safety.png` once it holds
+runs of two or more safety layers (`experiments.sweep reward --safety off|sumo|informed`).
 """
 
 from __future__ import annotations
@@ -158,6 +159,42 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
     return path
 
 
+SAFETY_ORDER = ("off", "sumo", "informed")
+SAFETY_FIGURE = "safety.png"
+
+
+def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str]) -> Path | None:
+    """`safety.png` from the reward sweep's table (1400 veh/h, 7.5 m/s, 5 min): accidents per run by mode,
+    one bar per safety layer, of the paper's federation (scalars) and the variant's reward, prior and outages;
+    None when the table holds fewer than two safety layers."""
+    table = with_variants(table)
+    others = {c: v for c, v in variant.items() if c != "safety"}
+    table = table[(table[list(others)] == pd.Series(others)).all(axis=1) & table["fedavg"].isin(("none", "scalars"))]
+    layers = [layer for layer in SAFETY_ORDER if layer in set(table["safety"])]
+    if len(layers) < 2:
+        return None
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    width = 0.8 / len(layers)
+    for k, layer in enumerate(layers):
+        s = summary(table[table["safety"] == layer], "accidents").set_index("mode").reindex(ORDER)
+        x = np.arange(len(ORDER)) + (k - (len(layers) - 1) / 2) * width
+        bars = ax.bar(x, s["mean"], width, yerr=s["ci95"], capsize=4, label=f"safety {layer}", alpha=0.85,
+                      color=f"C{k}")
+        ax.bar_label(bars, labels=[f"{v:.1f}" for v in s["mean"]], fontsize=7, padding=2)
+    ax.set_xticks(range(len(ORDER)), [SHORT[m] for m in ORDER])
+    ax.set_ylabel("accidents per run (mean, 95 % CI)")
+    ax.set_title("Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n(" +
+                 ", ".join(f"{c} {v}" for c, v in others.items()) + ")")
+    ax.legend(fontsize=9)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    path = out / SAFETY_FIGURE
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.plot", description=__doc__)
     p.add_argument("sweeps", nargs="*", default=list(SWEEPS), help=f"which: {', '.join(SWEEPS)} (default all)")
@@ -182,8 +219,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant
         check_output("--out", figure_path(sweep, name, args.out, variant["outages"]))
+        if name == "reward":
+            check_output("--out", args.out / SAFETY_FIGURE)
     for name, (table, variant) in tables.items():
         print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, variant))
+        safety = plot_safety(table, args.out, variant) if name == "reward" else None
+        if safety is not None:
+            print(safety)
     return 0 if tables else 1
 
 

@@ -37,7 +37,7 @@ from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.plot import figure_path, plot_sweep
+from experiments.plot import SAFETY_FIGURE, figure_path, plot_safety, plot_sweep
 from experiments.record_check import record_problem, spec_of
 from experiments.records import provenance, write_record
 from experiments.sweeps import QUICK_SEEDS, QUICK_SIM_TIME_S, SWEEPS, RunSpec, plan
@@ -288,7 +288,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         plans[name] = specs
     for name, specs in plans.items():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
-                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages)):
+                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages),
+                     *([args.out / SAFETY_FIGURE] if name == "reward" else [])):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -300,8 +301,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
-            figure = plot_sweep(SWEEPS[name], table, args.out, {"safety": args.safety, "reward": args.reward,
-                                                                "prior": args.prior, "outages": specs[0].outages})
+            variant = {"safety": args.safety, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages}
+            figure = plot_sweep(SWEEPS[name], table, args.out, variant)
+            if name == "reward" and not args.quick and (safety := plot_safety(table, args.out, variant)):
+                figure = f"{figure}, {safety}"
             ok = table.attrs["planned_ok"]
             others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
             print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "

@@ -66,3 +66,17 @@ def test_a_bad_table_or_figure_path_is_one_line_exit_2_and_nothing_drawn(tmp_pat
     assert err.count("\n") == 1 and err.startswith("experiments.plot: error: ") and "Traceback" not in err
     assert "reward" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # no figure, not even the good one's
+
+
+def test_the_safety_figure_needs_two_safety_layers_in_the_reward_table(tmp_path):
+    one = _table("reward").assign(x=1400.0)
+    one.to_csv(tmp_path / "reward.csv", index=False)
+    assert plot.main(["reward", "--out", str(tmp_path)]) == 0
+    assert not (tmp_path / "safety.png").exists()  # records of one layer only: no comparison to draw
+    both = pd.concat([one.assign(safety="off", accidents=one["accidents"] + 50), one.assign(safety="informed")])
+    both.to_csv(tmp_path / "reward.csv", index=False)
+    assert plot.main(["reward", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "safety.png").stat().st_size > 10_000
+    drawn = plot.plot_safety(both, tmp_path, {"safety": "informed", "reward": "flow_merge", "prior": "none",
+                                              "outages": "none"})
+    assert drawn is None  # no run of that reward: nothing to compare
