@@ -20,14 +20,19 @@ from experiments.cli import UsageError
 MODELS_DIR = Path("results") / "models"
 
 
-def model_name(mode: str, fedavg: str, safety: str, reward: str) -> str:
-    """`<mode>_<fedavg>_<safety>_<reward>`: one trained model per mode, federation, safety layer and reward
-    (what a table learnt depends on all four)."""
-    return f"{mode}_{fedavg}_{safety}_{reward}"
+DEFAULT_T_U_S = AppConfig().t_u_s
 
 
-def model_path(mode: str, fedavg: str, safety: str, reward: str, models_dir: Path = MODELS_DIR) -> Path:
-    return models_dir / f"{model_name(mode, fedavg, safety, reward)}.npz"
+def model_name(mode: str, app: AppConfig) -> str:
+    """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s: one
+    trained model per mode, federation, safety layer, reward and update interval (what a table learnt
+    depends on all of them)."""
+    t_u = "" if app.t_u_s == DEFAULT_T_U_S else f"_tu{app.t_u_s:g}"
+    return f"{mode}_{app.fedavg}_{app.safety.mode}_{app.reward_form}{t_u}"
+
+
+def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR) -> Path:
+    return models_dir / f"{model_name(mode, app)}.npz"
 
 
 def sidecar_path(model: Path) -> Path:
@@ -46,8 +51,9 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
 
 def train_command(mode: str, app: AppConfig) -> str:
     """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
+    t_u = "" if app.t_u_s == DEFAULT_T_U_S else f" --t-u {app.t_u_s:g}"
     return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode} "
-            f"--reward {app.reward_form} --episodes K --episode-time S")
+            f"--reward {app.reward_form}{t_u} --episodes K --episode-time S")
 
 
 def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:

@@ -55,10 +55,13 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
 
 
-def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none") -> Path:
-    """Where the figure of the sweep run as `name` goes (a `-quick` sweep, and runs with outages, have their own)."""
+def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = 0.1) -> Path:
+    """Where the figure of the sweep run as `name` goes (a `-quick` sweep, runs with outages and runs at another
+    update interval have their own)."""
     figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
-    return out / (figure if outages == "none" else figure.replace(".png", f"-{outages}.png"))
+    suffix = ("" if t_u_s == VARIANT_DEFAULTS["t_u_s"] else f"-tu{t_u_s:g}") + \
+        ("" if outages == "none" else f"-{outages}")
+    return out / figure.replace(".png", f"{suffix}.png")
 
 
 def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
@@ -90,8 +93,13 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 
 #: The columns that tell one variant of a run from another, with the value of the records made before
 #: each existed (no safety layer, Eq. (1), empty tables, no outages), and the default a figure shows otherwise.
-VARIANT_COLUMNS = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none"}
-VARIANT_DEFAULTS = {"safety": "informed", "reward": "capped", "prior": "none", "outages": "none"}
+VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none",
+                                           "t_u_s": 0.1}
+VARIANT_DEFAULTS: dict[str, str | float] = {"safety": "informed", "reward": "capped", "prior": "none",
+                                            "outages": "none", "t_u_s": 0.1}
+#: The plot command's option of each variant column.
+VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),
+                   "outages": ("--outages", str), "t_u_s": ("--t-u", float)}
 
 
 def with_variants(table: pd.DataFrame) -> pd.DataFrame:
@@ -99,22 +107,22 @@ def with_variants(table: pd.DataFrame) -> pd.DataFrame:
     return table.assign(**{c: table[c].fillna(old) if c in table else old for c, old in VARIANT_COLUMNS.items()})
 
 
-def default_variant(table: pd.DataFrame) -> dict[str, str]:
+def default_variant(table: pd.DataFrame) -> dict[str, str | float]:
     """The variant a figure shows by default: per column, the table's only value, else the sweep's default."""
     table = with_variants(table)
     present = {c: set(table[c]) for c in VARIANT_COLUMNS}
     return {c: values.pop() if len(values) == 1 else VARIANT_DEFAULTS[c] for c, values in present.items()}
 
 
-def variant_label(variant: dict[str, str]) -> str:
+def variant_label(variant: dict[str, str | float]) -> str:
     return ", ".join(f"{c} {variant[c]}" for c in VARIANT_COLUMNS)
 
 
-def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str] | None = None) -> Path:
+def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
     """Draw one sweep's figure from the runs of one variant (safety layer, reward, prior, outages) of its tidy
     table (default: `default_variant`); returns the PNG path."""
     variant = {**default_variant(table), **(variant or {})}
-    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, variant["outages"])
+    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, str(variant["outages"]), float(variant["t_u_s"]))
     table = with_variants(table)
     table = table[(table[list(variant)] == pd.Series(variant)).all(axis=1)]
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
@@ -163,7 +171,7 @@ SAFETY_ORDER = ("off", "sumo", "informed")
 SAFETY_FIGURE = "safety.png"
 
 
-def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str]) -> Path | None:
+def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float]) -> Path | None:
     """`safety.png` from the reward sweep's table (1400 veh/h, 7.5 m/s, 5 min): accidents per run by mode,
     one bar per safety layer, of the paper's federation (scalars) and the variant's reward, prior and outages;
     None when the table holds fewer than two safety layers."""
@@ -199,9 +207,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.plot", description=__doc__)
     p.add_argument("sweeps", nargs="*", default=list(SWEEPS), help=f"which: {', '.join(SWEEPS)} (default all)")
     p.add_argument("--out", type=Path, default=Path("results"), help="folder of the CSVs and figures")
-    for column in VARIANT_COLUMNS:
-        p.add_argument(f"--{column}", default=None, help=f"draw the runs of this {column} (default: the CSV's only "
-                       f"one, else {VARIANT_DEFAULTS[column]})")
+    for column, (option, kind) in VARIANT_OPTIONS.items():
+        p.add_argument(option, dest=column, type=kind, default=None, help=f"draw the runs of this {column} (default: "
+                       f"the CSV's only one, else {VARIANT_DEFAULTS[column]})")
     args = p.parse_args(argv)
     unknown = [s for s in args.sweeps if s.removesuffix("-quick") not in SWEEPS]
     if unknown:
@@ -213,12 +221,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"experiments.plot: no {csv}, skipped", file=sys.stderr)
             continue
         table = read_table(csv, sweep)
-        variant = {c: getattr(args, c) or v for c, v in default_variant(table).items()}
+        variant = {c: v if getattr(args, c) is None else getattr(args, c) for c, v in default_variant(table).items()}
         chosen = with_variants(table)[list(variant)] == pd.Series(variant)
         if not chosen.all(axis=1).any():
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant
-        check_output("--out", figure_path(sweep, name, args.out, variant["outages"]))
+        check_output("--out", figure_path(sweep, name, args.out, str(variant["outages"]), float(variant["t_u_s"])))
         if name == "reward":
             check_output("--out", args.out / SAFETY_FIGURE)
     for name, (table, variant) in tables.items():

@@ -115,7 +115,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u, safety=safety,
                   reward_form=args.reward, qlearning=replace(app.qlearning, initial_q=args.initial_q))
     if args.prior != "none":
-        trained = model_path(args.mode, app.fedavg, safety.mode, args.reward)
+        trained = model_path(args.mode, app)
         model = trained if args.prior == "trained" else Path(args.prior)
         checked_prior("--prior", model, args.mode, app)
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))

@@ -49,7 +49,7 @@ SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.valu
 CAUSE_COLUMNS = tuple(f"accidents_{cause}" for cause in CAUSES)
 #: Throughput, so that a road that jams does not look safer (from the record's `traffic`).
 TRAFFIC_COLUMNS = ("accidents_per_1000_departed", "insertion_backlog", "mean_speed_m_s")
-COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "outages", "x", "seed_index", "seed",
+COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "outages", "x", "seed_index", "seed",
            "flow_rate_veh_h", "departure_speed_m_s", "sim_time_s", "status", "accidents", *SECTION_COLUMNS,
            *CAUSE_COLUMNS, "cumulative_reward", "departed", "arrived", *TRAFFIC_COLUMNS, "learners",
            "merge_gap_known_share", "safety_override_share", "wall_s", "error")
@@ -236,7 +236,10 @@ def parser() -> ArgumentParser:
                    "records are off runs)")
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped)")
     p.add_argument("--prior", default="none", help="what every vehicle starts from: none (an empty table, the "
-                   "default) or trained (results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train)")
+                   "default) or trained (results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train, "
+                   "with _tu<t_u> for another --t-u)")
+    p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
+                   help="update interval t_u, s (a multiple of the 0.1 s SUMO step; default 0.1)")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="every LTE base station down from START to END s in every radio run (repeatable)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
@@ -278,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
-                     safety=args.safety, reward=args.reward, prior=args.prior,
+                     safety=args.safety, reward=args.reward, prior=args.prior, t_u_s=args.t_u,
                      bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
         shortest = min(spec.sim_time_s for spec in specs)
         check_intervals("--bs-outage", args.bs_outage, shortest)
@@ -288,7 +291,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         plans[name] = specs
     for name, specs in plans.items():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
-                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages),
+                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages, specs[0].t_u_s),
                      *([args.out / SAFETY_FIGURE] if name == "reward" else [])):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))
@@ -301,7 +304,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
-            variant = {"safety": args.safety, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages}
+            variant = {"safety": args.safety, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages,
+                       "t_u_s": specs[0].t_u_s}
             figure = plot_sweep(SWEEPS[name], table, args.out, variant)
             if name == "reward" and not args.quick and (safety := plot_safety(table, args.out, variant)):
                 figure = f"{figure}, {safety}"

@@ -76,7 +76,8 @@ class RunSpec:
     sim_time_s: float
     safety: str = "off"  # (records written before the safety layer existed are `off` runs)
     reward: str = "capped"
-    prior: str = "none"  # none | trained (experiments.train's model of this mode, federation, safety, reward)
+    prior: str = "none"  # none | trained (experiments.train's model of this mode, federation, safety, reward, t_u)
+    t_u_s: float = 0.1  # Algorithm 1's update interval (Flow's merge example steps its RL agents every 1 s)
     bs_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of every base station's outages
     server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
 
@@ -98,7 +99,8 @@ class RunSpec:
     @property
     def key(self) -> str:
         variant = "".join(f"_{v}" for v, default in ((self.safety, "off"), (self.reward, "capped"),
-                                                      (self.prior, "none")) if v != default)
+                                                      (self.prior, "none"), (f"tu{self.t_u_s:g}", "tu0.1"))
+                          if v != default)
         outages = "" if self.outages == "none" else f"_{self.outages}"
         return (f"{self.mode}_{self.fedavg}{variant}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
                 f"{outages}")
@@ -109,10 +111,10 @@ class RunSpec:
         comm, app = mode_preset(self.mode)
         if self.mode != "none":  # "none" has no federation by definition
             app = replace(app, fedavg=self.fedavg)
-        app = replace(app, safety=SafetyConfig(mode=self.safety), reward_form=self.reward)
+        app = replace(app, safety=SafetyConfig(mode=self.safety), reward_form=self.reward, t_u_s=self.t_u_s)
         check_choice("prior", self.prior, PRIORS)
         if self.prior == "trained":
-            model = model_path(self.mode, app.fedavg, self.safety, self.reward)
+            model = model_path(self.mode, app)
             app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
         if comm.kind == "radio" and self.outages != "none":  # the reference modes have no radios to take down
             comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=self.bs_outages_s),
@@ -130,7 +132,7 @@ def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: S
 
 def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
-         long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none",
+         long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none", t_u_s: float = 0.1,
          bs_outages_s: tuple[tuple[float, float], ...] = (),
          server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
@@ -157,7 +159,7 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
             for fedavg in (("none",) if mode == "none" else fedavgs):
                 for i in range(seeds):
                     specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
-                                         reward, prior, bs_outages_s, server_outages_s))
+                                         reward, prior, t_u_s, bs_outages_s, server_outages_s))
     for spec in specs:
         config = spec.run_config()  # validates every value before anything runs
         if config.app.qlearning.prior_path is not None:

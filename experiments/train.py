@@ -9,8 +9,8 @@ shared between episodes, as Flow trains one policy for all its RL vehicles. `--p
 sample average of Sutton and Barto, 2nd ed., 2.4: each episode moves an entry by its share of all
 visits, so the model settles instead of following the last episode's traffic); `last` keeps the
 last episode's table alone (the models trained before this option existed). Writes
-`<out>/models/<mode>_<fedavg>_<safety>_<reward>.npz` with a JSON sidecar (digest, state space, settings, curve)
-and `<out>/train_<safety>.png`, the learning curves of every model of that safety layer.
+`<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>].npz` with a JSON sidecar (digest, state space,
+settings, curve) and `<out>/train_<safety>.png`, the learning curves of every model of that safety layer.
 """
 
 from __future__ import annotations
@@ -55,6 +55,8 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
+    p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
+                   help="update interval t_u, s (a multiple of the 0.1 s SUMO step; default 0.1)")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
                    help="every entry of the first model (> 0: optimistic; default 0)")
     p.add_argument("--episodes", type=number(1, MAX_EPISODES, integer=True), required=True, help="episodes (>= 1)")
@@ -81,7 +83,8 @@ def episode_config(args: Any, episode: int, prior: Path | None) -> RunConfig:
     if args.fedavg is not None and args.mode != "none":
         app = replace(app, fedavg=args.fedavg)
     qlearning = replace(app.qlearning, initial_q=args.initial_q, prior_path=None if prior is None else str(prior))
-    app = replace(app, safety=SafetyConfig(mode=args.safety), reward_form=args.reward, qlearning=qlearning)
+    app = replace(app, safety=SafetyConfig(mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
+                  qlearning=qlearning)
     traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed)
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.episode_time),
                      seed=episode_seed(int(args.seed), episode), app=app, comm=comm)
@@ -90,8 +93,8 @@ def episode_config(args: Any, episode: int, prior: Path | None) -> RunConfig:
 def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     """Run the episodes; return the model's path and the learning curve (one row per episode)."""
     first = episode_config(args, 0, None)  # every value is checked before anything runs or is written
-    name = model_name(args.mode, first.app.fedavg, args.safety, args.reward)
-    model = model_path(args.mode, first.app.fedavg, args.safety, args.reward, args.out / "models")
+    name = model_name(args.mode, first.app)
+    model = model_path(args.mode, first.app, args.out / "models")
     for path in (model, sidecar_path(model), args.out / f"train_{args.safety}.png"):
         check_output("--out", path)
     revision = provenance()  # of the code that runs, taken before it runs
@@ -114,7 +117,7 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
         model.parent.mkdir(parents=True, exist_ok=True)
         model.write_bytes(prior.read_bytes())  # type: ignore[union-attr]
     training = {"mode": args.mode, "fedavg": first.app.fedavg, "safety": args.safety, "reward": args.reward,
-                "initial_q": args.initial_q, "pooling": args.pooling, "episodes": int(args.episodes),
+                "t_u_s": args.t_u, "initial_q": args.initial_q, "pooling": args.pooling, "episodes": int(args.episodes),
                 "episode_time_s": args.episode_time,
                 "flow_rate_veh_h": args.flow_rate, "departure_speed_m_s": args.departure_speed,
                 "seed": int(args.seed), "run_config": first.to_dict()}
@@ -136,7 +139,10 @@ def plot_curves(models_dir: Path, safety: str, out: Path) -> Path:
     for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
         meta = json.loads(side.read_text())
         episodes = [row["episode"] for row in meta["curve"]]
-        label = f"{meta['training']['mode']} ({meta['training']['fedavg']}, {meta['training']['reward']})"
+        training = meta["training"]
+        t_u = training.get("t_u_s", 0.1)
+        label = f"{training['mode']} ({training['fedavg']}, {training['reward']}" + \
+            (")" if t_u == 0.1 else f", t_u {t_u:g} s)")
         reward_ax.plot(episodes, [row["mean_reward"] for row in meta["curve"]], marker="o", label=label)
         accident_ax.plot(episodes, [row["accidents"] for row in meta["curve"]], marker="o", label=label)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update", title=f"Training (safety {safety})")

@@ -19,10 +19,12 @@ from distributed import Client
 
 import experiments.sweep as sweep_module
 from experiments.cli import run_cli
+from experiments.models import model_path
 from experiments.plot import figure_path
 from experiments.record_check import record_problem, spec_of
 from experiments.sweep import aggregate, run_sweep
 from experiments.sweeps import SWEEPS, RunSpec, plan
+from radios.config import ConfigError
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -233,6 +235,20 @@ def test_outages_are_in_the_key_and_the_radio_runs_only_and_keep_the_fault_free_
     assert sweep_module.row(faulty[1], {"status": "failed", "error": "x"})["outages"] == faulty[1].outages
     assert figure_path(SWEEPS["flow_rate"], "flow_rate", REPO, faulty[1].outages).name == \
         "fig5_flow_rate-bs100-130_server200-230_server250-260.png"
+
+
+def test_another_update_interval_is_in_the_key_the_run_the_model_and_the_figure_and_keeps_the_seed():
+    plain = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none")[0]
+    slow = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), t_u_s=1.0)[0]
+    assert slow.key == f"{plain.key.replace('_informed', '_informed_tu1')}" and slow.seed == plain.seed
+    assert slow.run_config().app.t_u_s == 1.0 and plain.run_config().app.t_u_s == 0.1
+    assert model_path("v2x", slow.run_config().app).name == "v2x_scalars_informed_capped_tu1.npz"
+    assert model_path("v2x", plain.run_config().app).name == "v2x_scalars_informed_capped.npz"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, "none", 1.0).name == "reward-tu1.png"
+    assert sweep_module.row(slow, {"status": "failed", "error": "x"})["t_u_s"] == 1.0
+    assert spec_of(json.loads(json.dumps({"spec": asdict(slow)}))) == slow
+    with pytest.raises(ConfigError, match="t_u_s"):
+        plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), t_u_s=0.15)
 
 
 # Corrupt records: each is redone and reported, never used. The genuine record is made once, by a real run.
