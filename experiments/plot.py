@@ -115,7 +115,7 @@ def default_variant(table: pd.DataFrame) -> dict[str, str | float]:
 
 
 def variant_label(variant: dict[str, str | float]) -> str:
-    return ", ".join(f"{c} {variant[c]}" for c in VARIANT_COLUMNS)
+    return ", ".join(f"t_u {float(variant[c]):g} s" if c == "t_u_s" else f"{c} {variant[c]}" for c in VARIANT_COLUMNS)
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
@@ -191,8 +191,8 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
         ax.bar_label(bars, labels=[f"{v:.1f}" for v in s["mean"]], fontsize=7, padding=2)
     ax.set_xticks(range(len(ORDER)), [SHORT[m] for m in ORDER])
     ax.set_ylabel("accidents per run (mean, 95 % CI)")
-    ax.set_title("Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n(" +
-                 ", ".join(f"{c} {v}" for c, v in others.items()) + ")")
+    ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n({variant_label(variant)})"
+                 .replace(f"safety {variant['safety']}, ", ""))
     ax.legend(fontsize=9)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, axis="y")
