@@ -111,22 +111,46 @@ def make_application(config: RunConfig, kernel: Kernel) -> FleetApplication | No
                             max_speed_m_s=config.traffic.max_speed_m_s)
 
 
-def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None,
-        save_q_table: Path | None = None) -> RunResult:
-    """Run `config` to its end and return the result (optionally saving the fleet's merged Q-table)."""
+@dataclass
+class Simulation:
+    """One assembled run: its kernel, learners (None: SUMO drives everyone) and the logs its record is made of.
+
+    `run` drives it to the end at once; an RL environment (`cosim.env`) drives the same assembly step by step.
+    """
+
+    config: RunConfig
+    kernel: Kernel
+    app: FleetApplication | None
+    road: RoadLog
+    timeline: Timeline | None
+
+    def result(self, wall_s: float, save_q_table: Path | None = None) -> RunResult:
+        """The run's result so far (at its end: the whole run), optionally saving the fleet's merged Q-table."""
+        kernel, app = self.kernel, self.app
+        metrics: dict[str, Any] = {}
+        if app is not None:
+            metrics = app.metrics()
+            if save_q_table is not None:
+                app.learner.save(save_q_table)
+        return RunResult(self.config, len(kernel.loaded), len(kernel.departed), len(kernel.arrived),
+                         tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s, metrics, tuple(self.road.causes),
+                         self.road.mean_speed_m_s, self.timeline.to_dict() if self.timeline is not None else {})
+
+
+def assemble(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None) -> Simulation:
+    """Kernel (not yet started), learners, road log and timeline of `config`."""
     kernel = make_kernel(config, controller, cache_dir)
     app = make_application(config, kernel)
     freshness_ns = s_to_ns(config.app.freshness_s) if config.app is not None else 0
     road = RoadLog(kernel, freshness_ns, app.message_age_ns if app is not None else None)
     timeline = Timeline(kernel, app) if app is not None else None
+    return Simulation(config, kernel, app, road, timeline)
+
+
+def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None,
+        save_q_table: Path | None = None) -> RunResult:
+    """Run `config` to its end and return the result (optionally saving the fleet's merged Q-table)."""
+    simulation = assemble(config, controller, cache_dir)
     start = time.perf_counter()
-    kernel.run()
-    wall_s = time.perf_counter() - start
-    metrics: dict[str, Any] = {}
-    if app is not None:
-        metrics = app.metrics()
-        if save_q_table is not None:
-            app.learner.save(save_q_table)
-    return RunResult(config, len(kernel.loaded), len(kernel.departed), len(kernel.arrived),
-                     tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s, metrics, tuple(road.causes),
-                     road.mean_speed_m_s, timeline.to_dict() if timeline is not None else {})
+    simulation.kernel.run()
+    return simulation.result(time.perf_counter() - start, save_q_table)
