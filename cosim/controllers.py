@@ -25,8 +25,9 @@ class Controller(Protocol):
         """Of the vehicles departing now, the ones this controller drives."""
         ...
 
-    def accelerations(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
-        """Rows of `kin` to drive this step and their accelerations (m/s^2)."""
+    def accelerations(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray] | None:
+        """Rows of `kin` to drive this step and their accelerations (m/s^2); None defers the decision
+        (the kernel stops advancing and asks again, see `Kernel.advance`)."""
         ...
 
 

@@ -73,6 +73,7 @@ class Kernel:
         self.kinematics: Kinematics | None = None
         self._driven: set[str] = set()
         self._mobility_process: simpy.Process | None = None
+        self._undecided: Kinematics | None = None  # a step whose drive the controller deferred
 
     @property
     def now_ns(self) -> int:
@@ -94,12 +95,26 @@ class Kernel:
         self.bridge.start()
         self._mobility_process = self.env.process(self._mobility())
 
+    @property
+    def deciding(self) -> bool:
+        """True while the controller has deferred its decision for the last step (see `advance`)."""
+        return self._undecided is not None
+
     def advance(self, until_ns: int) -> None:
-        """Process every event (SUMO steps, radio events) due at or before `until_ns`, up to the last step."""
+        """Process every event (SUMO steps, radio events) due at or before `until_ns`, up to the last step.
+
+        A controller may defer its decision (`accelerations` returns None, as an RL environment does to ask
+        its caller): `advance` then returns right after that step's hooks, before any other event, and the
+        next call first asks again, so a deferred decision changes nothing in the order of events.
+        """
         if self._mobility_process is None:
             raise RuntimeError("advance() before start()")
+        if self._undecided is not None and not self._drive(self._undecided):
+            return
         while not self.finished and self.env.peek() <= until_ns:
             self.env.step()
+            if self._undecided is not None:
+                return
 
     def close(self) -> None:
         """Close SUMO (idempotent); the kernel cannot be advanced afterwards."""
@@ -149,9 +164,14 @@ class Kernel:
             self.bridge.set_speed_mode(adopted, self.controller.speed_mode)
             self._driven.update(adopted)
 
-    def _drive(self, kin: Kinematics) -> None:
-        rows, accel = self.controller.accelerations(kin)
-        if len(rows) == 0:
-            return
-        speeds = np.maximum(kin.speed_m_s[rows] + np.asarray(accel) * self.config.step_s, 0.0)
-        self.bridge.set_speeds([kin.ids[i] for i in rows], speeds.tolist())
+    def _drive(self, kin: Kinematics) -> bool:
+        """Apply the controller's accelerations; False (and the step kept for later) if it deferred them."""
+        decision = self.controller.accelerations(kin)
+        self._undecided = kin if decision is None else None
+        if decision is None:
+            return False
+        rows, accel = decision
+        if len(rows):
+            speeds = np.maximum(kin.speed_m_s[rows] + np.asarray(accel) * self.config.step_s, 0.0)
+            self.bridge.set_speeds([kin.ids[i] for i in rows], speeds.tolist())
+        return True

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 
 import libsumo
 import numpy as np
 import pytest
 
+from cosim.appconfig import AppConfig, CommConfig
 from cosim.kernel import KernelConfig
 from cosim.kinematics import Kinematics
 from cosim.runconfig import RunConfig
-from cosim.simulation import make_kernel, run
+from cosim.simulation import assemble, make_kernel, run
 from cosim.sumo_bridge import UNCHECKED_SPEED_MODE, SumoBridge, SumoError
 from radios.config import ConfigError
 from radios.units import NS_PER_S, s_to_ns
@@ -131,6 +133,40 @@ def test_a_second_simulation_in_one_process_fails_clearly(scenario_cache):
         first.close()
     second.run()  # once the first is closed, another can run
     assert second.finished
+
+
+def test_a_deferred_decision_changes_nothing_in_the_run(scenario_cache):
+    """A controller that defers every step's decision (as an RL env asks its caller) gets the same record."""
+    config = RunConfig(kernel=KernelConfig(sim_time_s=5.0), seed=3, app=AppConfig(), comm=CommConfig())
+    simulation = assemble(config, cache_dir=scenario_cache)
+    kernel, app = simulation.kernel, simulation.app
+    asked: set[int] = set()
+
+    class Deferring:
+        speed_mode = app.speed_mode
+        adopt = staticmethod(app.adopt)
+
+        def accelerations(self, kin):
+            if kin.time_ns not in asked:
+                asked.add(kin.time_ns)
+                return None
+            return app.accelerations(kin)
+
+    kernel.controller = Deferring()
+    kernel.start()
+    deferrals = 0
+    while not kernel.finished or kernel.deciding:
+        kernel.advance(kernel.end_ns)
+        deferrals += kernel.deciding
+    kernel.close()
+    assert deferrals > 10 and app.totals.updates > 0
+
+    def comparable(record):  # as JSON, where NaN equals NaN (an empty latency summary)
+        return json.dumps({k: v for k, v in record.items() if k not in ("wall_s", "real_time_factor")},
+                          sort_keys=True, default=str)
+
+    assert comparable(simulation.result(0.0).to_record()) == comparable(run(config, cache_dir=scenario_cache)
+                                                                         .to_record())
 
 
 def test_lifecycle_hooks_see_every_vehicle_once(scenario_cache):
