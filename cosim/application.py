@@ -70,6 +70,20 @@ class AppTotals:
     merge_gap_asked: int = 0
 
 
+@dataclass(frozen=True)
+class Update:
+    """One t_u of Algorithm 1 as the learners saw it: who updated, what they observed (`observe`), the
+    federated scalars they learnt with (Algorithm 2) and the actions they chose."""
+
+    time_ns: int
+    slots: np.ndarray
+    observation: dict[str, np.ndarray]
+    fed_reward: np.ndarray
+    fed_learning_rate: np.ndarray
+    fed_discount: np.ndarray
+    action: np.ndarray
+
+
 class FleetApplication:
     """The learners of one run: slots in a FleetQLearner, knowledge of each other, current actions."""
 
@@ -101,6 +115,7 @@ class FleetApplication:
         self._rows_of: tuple[Kinematics, np.ndarray, np.ndarray] | None = None
         self._q_inbox: list[tuple[np.ndarray, np.ndarray, QPart]] = []  # (receiver slots, record, entries)
         self._slot_by_node = np.full(64, -1, dtype=np.int64)  # node id -> slot (-1: not learning)
+        self.last_update: Update | None = None
         channel.bind(self)
         kernel.controller = self
         kernel.hooks.collided.append(self._on_collided)
@@ -251,7 +266,8 @@ class FleetApplication:
         reward = step_reward(self.config.reward_form, headway, speed, t_min_s=self.config.t_min_s,
                              desired_speed_m_s=self.max_speed_m_s)
         return {"speed": speed, "headway": headway, "road": road, "x": x, "y": y, "state": state,
-                "reward": reward, "accel": kin.accel_m_s2[rows], "heading": kin.heading_deg[rows]}
+                "reward": reward, "accel": kin.accel_m_s2[rows], "heading": kin.heading_deg[rows], "dv": dv,
+                "merge_gap": merge_gap, "merge_known": known, "approaching": approaching}
 
     def _messages(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, QPart | None]:
         """Step 2: every learner's awareness message as a wire record (and, for `qtable`, its Q-entries)."""
@@ -293,6 +309,13 @@ class FleetApplication:
                                self.freshness_ns)
         tick_reward = float(reward.sum())
         self.totals.cumulative_reward += tick_reward
+        self.last_update = Update(now_ns, slots, obs, fed_reward, fed_alpha, fed_gamma, action)
+
+    def command(self, slots: np.ndarray, accel_m_s2: np.ndarray, action: np.ndarray) -> None:
+        """An outside policy (an RL environment's caller) replaces the actions just chosen for `slots`:
+        the acceleration applied until the next update, and the action the Q-update will credit."""
+        self.accel[slots] = accel_m_s2
+        self.prev_action[slots] = action
 
     def _federated(self, now_ns: int, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Step 4: Algorithm 2 over the fresh messages received since each learner's last update."""
