@@ -3,7 +3,8 @@
 Needs the `env` extra (`pip install -e '.[env]'`); nothing else in the package imports this one.
 """
 
+from cosim.env.ego import MergeEgoEnv
 from cosim.env.observation import FEATURES
 from cosim.env.parallel import MergeParallelEnv
 
-__all__ = ["FEATURES", "MergeParallelEnv"]
+__all__ = ["FEATURES", "MergeEgoEnv", "MergeParallelEnv"]

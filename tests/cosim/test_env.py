@@ -8,9 +8,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
-from cosim.env import FEATURES, MergeParallelEnv
+from cosim.env import FEATURES, MergeEgoEnv, MergeParallelEnv
 from cosim.env.observation import HEADWAY_CAP_S
 from cosim.reward import headway_reward
 from cosim.runconfig import RunConfig
@@ -167,6 +168,25 @@ def test_collisions_terminate_agents_with_the_collision_reward(open_env, scenari
 def test_pettingzoo_parallel_api(open_env, scenario_cache):
     env = open_env(MergeParallelEnv, cli_config("--sim-time", "10", "--seed", "4"), cache_dir=scenario_cache)
     parallel_api_test(env, num_cycles=200)
+
+
+@pytest.mark.parametrize("others", ["tabular", "sumo"])
+def test_gymnasium_check_env_on_the_ego_env(others, open_env, scenario_cache):
+    env = open_env(MergeEgoEnv, cli_config("--sim-time", "10", "--seed", "4"), others=others,
+                   cache_dir=scenario_cache)
+    check_env(env, skip_render_check=True)
+
+
+def test_ego_env_with_sumo_others_has_one_learner(open_env, scenario_cache):
+    env = open_env(MergeEgoEnv, cli_config("--sim-time", "20", "--seed", "3"), others="sumo",
+                   cache_dir=scenario_cache)
+    env.reset(seed=3)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(1)
+        done = terminated or truncated
+    result = env.fleet.result()
+    assert result.metrics["learners"] == 1 and result.departed > 1
 
 
 def test_a_second_env_in_the_process_fails_until_the_first_is_closed(open_env, scenario_cache):
