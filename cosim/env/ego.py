@@ -4,7 +4,9 @@ The ego is the first learner to depart in the run. The other learners drive by t
 Q-learner (`others="tabular"`: from the run's `--prior`, e.g. a model of `experiments.train`, else
 learning from scratch as in a run), or there are none and SUMO drives every other vehicle
 (`others="sumo"`). The episode ends when the ego arrives or collides (terminated) or the run ends
-(truncated); observations, actions and rewards are the parallel env's (`cosim.env.parallel`).
+(truncated); observations, actions and rewards are the parallel env's (`cosim.env.parallel`). Infos are
+the parallel env's with the per-agent array of message ages summed up in fixed-size scalars (vector envs
+stack infos): `heard_learners` (learners on the road it holds a message from) and `newest_message_age_s`.
 """
 
 from __future__ import annotations
@@ -44,13 +46,24 @@ class MergeEgoEnv(gym.Env):
             raise RuntimeError(f"no learner departed in run {self.fleet.seed}: lengthen sim_time_s")
         app = self.fleet.simulation.app  # the first to depart: the lowest radio node id
         self.ego = min(obs, key=app.node_of.__getitem__)
-        return obs[self.ego], infos[self.ego]
+        return obs[self.ego], _scalar_info(infos[self.ego])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self.ego is None or self.ego not in self.fleet.agents:
             raise RuntimeError("step() after the episode ended: reset() first")
         obs, rewards, terminated, truncated, infos = self.fleet.step({self.ego: action})
-        return obs[self.ego], rewards[self.ego], terminated[self.ego], truncated[self.ego], infos[self.ego]
+        ego = self.ego
+        return obs[ego], rewards[ego], terminated[ego], truncated[ego], _scalar_info(infos[ego])
 
     def close(self) -> None:
         self.fleet.close()
+
+
+def _scalar_info(info: dict[str, Any]) -> dict[str, Any]:
+    """`info` with its `message_age_s` array replaced by two scalars (absent when the ego just left)."""
+    if "message_age_s" not in info:
+        return info
+    ages = info["message_age_s"]
+    heard = ages[np.isfinite(ages)]
+    return {k: v for k, v in info.items() if k != "message_age_s"} | {
+        "heard_learners": int(heard.size), "newest_message_age_s": float(heard.min()) if heard.size else np.inf}

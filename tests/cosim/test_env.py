@@ -181,12 +181,14 @@ def test_ego_env_with_sumo_others_has_one_learner(open_env, scenario_cache):
     env = open_env(MergeEgoEnv, cli_config("--sim-time", "20", "--seed", "3"), others="sumo",
                    cache_dir=scenario_cache)
     env.reset(seed=3)
-    done = False
+    done, heard = False, set()
     while not done:
-        _, _, terminated, truncated, _ = env.step(1)
+        _, _, terminated, truncated, info = env.step(1)
+        heard.add(info.get("heard_learners"))
         done = terminated or truncated
     result = env.fleet.result()
     assert result.metrics["learners"] == 1 and result.departed > 1
+    assert heard <= {0, None}  # nobody else learns, so nobody else sends (None: the step the ego left)
 
 
 def test_a_second_env_in_the_process_fails_until_the_first_is_closed(open_env, scenario_cache):
