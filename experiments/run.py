@@ -31,6 +31,14 @@ from scenarios.registry import DEFAULT_SCENARIO, make
 
 def parser() -> ArgumentParser:
     p = ArgumentParser(prog="python -m experiments.run", description=__doc__)
+    add_run_options(p)
+    p.add_argument("--out", type=Path, default=None,
+                   help="JSON record path (default results/runs/single/<run>.json)")
+    return p
+
+
+def add_run_options(p: ArgumentParser) -> None:
+    """The options `config_from_args` reads (also those of `experiments.train_env`, which runs the same configs)."""
     p.add_argument("--flow-rate", type=number(0), default=1400.0, help="merge-lane inflow, veh/h (>= 0)")
     p.add_argument("--departure-speed", type=number(0, 20), default=7.5,
                    help="merge-lane departure speed, m/s (0 to 20, the vehicles' max speed)")
@@ -62,9 +70,6 @@ def parser() -> ArgumentParser:
                    help="every LTE base station down from START to END s (repeatable; needs radios)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="the relay server down from START to END s, restarting empty (repeatable; needs radios)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="JSON record path (default results/runs/single/<run>.json)")
-    return p
 
 
 #: The outage options and the config fields they set.
