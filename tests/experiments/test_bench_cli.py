@@ -37,6 +37,8 @@ def test_help_lists_the_benchmarks(capsys: pytest.CaptureFixture[str], flag: str
     (["radio", "--repeats", "100000"], "argument --repeats: '100000' is not an integer >= 1 and <= 1000"),
     (["run", "--sim-time", "1e300"], "argument --sim-time: '1e300' is not a number >= 1e-06 and <= 1e+09"),
     (["run", "--mode", "v2v"], "mode='v2v' is invalid"),
+    (["env", "--mode", "v2v"], "mode='v2v' is invalid"),
+    (["env", "--repeats", "0"], "argument --repeats: '0' is not an integer >= 1 and <= 1000"),
     (["kernel", "--flow-rate", "1e9"], "argument --flow-rate: '1e9' is not a number >= 0 and <= 10000"),
     (["kernel", "--flow-rate", "-5"], "argument --flow-rate: '-5' is not a number >= 0"),
 ])
