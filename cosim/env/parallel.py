@@ -7,8 +7,10 @@ t_u, the actions of the learners it names (the others keep their own tabular cho
 after departure and leaves on arrival (terminated, reward 0) or collision (terminated, the configured
 collision reward); at the run's end the ones left are truncated. Rewards are each learner's own reward
 of the update (Eq. (1) in the configured form), as the run's `cumulative_reward` sums them. Steps with
-no learner on the road are skipped (nothing is decided there). libsumo holds one simulation per process,
-so one env per process: run several in subprocesses (README, "RL environment").
+no learner on the road are skipped (nothing is decided there). `possible_agents` is every vehicle the
+Poisson flows could insert (`possible_vehicles`), so most of them never appear (PettingZoo's API test
+warns that they are never terminated). libsumo holds one simulation per process, so one env per process:
+run several in subprocesses (README, "RL environment").
 """
 
 from __future__ import annotations
