@@ -1,7 +1,7 @@
 """Compact row-major records: one flat `array('q')` per table, appended a row at a time, updated in place.
 
-A row is appended as one packed `struct` (a single copy, where `extend` converts field by field), a
-field updated by index (`row * width + column`);
+A row is appended as one packed `struct` (a single copy, where `extend` converts field by field), and
+its fields updated by name (`set(row, outcome=..., end_ns=...)`);
 `to_columns()` returns a dict of numpy arrays that `pandas.DataFrame(...)` takes as it is (the radios
 do not import pandas). Times not reached are -1; an `outcome` column becomes its labels.
 """
@@ -27,6 +27,7 @@ class Table:
         self.width = len(names)
         self.data = array("q")
         self._pack = struct.Struct(f"={self.width}q").pack
+        self._column = {name: i for i, name in enumerate(names)}
 
     def __len__(self) -> int:
         return len(self.data) // self.width
@@ -56,8 +57,14 @@ class Table:
             raise ValueError(f"rows of {self.width} fields expected")
 
     def get(self, row: int, name: str) -> int:
-        """One field (for tests and reports; the hot paths index `data` directly)."""
-        return self.data[row * self.width + self.index(name)]
+        """One field."""
+        return self.data[row * self.width + self._column[name]]
+
+    def set(self, row: int, **fields: int) -> None:
+        """Update fields of one row by name."""
+        base = row * self.width
+        for name, value in fields.items():
+            self.data[base + self._column[name]] = value
 
     def to_columns(self) -> dict[str, np.ndarray]:
         """A copy as a dict of numpy columns."""

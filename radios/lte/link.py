@@ -1,19 +1,19 @@
 """One cell's link in one direction: per-UE buffers, TTI-by-TTI RB scheduling and HARQ.
 
 A packet (`Sdu`) is submitted with the first TTI it may be scheduled in (uplink: after SR, grant and
-n + 4; downlink: the TTI after it reaches the eNB). A TTI is simulated only when some UE has data:
-each TTI is one SimPy timeout that re-arms itself while the backlog is not empty, never an event per
-TTI per UE. In a TTI the scheduler orders the backlogged UEs, each gets the RBs its whole buffer needs
-(a BSR-exact grant) until the RBs left after HARQ retransmissions run out, and a transport block's
-HARQ fate is drawn at once: its retransmissions reserve the same RBs 8, 16, ... TTIs later
-(synchronous non-adaptive HARQ, TS 36.321 §5.4.2), and it is decoded at the end of its last attempt.
-When the last segment of a packet is scheduled its fate is known: the owner's `on_sent` receives it
-with `done_tti` (decoded at the start of that TTI), `retx` and `lost`.
+n + 4; downlink: the TTI after it reaches the eNB). The engine has no events of its own: the network's
+one TTI handler calls `run_tti(n)` for every link with work in TTI n (`has_work`). In a TTI the
+scheduler orders the backlogged UEs, each gets the RBs its whole buffer needs (a BSR-exact grant)
+until the RBs left after HARQ retransmissions run out, and a transport block's HARQ fate is drawn at
+once: its retransmissions reserve the same RBs 8, 16, ... TTIs later (synchronous non-adaptive HARQ,
+TS 36.321 §5.4.2), and it is decoded at the end of its last attempt. When the last segment of a packet
+is scheduled its fate is known: the owner's `on_sent` receives it with `done_tti` (decoded at the
+start of that TTI), `retx` and `lost`.
 
 Drops: the PDCP discard timer (TS 36.323 §5.4) for a packet none of whose segments was sent (RLC
 discards only those, TS 36.322 §5.3), checked when its UE comes up in the scheduling order and
-recorded at the instant the timer expired; a base
-station outage drops the whole backlog; `drop_ue` drops a departing UE's packets.
+recorded at the instant the timer expired; a base station outage drops the whole backlog; `drop_ue`
+drops a departing UE's packets.
 """
 
 from __future__ import annotations
@@ -21,10 +21,9 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Hashable
 
-import simpy
-
-from radios.lte.constants import HARQ_RTT_TTIS, TB_CRC_BITS, TTI_NS
+from radios.lte.constants import HARQ_RTT_TTIS, TTI_NS
 from radios.lte.harq import HarqDraws
+from radios.lte.phy import rbs_needed, tb_payload_bytes
 from radios.lte.scheduler import ProportionalFair, RoundRobin
 from radios.outages import Outages
 from radios.outcomes import Outcome
@@ -49,20 +48,21 @@ class Sdu:
 
 
 class _Queue(deque):
-    """One UE's packets on a link in arrival order; `left`: the bytes they have left to send (set by
-    whoever creates the queue: deque's own constructor is kept, it is on the hot path)."""
+    """One UE's packets on a link in arrival order; `left`: the bytes they have left to send."""
 
     __slots__ = ("left",)
-    left: int
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.left = 0
 
 
 class LinkEngine:
-    """The TTI loop of one cell and direction; UEs expose `bits_per_rb[direction]`."""
+    """The scheduling of one cell and direction, a TTI at a time; UEs expose `bits_per_rb[direction]`."""
 
-    def __init__(self, env: simpy.Environment, direction: int, n_rb: int, harq: HarqDraws,
+    def __init__(self, direction: int, n_rb: int, harq: HarqDraws,
                  scheduler: RoundRobin | ProportionalFair, outages: Outages, discard_ns: int | None,
                  on_sent: Callable[[Sdu], None], on_dropped: Callable[[Sdu, int, Outcome], None]) -> None:
-        self._env = env
         self._dir = direction
         self._n_rb = n_rb
         self._harq = harq
@@ -73,28 +73,23 @@ class LinkEngine:
         self._on_dropped = on_dropped
         self._pending: dict[int, list[Sdu]] = {}
         self._backlog: dict[Hashable, _Queue] = {}
-        self._ticks: set[int] = set()
-        self._last_tti = -1
         ring = HARQ_RTT_TTIS * (harq.lost - 1) + 1
         self._ring = ring
         self._res_tti = [-1] * ring
         self._res_rb = [0] * ring
-        self._needs_served = scheduler.needs_served
-        self._on_tick = self._tick  # one bound method for every tick's callback
 
-    def submit(self, sdu: Sdu, tti: int, now_ns: int) -> None:
-        """Queue `sdu` for scheduling from TTI `tti` on (or the next TTI not yet simulated); `now_ns` is
-        the current time."""
-        if tti <= self._last_tti:
-            tti = self._last_tti + 1
-        waiting = self._pending.get(tti)
-        if waiting is None:
-            self._pending[tti] = [sdu]
-            if tti not in self._ticks:  # one tick per TTI, made by its first packet
-                self._ticks.add(tti)
-                self._env.timeout(tti * TTI_NS - now_ns).callbacks.append(self._on_tick)
-        else:
-            waiting.append(sdu)
+    def submit(self, sdu: Sdu, tti: int) -> None:
+        """Queue `sdu` for scheduling from TTI `tti` on (a TTI not simulated yet)."""
+        self._pending.setdefault(tti, []).append(sdu)
+
+    def has_work(self, n: int) -> bool:
+        """Whether TTI n has anything to schedule: a backlog, or packets that become schedulable."""
+        return bool(self._backlog) or n in self._pending
+
+    @property
+    def backlogged(self) -> bool:
+        """Whether some UE still has data after the last TTI run."""
+        return bool(self._backlog)
 
     def drop_ue(self, ue: Hashable, t_ns: int) -> None:
         """Drop every packet of a departing UE (reason: UE removed)."""
@@ -113,10 +108,12 @@ class LinkEngine:
         if self._discard_ns is None:
             return
         for ue in list(self._backlog):
-            if not self._discard_expired(self._backlog[ue], now_ns):
+            queue = self._backlog[ue]
+            self._discard_expired(queue, now_ns)
+            if not queue:
                 del self._backlog[ue]
 
-    def _discard_expired(self, queue: _Queue, now_ns: int) -> _Queue:
+    def _discard_expired(self, queue: _Queue, now_ns: int) -> None:
         """Drop from `queue` (in place) the unsent packets whose discard timer has run out."""
         limit = now_ns - self._discard_ns  # type: ignore[operator]
         # packets of a UE are queued in arrival order, so the oldest unsent one is the first or second
@@ -124,7 +121,6 @@ class LinkEngine:
         oldest = head if head.left == head.size or len(queue) == 1 else queue[1]
         if oldest.created_ns <= limit and oldest.left == oldest.size:
             self._drop_expired(queue, limit)
-        return queue
 
     def _drop_expired(self, queue: _Queue, limit: int) -> None:
         """Drop the unsent packets of `queue` created at or before `limit` (the discard timer's)."""
@@ -136,27 +132,20 @@ class LinkEngine:
         queue.clear()
         queue.extend(kept)
 
-    def _tick(self, _event: simpy.Event) -> None:
-        n = self._env.now // TTI_NS
-        ticks = self._ticks
-        ticks.discard(n)
-        self._last_tti = n
+    def run_tti(self, n: int) -> None:
+        """TTI n: queue the packets schedulable from n, then drop (outage) or schedule the backlog."""
         backlog = self._backlog
-        arrivals = self._pending.pop(n, None)
-        if arrivals:
-            for sdu in arrivals:
-                queue = backlog.get(sdu.ue)
-                if queue is None:
-                    queue = backlog[sdu.ue] = _Queue((sdu,))
-                    queue.left = sdu.left
-                else:
-                    queue.append(sdu)
-                    queue.left += sdu.left
+        for sdu in self._pending.pop(n, ()):
+            queue = backlog.get(sdu.ue)
+            if queue is None:
+                queue = backlog[sdu.ue] = _Queue()
+            queue.append(sdu)
+            queue.left += sdu.left
         if not backlog:
             return
         now = n * TTI_NS
         outages = self._outages
-        if outages.any and outages.down_at(now):
+        if outages.down_at(now):
             for queue in backlog.values():
                 for sdu in queue:
                     t_down = outages.first_down_in(sdu.created_ns, now)
@@ -167,101 +156,66 @@ class LinkEngine:
         free = self._n_rb - (self._res_rb[slot] if self._res_tti[slot] == n else 0)
         if free > 0:
             self._serve(n, free)
-        if backlog and n + 1 not in ticks:  # data left: the next TTI too
-            ticks.add(n + 1)
-            self._env.timeout(TTI_NS).callbacks.append(self._on_tick)
 
     def _rate_of(self, ue: Hashable) -> int:
         return ue.bits_per_rb[self._dir]  # type: ignore[attr-defined]
 
     def _serve(self, n: int, free: int) -> None:
         """Hand out the `free` RBs of TTI n in scheduler order."""
-        backlog = self._backlog
-        direction = self._dir
-        limit = None if self._discard_ns is None else n * TTI_NS - self._discard_ns
-        harq = self._harq
-        lost_k = harq.lost
-        scheduler = self._scheduler
-        on_sent = self._on_sent
+        now_ns = n * TTI_NS
         served: list[Hashable] = []
         emptied: list[Hashable] = []
-        for ue in scheduler.order(backlog, self._rate_of, n):
-            queue = backlog[ue]
-            if limit is not None:  # the discard timer, as _discard_expired
-                head = queue[0]
-                oldest = head if head.left == head.size or len(queue) == 1 else queue[1]
-                if oldest.created_ns <= limit and oldest.left == oldest.size:
-                    self._drop_expired(queue, limit)
-                    if not queue:
-                        emptied.append(ue)
-                        continue
-            bits = ue.bits_per_rb[direction]
-            need = -(-(queue.left * 8 + TB_CRC_BITS) // bits)  # phy.rbs_needed(queue.left, bits)
-            give = need if need < free else free
-            cap = (give * bits - TB_CRC_BITS) // 8  # phy.tb_payload_bytes(give, bits), unless negative
-            if cap <= 0:
+        for ue in self._scheduler.order(self._backlog, self._rate_of, n):
+            queue = self._backlog[ue]
+            if self._discard_ns is not None:
+                self._discard_expired(queue, now_ns)
+                if not queue:
+                    emptied.append(ue)
+                    continue
+            bits = self._rate_of(ue)
+            rbs = min(rbs_needed(queue.left, bits), free)
+            cap = tb_payload_bytes(rbs, bits)
+            if cap == 0:
                 continue
-            free -= give
-            k = harq.next()
-            lost = k == lost_k
+            free -= rbs
+            k = self._harq.next()
+            lost = k == self._harq.lost
             retx = k - 1 if lost else k
-            if retx:
-                self._reserve(n, retx, give)
-            done = n + HARQ_RTT_TTIS * retx + 1
-            if give == need:  # the block carries the whole buffer: every packet is sent
-                for sdu in queue:
-                    sdu.left = 0
-                    if done > sdu.done_tti:
-                        sdu.done_tti = done
-                    if retx > sdu.retx:
-                        sdu.retx = retx
-                    if lost:
-                        sdu.lost = True
-                    on_sent(sdu)
-                queue.clear()
-                queue.left = 0
-            else:
-                self._segment(queue, cap, done, retx, lost)
-            if self._needs_served:
-                scheduler.served(ue, give * bits, n)
+            self._reserve(n, retx, rbs)
+            self._fill(queue, cap, n + HARQ_RTT_TTIS * retx + 1, retx, lost)
+            self._scheduler.served(ue, rbs * bits, n)
             (served if queue else emptied).append(ue)
             if not free:
                 break
         for ue in emptied:
-            del backlog[ue]
-        if scheduler.rotates:
+            del self._backlog[ue]
+        if self._scheduler.rotates:
             for ue in served:
-                backlog[ue] = backlog.pop(ue)
+                self._backlog[ue] = self._backlog.pop(ue)
 
-    def _segment(self, queue: _Queue, cap: int, done: int, retx: int, lost: bool) -> None:
-        """Fill a transport block of `cap` bytes from the head of `queue` (which holds more, so the
-        block is used up)."""
-        queue.left -= cap
-        while queue:
+    def _fill(self, queue: _Queue, cap: int, done: int, retx: int, lost: bool) -> None:
+        """Fill a transport block of `cap` bytes from the head of `queue` (decoded at the start of TTI
+        `done`); each packet whose last byte it carries is sent."""
+        while queue and cap:
             sdu = queue[0]
-            take = sdu.left if sdu.left < cap else cap
+            take = min(sdu.left, cap)
             sdu.left -= take
+            queue.left -= take
             cap -= take
-            if done > sdu.done_tti:
-                sdu.done_tti = done
-            if retx > sdu.retx:
-                sdu.retx = retx
-            if lost:
-                sdu.lost = True
+            sdu.done_tti = max(sdu.done_tti, done)
+            sdu.retx = max(sdu.retx, retx)
+            sdu.lost = sdu.lost or lost
             if sdu.left:
                 break
             queue.popleft()
             self._on_sent(sdu)
-            if not cap:
-                break
 
     def _reserve(self, n: int, retx: int, rbs: int) -> None:
         """Reserve `rbs` RBs for each of the `retx` retransmissions of a transport block sent in TTI n."""
-        res_tti, res_rb, ring = self._res_tti, self._res_rb, self._ring
         for j in range(1, retx + 1):
             tti = n + HARQ_RTT_TTIS * j
-            slot = tti % ring
-            if res_tti[slot] != tti:
-                res_tti[slot] = tti
-                res_rb[slot] = 0
-            res_rb[slot] += rbs
+            slot = tti % self._ring
+            if self._res_tti[slot] != tti:
+                self._res_tti[slot] = tti
+                self._res_rb[slot] = 0
+            self._res_rb[slot] += rbs

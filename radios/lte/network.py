@@ -18,11 +18,17 @@ Timing conventions: an SR (or a pre-allocated PUSCH) can use a subframe that sta
 data arrives; the eNB has an uplink transport block at the end of its TTI. No handover: a packet is
 finished by the cell it was queued in; attachment (nearest site in range) follows each
 `set_positions`. Every push and pull ends with an `Outcome`; the tables hold their exact times.
+
+Events: one SimPy handler per TTI in which something happens, for every cell and both directions. At
+the start of TTI n it hands out the responses decoded then, lets the server take, in time order, the
+packets that reached it since the previous TTI (at their exact arrival instants: the server is pure
+bookkeeping, so doing it up to a TTI later changes no outcome), then schedules each link's TTI n.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from operator import itemgetter
 from typing import NamedTuple
 
 import numpy as np
@@ -43,18 +49,13 @@ from radios.records import UNSET, Table
 from radios.relay import PullResponse, RelayServer, StoredMessage, Tile
 
 _PUSH, _PULL = 0, 1
-_PENDING = int(Outcome.PENDING)
-_OUTCOME_DELIVERED, _OUTCOME_SERVER_DOWN = Outcome.DELIVERED, Outcome.SERVER_DOWN
 
-# Pushes and pulls share their first six columns, so the uplink code writes either table alike.
+# Pushes and pulls share their uplink columns, so the uplink code writes either table alike.
 _COMMON = ("node", "cell", "outcome", "end_ns", "enb_ns", "ul_retx")
 PUSH_COLUMNS = (*_COMMON, "push_ns", "size_bytes", "server_ns")
 PULL_COLUMNS = (*_COMMON, "pull_ns", "served_ns", "dl_enb_ns", "delivered_ns", "dl_retx", "n_messages",
                 "response_bytes")
 DELIVERY_COLUMNS = deliveries.COLUMNS
-_OUTCOME, _END, _ENB, _UL_RETX = 2, 3, 4, 5
-_SERVER = PUSH_COLUMNS.index("server_ns")
-_PULL_NS, _SERVED, _DL_ENB, _DELIVERED, _DL_RETX, _N_MESSAGES, _RESPONSE_BYTES = range(6, 13)
 
 
 class PullDelivery(NamedTuple):
@@ -145,11 +146,11 @@ class LteNetwork:
         self._outages = [Outages(intervals) for _ in range(len(self._cells))]
         ul_harq = HarqDraws(ul_rng, config.ul_bler, config.max_retx)
         dl_harq = HarqDraws(dl_rng, config.dl_bler, config.max_retx)
-        self._ul = [LinkEngine(env, UPLINK, config.n_rb, ul_harq,
+        self._ul = [LinkEngine(UPLINK, config.n_rb, ul_harq,
                                make_scheduler(config.scheduler, config.pf_window_ttis), outages,
                                config.discard_timer_ns, self._ul_sent, self._ul_dropped)
                     for outages in self._outages]
-        self._dl = [LinkEngine(env, DOWNLINK, config.n_rb, dl_harq,
+        self._dl = [LinkEngine(DOWNLINK, config.n_rb, dl_harq,
                                make_scheduler(config.scheduler, config.pf_window_ttis), outages,
                                config.discard_timer_ns, self._dl_sent, self._dl_dropped)
                     for outages in self._outages]
@@ -160,14 +161,16 @@ class LteNetwork:
         self._request_bytes = server.config.request_bytes
         self._decode_ns = config.dl_decode_ttis * TTI_NS
         self._ues: dict[int, LteInterface] = {}
-        self._batches: dict[int, list[Sdu]] = {}
+        self._links = [link for cell in zip(self._ul, self._dl, strict=True) for link in cell]
+        self._ttis_due: set[int] = set()  # TTIs with a handler scheduled
+        self._last_tti = -1  # the last TTI handled: later submissions go to the next one
+        self._at_server: dict[int, list[tuple[int, Sdu]]] = {}  # TTI -> (arrival_ns, packet) since the last
+        self._decoded: dict[int, list[Sdu]] = {}  # TTI -> responses decoded at its start
         self._dl_last_ns = [0] * len(self._cells)
         self.pushes = Table(*PUSH_COLUMNS)
         self.pulls = Table(*PULL_COLUMNS)
         self._delivered = deliveries.DeliveryRows()
         self._tables = (self.pushes, self.pulls)
-        self._on_server_arrival = self._at_server  # bound once: one per uplink packet otherwise
-        self._on_decoded = self._deliver
 
     # -- membership and positions -------------------------------------------------------------
     def add_ue(self, node_id: int, on_delivery: Callable[[PullDelivery], None] | None = None) -> LteInterface:
@@ -217,19 +220,48 @@ class LteNetwork:
             if site is None or site == i:
                 outages.add(start_ns, end_ns)
 
+    # -- the TTI handler -------------------------------------------------------------------------
+    def _due(self, tti: int) -> None:
+        """Make sure TTI `tti` (not handled yet) gets its handler."""
+        if tti not in self._ttis_due:
+            self._ttis_due.add(tti)
+            self.env.timeout(tti * TTI_NS - self.env.now).callbacks.append(self._tti)
+
+    def _submit(self, link: LinkEngine, sdu: Sdu, tti: int) -> None:
+        """Queue a packet on a link from TTI `tti` on (or the first TTI not handled yet)."""
+        tti = max(tti, self._last_tti + 1)
+        link.submit(sdu, tti)
+        self._due(tti)
+
+    def _tti(self, _event: simpy.Event) -> None:
+        """TTI n of every cell: decoded responses, server arrivals since TTI n - 1, then scheduling."""
+        n = self.env.now // TTI_NS
+        decoded = self._decoded.pop(n, None)
+        if decoded:
+            self._deliver(decoded, n * TTI_NS)
+        for arrival_ns, sdu in sorted(self._at_server.pop(n, ()), key=itemgetter(0)):
+            self._reach_server(sdu, arrival_ns)
+        self._last_tti = n  # from here on, a new packet waits for TTI n + 1
+        for link in self._links:
+            if link.has_work(n):
+                link.run_tti(n)
+        self._ttis_due.discard(n)
+        if any(link.backlogged for link in self._links):
+            self._due(n + 1)
+
     # -- uplink ---------------------------------------------------------------------------------
     def _push(self, ue: LteInterface, message: bytes) -> int:
         now = self.env.now
         size = len(message)
-        rec = self.pushes.add((ue.node_id, ue.cell, _PENDING, UNSET, UNSET, 0, now, size, UNSET))
+        rec = self.pushes.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, size, UNSET))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
         self._send_up(ue, Sdu(rec, ue, ue.cell, size + self._overhead, now, (_PUSH, tile, message)))
         return rec
 
     def _pull(self, ue: LteInterface) -> int:
         now = self.env.now
-        rec = self.pulls.add((ue.node_id, ue.cell, _PENDING, UNSET, UNSET, 0, now, UNSET, UNSET, UNSET, 0, 0,
-                              0))
+        rec = self.pulls.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, UNSET, UNSET, UNSET,
+                              0, 0, 0))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
         size = self._request_bytes + self._overhead
         self._send_up(ue, Sdu(rec, ue, ue.cell, size, now, (_PULL, tile, b"")))
@@ -242,37 +274,33 @@ class LteNetwork:
         if sdu.cell == NO_CELL:
             self._ul_dropped(sdu, now, Outcome.NO_COVERAGE)
             return
-        outages = self._outages[sdu.cell]
-        if outages.any and outages.down_at(now):
+        if self._outages[sdu.cell].down_at(now):
             self._ul_dropped(sdu, now, Outcome.BASE_STATION_DOWN)
             return
         first = -(-now // TTI_NS)
         if not self._preallocated:
             first += (ue.sr_offset - first) % self._sr_period + self._sr_to_pusch
-        self._ul[sdu.cell].submit(sdu, first, now)
+        self._submit(self._ul[sdu.cell], sdu, first)
 
     def _ul_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
-        table = self._tables[sdu.data[0]]  # type: ignore[index]
-        base = sdu.rec * table.width
-        table.data[base + _OUTCOME] = outcome
-        table.data[base + _END] = t_ns
-        table.data[base + _UL_RETX] = sdu.retx
+        self._tables[sdu.data[0]].set(sdu.rec, outcome=outcome, end_ns=t_ns,  # type: ignore[index]
+                                      ul_retx=sdu.retx)
 
     def _ul_sent(self, sdu: Sdu) -> None:
         enb_ns = sdu.done_tti * TTI_NS
         if sdu.lost:
             self._ul_dropped(sdu, enb_ns, Outcome.HARQ_EXHAUSTED)
             return
-        arrival = enb_ns + self.backhaul.next()
-        self.env.timeout(arrival - self.env.now, sdu).callbacks.append(self._on_server_arrival)
+        arrival_ns = enb_ns + self.backhaul.next()
+        tti = -(-arrival_ns // TTI_NS)  # handled at the first TTI start at or after the arrival
+        self._at_server.setdefault(tti, []).append((arrival_ns, sdu))
+        self._due(tti)
 
-    def _at_server(self, event: simpy.Event) -> None:
-        sdu: Sdu = event.value
-        now = self.env.now
+    def _reach_server(self, sdu: Sdu, now: int) -> None:
+        """The packet reaches the server at `now` (at most a TTI ago): a push is stored, a pull served."""
         enb_ns = sdu.done_tti * TTI_NS
         kind, tile, message = sdu.data  # type: ignore[misc]
-        outages = self._outages[sdu.cell]
-        t_down = outages.first_down_in(sdu.created_ns, enb_ns) if outages.any else None
+        t_down = self._outages[sdu.cell].first_down_in(sdu.created_ns, enb_ns)
         if t_down is not None:
             self._ul_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
             return
@@ -280,16 +308,12 @@ class LteNetwork:
         if removed is not None and removed < enb_ns:
             self._ul_dropped(sdu, removed, Outcome.UE_REMOVED)
             return
-        table = self._tables[kind]
-        data, base = table.data, sdu.rec * table.width
-        data[base + _ENB] = enb_ns
-        data[base + _UL_RETX] = sdu.retx
+        self._tables[kind].set(sdu.rec, enb_ns=enb_ns, ul_retx=sdu.retx)
         if kind == _PUSH:
             outcome = self.server.store(sdu.ue.node_id, tile, sdu.created_ns, now, message)
-            if outcome is not _OUTCOME_SERVER_DOWN:
-                data[base + _SERVER] = now
-            data[base + _OUTCOME] = outcome
-            data[base + _END] = now
+            if outcome != Outcome.SERVER_DOWN:
+                self.pushes.set(sdu.rec, server_ns=now)
+            self.pushes.set(sdu.rec, outcome=outcome, end_ns=now)
         else:
             self._serve(sdu, tile, now)
 
@@ -301,58 +325,42 @@ class LteNetwork:
         if response is None:
             self._pull_ended(rec, now, Outcome.SERVER_DOWN)
             return
-        data, base = self.pulls.data, rec * self.pulls.width
-        data[base + _SERVED] = now
-        if ue.removed_ns is not None:
-            self._pull_ended(rec, now, Outcome.UE_REMOVED)
+        self.pulls.set(rec, served_ns=now)
+        if ue.removed_ns is not None:  # before now, or since (the response would be dropped with it)
+            self._pull_ended(rec, max(now, ue.removed_ns), Outcome.UE_REMOVED)
             return
         cell = ue.cell
         if cell == NO_CELL:
             self._pull_ended(rec, now, Outcome.NO_COVERAGE)
             return
         # the server-to-eNB link is first in, first out: a response never overtakes an earlier one
-        t_enb = now + self.backhaul.next()
-        if t_enb < self._dl_last_ns[cell]:
-            t_enb = self._dl_last_ns[cell]
+        t_enb = max(now + self.backhaul.next(), self._dl_last_ns[cell])
         self._dl_last_ns[cell] = t_enb
-        data[base + _DL_ENB] = t_enb
-        data[base + _N_MESSAGES] = response.count
-        data[base + _RESPONSE_BYTES] = response.size_bytes
+        self.pulls.set(rec, dl_enb_ns=t_enb, n_messages=response.count, response_bytes=response.size_bytes)
         sdu = Sdu(rec, ue, cell, response.size_bytes + self._overhead, t_enb, response)
-        self._dl[cell].submit(sdu, -(-t_enb // TTI_NS), now)
+        self._submit(self._dl[cell], sdu, -(-t_enb // TTI_NS))
 
     def _pull_ended(self, rec: int, t_ns: int, outcome: Outcome) -> None:
-        base = rec * self.pulls.width
-        self.pulls.data[base + _OUTCOME] = outcome
-        self.pulls.data[base + _END] = t_ns
+        self.pulls.set(rec, outcome=outcome, end_ns=t_ns)
 
     def _dl_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
-        data, base = self.pulls.data, sdu.rec * self.pulls.width
-        data[base + _DL_RETX] = sdu.retx
-        data[base + _OUTCOME] = outcome
-        data[base + _END] = t_ns
+        self.pulls.set(sdu.rec, dl_retx=sdu.retx, outcome=outcome, end_ns=t_ns)
 
     def _dl_sent(self, sdu: Sdu) -> None:
         t = sdu.done_tti * TTI_NS + self._decode_ns
         if sdu.lost:
             self._dl_dropped(sdu, t, Outcome.HARQ_EXHAUSTED)
             return
-        batch = self._batches.get(t)
-        if batch is None:
-            self._batches[t] = [sdu]
-            self.env.timeout(t - self.env.now).callbacks.append(self._on_decoded)
-        else:
-            batch.append(sdu)
+        tti = t // TTI_NS  # the decode delay is whole TTIs
+        self._decoded.setdefault(tti, []).append(sdu)
+        self._due(tti)
 
-    def _deliver(self, _event: simpy.Event) -> None:
+    def _deliver(self, decoded: list[Sdu], now: int) -> None:
         """Hand every response decoded at this instant to its UE (and the batch to `on_deliveries`)."""
-        now = self.env.now
-        data, width = self.pulls.data, self.pulls.width
         delivered = []
-        for sdu in self._batches.pop(now):
+        for sdu in decoded:
             ue: LteInterface = sdu.ue  # type: ignore[assignment]
-            outages = self._outages[sdu.cell]
-            t_down = outages.first_down_in(sdu.created_ns, now) if outages.any else None
+            t_down = self._outages[sdu.cell].first_down_in(sdu.created_ns, now)
             if t_down is not None:
                 self._dl_dropped(sdu, t_down, Outcome.BASE_STATION_DOWN)
                 continue
@@ -360,17 +368,12 @@ class LteNetwork:
                 self._dl_dropped(sdu, ue.removed_ns, Outcome.UE_REMOVED)
                 continue
             rec = sdu.rec
-            base = rec * width
-            data[base + _DL_RETX] = sdu.retx
-            data[base + _DELIVERED] = now
-            data[base + _OUTCOME] = _OUTCOME_DELIVERED
-            data[base + _END] = now
-            pull_ns, served_ns = data[base + _PULL_NS], data[base + _SERVED]
+            self.pulls.set(rec, dl_retx=sdu.retx, delivered_ns=now, outcome=Outcome.DELIVERED, end_ns=now)
+            pull_ns, served_ns = self.pulls.get(rec, "pull_ns"), self.pulls.get(rec, "served_ns")
             response: PullResponse = sdu.data  # type: ignore[assignment]
             messages = response.messages()
-            node = ue.node_id
-            self._delivered.add(node, rec, served_ns, pull_ns, now, tuple(messages))
-            delivery = PullDelivery(node, rec, pull_ns, served_ns, now, messages)
+            self._delivered.add(ue.node_id, rec, served_ns, pull_ns, now, tuple(messages))
+            delivery = PullDelivery(ue.node_id, rec, pull_ns, served_ns, now, messages)
             if ue.on_delivery is not None:
                 ue.on_delivery(delivery)
             delivered.append(delivery)

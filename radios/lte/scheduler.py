@@ -20,7 +20,6 @@ class RoundRobin:
     """Least recently served first."""
 
     rotates = True  # the engine moves each served UE to the back of the backlog
-    needs_served = False  # `served` does nothing: the engine may skip it
 
     def order(self, backlog: dict, rate_of: Callable[[Hashable], int], n: int) -> Iterable[Hashable]:
         """The backlog in ring order (rates unused)."""
@@ -37,7 +36,6 @@ class ProportionalFair:
     """Achievable rate over averaged served rate, largest first."""
 
     rotates = False
-    needs_served = True
 
     def __init__(self, window_ttis: int) -> None:
         self._beta = 1.0 - 1.0 / window_ttis
