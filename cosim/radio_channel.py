@@ -18,6 +18,7 @@ the end of the run.
 
 from __future__ import annotations
 
+from collections.abc import Generator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -178,12 +179,17 @@ class RadioChannel:
         send_ns = records["timestamp_ns"]
         self.generated += slots.size
         self.last_send_ns = send_ns
-        timeout, on_send = self.env.timeout, self._on_send
-        for slot, frame, ts in zip(slots.tolist(), frames, send_ns.tolist(), strict=True):
-            timeout(ts - now_ns, (slot, frame)).callbacks.append(on_send)
+        in_turn = np.argsort(send_ns, kind="stable")
+        self.env.process(self._send_in_turn(slots[in_turn].tolist(), [frames[i] for i in in_turn.tolist()],
+                                            send_ns[in_turn].tolist()))
 
-    def _on_send(self, event: simpy.Event) -> None:
-        self._send(*event.value)
+    def _send_in_turn(self, slots: list[int], frames: list[bytes], send_ns: list[int]) -> Generator:
+        """One handler for the sends of an update: each frame at its own instant, in time order (the
+        802.11p ones then contend for the medium with their own CSMA/CA from that instant)."""
+        for slot, frame, t_ns in zip(slots, frames, send_ns, strict=True):
+            if t_ns > self.env.now:
+                yield self.env.timeout(t_ns - self.env.now)
+            self._send(slot, frame)
 
     def _send(self, slot: int, frame: bytes) -> None:
         if self.node[slot] < 0:  # left the road before its send time
