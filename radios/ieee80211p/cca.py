@@ -42,24 +42,17 @@ class ChannelSensing:
         whose latest period ended before now opens a new period, and the old one's duration is accounted
         (a period ending now merges: the gap to the interval lies in the future). Returns where a new
         period opened."""
-        old_end = self.busy_end.take(nodes)
+        old_end = self.busy_end[nodes]
         opens = old_end < now_ns
-        new = opens.nonzero()[0]
-        if new.size == nodes.size:  # the common case: the medium was idle everywhere
-            slots, ended, start, end = nodes, old_end, start_ns, end_ns
-        elif new.size:
-            slots, ended = nodes.take(new), old_end.take(new)
-            start, end = start_ns.take(new), end_ns.take(new)
-        if new.size:
-            self.past_busy_ns[slots] = self.past_busy_ns.take(slots) + (ended - self.busy_start.take(slots))
-            self.idle_before[slots] = ended
-            self.busy_start[slots] = start
-            self.busy_end[slots] = end
-        if new.size < nodes.size:
-            merge = (~opens).nonzero()[0]
-            slots = nodes.take(merge)
-            self.busy_start[slots] = np.minimum(self.busy_start.take(slots), start_ns.take(merge))
-            self.busy_end[slots] = np.maximum(old_end.take(merge), end_ns.take(merge))
+        slots, ended = nodes[opens], old_end[opens]
+        self.past_busy_ns[slots] += ended - self.busy_start[slots]
+        self.idle_before[slots] = ended
+        self.busy_start[slots] = start_ns[opens]
+        self.busy_end[slots] = end_ns[opens]
+        merge = ~opens
+        slots = nodes[merge]
+        self.busy_start[slots] = np.minimum(self.busy_start[slots], start_ns[merge])
+        self.busy_end[slots] = np.maximum(old_end[merge], end_ns[merge])
         return opens
 
     def period(self, slot: int) -> tuple[int, int]:

@@ -54,15 +54,13 @@ class Decider:
         """Decide a frame's status at each receiver as it goes on air, and lock the idle ones.
         Returns (indices into rx of the new locks, receivers whose lock still to come on another frame
         this one took over)."""
-        if not self.table.others_on_air(row):
-            return self._arrive_alone(row, rx, arrival_ns, airtime_ns, power_mw)
         lock_start, lock_end = self.lock_start_ns[rx], self.lock_end_ns[rx]
         locked = (lock_start <= arrival_ns) & (arrival_ns < lock_end)
         locked |= arrival_ns < self.previous_lock_end_ns[rx]
         status = _LOCKED_OR_BUSY.take(locked.view(np.uint8))
         status[arrival_ns < self.tx_end_ns[rx]] = _TX  # transmissions known now started at or before now
         status[power_mw < self.sensitivity_mw] = _BELOW
-        self.table.status[row][rx] = status  # (row view first: faster than 2-D indexing)
+        self.table.status[row, rx] = status
         new = (status == _LOCKED).nonzero()[0]
         r, arrival = rx[new], arrival_ns[new]
         overtaken = lock_start[new] > arrival
@@ -77,21 +75,6 @@ class Decider:
         self.lock_start_ns[r] = arrival
         self.lock_end_ns[r] = arrival + airtime_ns
         return new, taken_over
-
-    def _arrive_alone(self, row: int, rx: np.ndarray, arrival_ns: np.ndarray, airtime_ns: int,
-                      power_mw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """`arrive` when no other frame is on air at its sender: no receiver is transmitting, and every
-        lock has begun (its frame's arrivals all lie within the frame's airtime), so only its end counts."""
-        lock_end = self.lock_end_ns.take(rx)
-        status = _LOCKED_OR_BUSY.take((arrival_ns < lock_end).view(np.uint8))
-        status[power_mw < self.sensitivity_mw] = _BELOW
-        self.table.status[row][rx] = status
-        new = (status == _LOCKED).nonzero()[0]
-        r, arrival = rx.take(new), arrival_ns.take(new)
-        self.previous_lock_end_ns[r] = lock_end.take(new)
-        self.lock_start_ns[r] = arrival
-        self.lock_end_ns[r] = arrival + airtime_ns
-        return new, r[:0]
 
     def transmit(self, slot: int, start_ns: int, airtime_ns: int) -> bool:
         """The node goes on air: frames it was about to hear arrive while it transmits. Returns whether
@@ -137,7 +120,7 @@ class Decider:
         (statuses over rx, indices into rx of the locked receivers, their linear SINR, which of those
         decoded it)."""
         t = self.table
-        status = t.status[row][rx]
+        status = t.status[row, rx]
         locked = (status == _LOCKED).nonzero()[0]
         if locked.size == 0:
             return status, locked, np.empty(0), np.empty(0, bool)
@@ -151,7 +134,7 @@ class Decider:
             ok[unsure] = error_model.frame_draws_pass(self.rate_mbps, sinr.take(unsure), n_bits,
                                                       draws[:unsure.size], draws[unsure.size:])
         status[locked] = _SINR_OR_DECODED.take(ok.view(np.uint8))
-        t.status[row][rx] = status
+        t.status[row, rx] = status
         return status, locked, sinr, ok
 
     def _payload_model(self, payload_bytes: int) -> tuple[int, float]:

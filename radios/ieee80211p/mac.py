@@ -99,7 +99,7 @@ class Edca:
         if not counting_at.size:
             sensing.add(nodes, start_ns, end_ns, now_ns)
             return
-        counting = nodes.take(counting_at).tolist()  # a few nodes: scalar reads are cheaper from here
+        counting = nodes.take(counting_at).tolist()
         before = [sensing.period(slot) for slot in counting]
         opened = sensing.add(nodes, start_ns, end_ns, now_ns)
         for at, slot, old in zip(counting_at.tolist(), counting, before, strict=True):

@@ -73,8 +73,8 @@ class SignalTable:
         arrival_ns = delay_ns + start_ns
         self.status[row] = NONE
         self.power_mw[row] = 0.0
-        self.arrival_ns[row][receivers] = arrival_ns  # (row view first: faster than 2-D indexing)
-        self.power_mw[row][receivers] = power_mw
+        self.arrival_ns[row, receivers] = arrival_ns
+        self.power_mw[row, receivers] = power_mw
         self.arrival_ns[row, sender] = start_ns
         self.status[row, sender] = SENDER
         self.airtime_ns[row] = airtime_ns
@@ -90,15 +90,6 @@ class SignalTable:
         self.active.append(row)
         self._rows = None
         return row
-
-    def others_on_air(self, row: int) -> bool:
-        """Whether a frame other than `row`'s is still on air at its sender when `row`'s starts."""
-        start = self.tx[row].start_ns
-        for other in self.active:
-            tx = self.tx[other]
-            if other != row and tx.start_ns + tx.airtime_ns > start:
-                return True
-        return False
 
     def release_before(self, frontier_ns: int) -> None:
         """Release the finalized rows whose signals ended everywhere at or before frontier_ns."""
