@@ -4,9 +4,11 @@ Under the default `informed` safety layer the untrained fleet stands still and k
 road (a V2X sweep run took ~110 s against ~22 s under `off`, the workload measured before the layer).
 
 Prints the wall time of the run (median of `--repeats`; the whole call: start, run and metrics), its
-ratio to the bare SUMO run of the kernel benchmark, and the split of the run's time between SUMO,
-802.11p, LTE (with the relay server), the vehicles' application and the SimPy kernel, from a cProfile
-of one more run (self time per function, grouped by the package it lives in). Targets: <= 10 s and <= 15x bare.
+ratio to a bare SUMO run of the same scenario (the kernel benchmark's, median of 3) and the split of the
+run's time between the vehicles' update, 802.11p, LTE (with the relay server), SUMO and the rest (SimPy,
+start-up), from a cProfile of one more run: each function's self time goes to the part whose file it is
+in, and the self time of numpy and the standard library to the parts that called them, in proportion to
+the time spent in them from each caller. Target: <= 8x bare SUMO.
 """
 
 from __future__ import annotations
@@ -27,24 +29,53 @@ from experiments.cli import ArgumentParser, number
 from radios.config import MAX_TIME_S, MIN_TIME_S
 from scenarios.merge import MergeConfig
 
-TARGET_WALL_S = 10.0
-TARGET_RATIO = 15.0
-#: Where a function's self time goes, by the first matching fragment of its file path.
-GROUPS = (
-    ("SUMO", ("libsumo", "sumo_bridge", "kinematics")),
+TARGET_RATIO = 8.0
+OTHER = "other"
+#: Where a function's self time goes, by the first matching fragment of its file path; functions of no
+#: part (numpy, the standard library, built-ins) pass theirs on to their callers.
+PARTS = (
     ("802.11p", ("radios/ieee80211p",)),
     ("LTE", ("radios/lte", "radios/relay", "radios/records", "radios/outages")),
-    ("kernel (SimPy)", ("simpy", "cosim/kernel")),
-    ("agents", ("cosim/",)),
+    ("SUMO", ("libsumo", "sumo_bridge", "kinematics")),
+    (OTHER, ("simpy", "cosim/kernel", "cosim/simulation", "scenarios/")),
+    ("vehicles' update", ("cosim/",)),
 )
+SHOWN = ("vehicles' update", "802.11p", "LTE", "SUMO", OTHER)  # the split's order
+Function = tuple[str, int, str]
+
+
+def part_of(path: str) -> str | None:
+    """The part a source file belongs to (None: a library that works for its callers)."""
+    return next((name for name, fragments in PARTS if any(f in path for f in fragments)), None)
 
 
 def split(stats: pstats.Stats) -> dict[str, float]:
-    """Self time per group (other: numpy and the standard library called from anywhere)."""
-    totals = {name: 0.0 for name, _ in GROUPS} | {"other": 0.0}
-    for (path, _, _), (_, _, self_time, _, _) in stats.stats.items():  # type: ignore[attr-defined]
-        group = next((name for name, parts in GROUPS if any(p in path for p in parts)), "other")
-        totals[group] += self_time
+    """Self time per part, the time of library functions counted to the parts that called them."""
+    table = stats.stats  # type: ignore[attr-defined]
+    shares: dict[Function, dict[str, float]] = {}
+
+    def owners(function: Function) -> dict[str, float]:
+        """Which parts a function's self time is for, as fractions."""
+        if function in shares:
+            return shares[function]
+        part = part_of(function[0])
+        callers = table[function][4] if function in table else {}
+        by_caller = sum(timing[2] for timing in callers.values())
+        if part is not None or not by_caller:
+            shares[function] = {part or OTHER: 1.0}
+            return shares[function]
+        shares[function] = {OTHER: 1.0}  # while its callers are resolved (recursion)
+        found: dict[str, float] = {}
+        for caller, timing in callers.items():
+            for owner, fraction in owners(caller).items():
+                found[owner] = found.get(owner, 0.0) + fraction * timing[2] / by_caller
+        shares[function] = found
+        return found
+
+    totals = dict.fromkeys(SHOWN, 0.0)
+    for function, (_, _, self_time, _, _) in table.items():
+        for owner, fraction in owners(function).items():
+            totals[owner] += fraction * self_time
     return totals
 
 
@@ -71,7 +102,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     runs = ", ".join(f"{w:.2f}" for w in walls)
     print(f"{args.mode} run of {args.sim_time:g} s, safety {args.safety}: median wall {wall:.2f} s ({runs})"
           f"; bare SUMO {bare:.2f} s; ratio {wall / bare:.1f}x")
-    print("split (cProfile self time): " + ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in shares.items()))
-    ok = wall <= TARGET_WALL_S and wall / bare <= TARGET_RATIO
-    print(f"targets: <= {TARGET_WALL_S:g} s and <= {TARGET_RATIO:g}x bare: {'met' if ok else 'missed'}")
+    print("split (cProfile): " + ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in shares.items()))
+    print(f"target: <= {TARGET_RATIO:g}x bare SUMO: {'met' if wall / bare <= TARGET_RATIO else 'missed'}")
     return 0
