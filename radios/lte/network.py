@@ -308,13 +308,13 @@ class LteNetwork:
         if removed is not None and removed < enb_ns:
             self._ul_dropped(sdu, removed, Outcome.UE_REMOVED)
             return
-        self._tables[kind].set(sdu.rec, enb_ns=enb_ns, ul_retx=sdu.retx)
         if kind == _PUSH:
             outcome = self.server.store(sdu.ue.node_id, tile, sdu.created_ns, now, message)
-            if outcome != Outcome.SERVER_DOWN:
-                self.pushes.set(sdu.rec, server_ns=now)
-            self.pushes.set(sdu.rec, outcome=outcome, end_ns=now)
+            server_ns = UNSET if outcome == Outcome.SERVER_DOWN else now
+            self.pushes.set(sdu.rec, enb_ns=enb_ns, ul_retx=sdu.retx, server_ns=server_ns, outcome=outcome,
+                            end_ns=now)
         else:
+            self.pulls.set(sdu.rec, enb_ns=enb_ns, ul_retx=sdu.retx)
             self._serve(sdu, tile, now)
 
     # -- server and downlink --------------------------------------------------------------------
@@ -323,25 +323,22 @@ class LteNetwork:
         rec = request.rec
         response = self.server.serve(ue.node_id, tile, now)
         if response is None:
-            self._pull_ended(rec, now, Outcome.SERVER_DOWN)
+            self.pulls.set(rec, outcome=Outcome.SERVER_DOWN, end_ns=now)
             return
-        self.pulls.set(rec, served_ns=now)
         if ue.removed_ns is not None:  # before now, or since (the response would be dropped with it)
-            self._pull_ended(rec, max(now, ue.removed_ns), Outcome.UE_REMOVED)
+            self.pulls.set(rec, served_ns=now, outcome=Outcome.UE_REMOVED, end_ns=max(now, ue.removed_ns))
             return
         cell = ue.cell
         if cell == NO_CELL:
-            self._pull_ended(rec, now, Outcome.NO_COVERAGE)
+            self.pulls.set(rec, served_ns=now, outcome=Outcome.NO_COVERAGE, end_ns=now)
             return
         # the server-to-eNB link is first in, first out: a response never overtakes an earlier one
         t_enb = max(now + self.backhaul.next(), self._dl_last_ns[cell])
         self._dl_last_ns[cell] = t_enb
-        self.pulls.set(rec, dl_enb_ns=t_enb, n_messages=response.count, response_bytes=response.size_bytes)
+        self.pulls.set(rec, served_ns=now, dl_enb_ns=t_enb, n_messages=response.count,
+                       response_bytes=response.size_bytes)
         sdu = Sdu(rec, ue, cell, response.size_bytes + self._overhead, t_enb, response)
         self._submit(self._dl[cell], sdu, -(-t_enb // TTI_NS))
-
-    def _pull_ended(self, rec: int, t_ns: int, outcome: Outcome) -> None:
-        self.pulls.set(rec, outcome=outcome, end_ns=t_ns)
 
     def _dl_dropped(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
         self.pulls.set(sdu.rec, dl_retx=sdu.retx, outcome=outcome, end_ns=t_ns)
