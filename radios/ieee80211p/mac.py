@@ -95,17 +95,18 @@ class Edca:
         """The medium will be busy over [start, end) at these nodes (start >= now): update the CCA
         summary and the counters counting there."""
         sensing = self.sensing
-        counting_at = self.counting.take(nodes).nonzero()[0]
-        if not counting_at.size:
-            sensing.add(nodes, start_ns, end_ns, now_ns)
-            return
-        counting = nodes.take(counting_at).tolist()
-        before = [sensing.period(slot) for slot in counting]
-        opened = sensing.add(nodes, start_ns, end_ns, now_ns)
-        for at, slot, old in zip(counting_at.tolist(), counting, before, strict=True):
-            new = sensing.period(slot)
-            if opened.item(at) or new != old or slot in self._restarted:  # else no counter can change
-                self._update(slot, now_ns, opened.item(at), *old, *new)
+        at = self.counting[nodes]
+        counting = nodes[at]
+        old_start, old_end = sensing.busy_start[counting], sensing.busy_end[counting]
+        opened = sensing.add(nodes, start_ns, end_ns, now_ns)[at]
+        new_start, new_end = sensing.busy_start[counting], sensing.busy_end[counting]
+        # a counter can change only where a period opened, the period moved, or a transmission restarted it
+        todo = opened | (new_start != old_start) | (new_end != old_end)
+        for slot in self._restarted:
+            todo |= counting == slot
+        changes = (a[todo].tolist() for a in (counting, opened, old_start, old_end, new_start, new_end))
+        for slot, opens, *periods in zip(*changes, strict=True):
+            self._update(slot, now_ns, opens, *periods)
 
     def refresh(self, nodes: np.ndarray, now_ns: int) -> None:
         """Recompute the counters of these nodes after their busy summary changed."""
