@@ -96,6 +96,9 @@ class Edca:
         summary and the counters counting there."""
         sensing = self.sensing
         at = self.counting[nodes]
+        if not at.any():  # no counter counts there: only the summary changes
+            sensing.add(nodes, start_ns, end_ns, now_ns)
+            return
         counting = nodes[at]
         old_start, old_end = sensing.busy_start[counting], sensing.busy_end[counting]
         opened = sensing.add(nodes, start_ns, end_ns, now_ns)[at]
