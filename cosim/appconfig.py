@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from cosim.awareness import MAX_PIGGYBACK
 from cosim.fedavg import FEDAVG_MODES
-from cosim.messages import MAX_PIGGYBACK
 from cosim.obu import RADIO_SCENARIOS, obu_shares
 from cosim.qlearning import QLearningConfig
 from cosim.reward import REWARD_FORMS

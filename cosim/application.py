@@ -17,18 +17,17 @@ from typing import Protocol
 import numpy as np
 
 from cosim.appconfig import AppConfig
+from cosim.awareness import MESSAGE, Frames, QTables
 from cosim.fedavg import Received, average_q_tables, federate
 from cosim.kernel import Kernel
 from cosim.kinematics import Kinematics
 from cosim.knowledge import DISCOUNT, FIELDS, LEARNING_RATE, NEVER, REWARD, Knowledge
 from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
-from cosim.message_batch import RECORD_DTYPE
 from cosim.metrics import CommMetrics
 from cosim.qlearning import FleetQLearner
 from cosim.reward import step_reward
 from cosim.safety import SafetyLayer
 from cosim.sumo_bridge import CollisionEvent
-from cosim.wire import QPart
 from radios.units import s_to_ns
 
 #: Below this speed the time headway is infinite (a standing vehicle cannot reach its leader).
@@ -48,7 +47,7 @@ class Channel(Protocol):
 
     def move(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None: ...
 
-    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None: ...
+    def exchange(self, now_ns: int, slots: np.ndarray, messages: Frames) -> None: ...
 
     def send_offsets_ns(self, slots: np.ndarray) -> np.ndarray: ...
 
@@ -99,7 +98,7 @@ class FleetApplication:
         self._grow_slot_arrays(self.learner.capacity)
         self._step = 0
         self._rows_of: tuple[Kinematics, np.ndarray, np.ndarray] | None = None
-        self._q_inbox: list[tuple[np.ndarray, np.ndarray, QPart]] = []  # (receiver slots, record, entries)
+        self._q_inbox: list[tuple[np.ndarray, np.ndarray, QTables]] = []  # (receiver slots, row, entries)
         self._slot_by_node = np.full(64, -1, dtype=np.int64)  # node id -> slot (-1: not learning)
         channel.bind(self)
         kernel.controller = self
@@ -253,9 +252,9 @@ class FleetApplication:
         return {"speed": speed, "headway": headway, "road": road, "x": x, "y": y, "state": state,
                 "reward": reward, "accel": kin.accel_m_s2[rows], "heading": kin.heading_deg[rows]}
 
-    def _messages(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, QPart | None]:
-        """Step 2: every learner's awareness message as a wire record (and, for `qtable`, its Q-entries)."""
-        rec = np.zeros(slots.size, RECORD_DTYPE)
+    def _messages(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> Frames:
+        """Step 2: every learner's awareness message (with, for `qtable`, its Q-table's entries)."""
+        rec = np.zeros(slots.size, MESSAGE)
         rec["sender_id"] = self.slot_node[slots]
         rec["timestamp_ns"] = now_ns + self.channel.send_offsets_ns(slots)
         for name, key in (("x_m", "x"), ("y_m", "y"), ("speed_m_s", "speed"), ("accel_m_s2", "accel"),
@@ -265,9 +264,9 @@ class FleetApplication:
         rec["discount_factor"] = self.learner.discount_factors(slots)
         rec["road"] = obs["road"]
         if self.config.fedavg != "qtable":
-            return rec, None
+            return Frames.own(rec)
         e = self.learner.sparse_entries(slots, self.config.qtable_max_entries)
-        return rec, QPart(e.row, e.index, e.value, e.visits)
+        return Frames.own(rec, QTables(e.row, e.index, e.value, e.visits))
 
     def _update(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
         now_ns = kin.time_ns
@@ -275,7 +274,7 @@ class FleetApplication:
         obs = self.observe(kin, rows, slots)
         reward = obs["reward"]
         self.own_reward[slots] = reward
-        self.channel.exchange(now_ns, slots, *self._messages(now_ns, slots, obs))
+        self.channel.exchange(now_ns, slots, self._messages(now_ns, slots, obs))
         fed_reward, fed_alpha, fed_gamma = self._federated(now_ns, slots)
         learned = self.prev_state[slots] >= 0
         if learned.any():
@@ -349,21 +348,21 @@ class FleetApplication:
 
     # --- deliveries -------------------------------------------------------------------------------
 
-    def receive(self, receiver_nodes: np.ndarray, records: np.ndarray, arrival_ns: np.ndarray, path: np.ndarray,
-                q: QPart | None = None) -> None:
-        """Every receiver in `receiver_nodes` got every record (record j over `path[j]`); arrival per receiver."""
-        n = records.size
-        self.receive_pairs(np.repeat(receiver_nodes, n), records, np.tile(np.arange(n), receiver_nodes.size),
-                           np.repeat(arrival_ns, n), path, q)
+    def receive(self, receiver_nodes: np.ndarray, messages: Frames, arrival_ns: np.ndarray, path: np.ndarray) -> None:
+        """Every receiver in `receiver_nodes` got every row (row j over `path[j]`); arrival per receiver."""
+        n = messages.rows.size
+        self.receive_pairs(np.repeat(receiver_nodes, n), messages, np.tile(np.arange(n), receiver_nodes.size),
+                           np.repeat(arrival_ns, n), path)
 
-    def receive_pairs(self, receiver_nodes: np.ndarray, records: np.ndarray, record: np.ndarray,
-                      arrival_ns: np.ndarray, path: np.ndarray, q: QPart | None = None) -> None:
-        """Deliveries as pairs: `receiver_nodes[k]` got `records[record[k]]` at `arrival_ns[k]`.
+    def receive_pairs(self, receiver_nodes: np.ndarray, messages: Frames, record: np.ndarray,
+                      arrival_ns: np.ndarray, path: np.ndarray) -> None:
+        """Deliveries as pairs: `receiver_nodes[k]` got row `record[k]` of `messages` at `arrival_ns[k]`.
 
         `path` is per record. Messages from or to vehicles no longer learning are not kept, nor a
         vehicle's own message coming back to it (through a relay); each such pair is counted with its
         reason (`CommMetrics.dropped`), the kept ones with their latency.
         """
+        records, q = messages.rows, messages.q
         receivers = self.slots_of(receiver_nodes)
         senders = self.slots_of(records["sender_id"])[record]
         keep = (receivers >= 0) & (senders >= 0) & (receivers != senders)

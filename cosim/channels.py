@@ -10,9 +10,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cosim.awareness import Frames
 from cosim.kinematics import Kinematics
 from cosim.knowledge import Path
-from cosim.wire import QPart
 
 if TYPE_CHECKING:
     from cosim.application import FleetApplication
@@ -35,7 +35,7 @@ class NoChannel:
     def move(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
         pass
 
-    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None:
+    def exchange(self, now_ns: int, slots: np.ndarray, messages: Frames) -> None:
         pass
 
     def drain(self) -> None:
@@ -57,8 +57,8 @@ class OracleChannel(NoChannel):
     def bind(self, app: FleetApplication) -> None:
         self.app = app
 
-    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None:
+    def exchange(self, now_ns: int, slots: np.ndarray, messages: Frames) -> None:
         """Q-tables need not travel: with everyone's table at hand QAvg pools them (see the application)."""
-        nodes = records["sender_id"]
-        self.app.receive(nodes, records, np.full(nodes.size, now_ns, dtype=np.int64),
+        nodes = messages.rows["sender_id"]
+        self.app.receive(nodes, Frames.own(messages.rows), np.full(nodes.size, now_ns, dtype=np.int64),
                          np.full(nodes.size, Path.ORACLE, dtype=np.int8))

@@ -18,12 +18,12 @@ stale rows and duplicates (the same sender over two paths) first, e.g. with `fre
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
 
-from cosim.message_batch import MessageBatch
+from cosim.awareness import Frames
 from radios.config import check_choice
 
 FEDAVG_MODES = ("none", "scalars", "qtable")
@@ -70,25 +70,24 @@ class Received:
         return self.q_message is not None
 
     @classmethod
-    def from_batch(cls, batch: MessageBatch, receiver: np.ndarray,
-                   keep: np.ndarray | None = None) -> Received:
-        """Rows of a decoded batch, row i received by `receiver[i]` (e.g. receiver_of_frame[batch.frame]).
+    def from_frames(cls, frames: Frames, receiver: np.ndarray, keep: np.ndarray | None = None) -> Received:
+        """Rows of decoded frames, row i received by `receiver[i]`.
 
         `keep` (bool per row) drops rows first, e.g. stale ones (older than the freshness limit) or
         duplicates heard over a second path.
         """
+        n = frames.rows.size
         receiver = np.asarray(receiver)
-        keep = np.ones(batch.n_rows, bool) if keep is None else np.asarray(keep, dtype=bool)
-        if receiver.shape != (batch.n_rows,) or keep.shape != (batch.n_rows,):
-            raise ValueError("Received.from_batch: receiver and keep need one value per batch row")
+        keep = np.ones(n, bool) if keep is None else np.asarray(keep, dtype=bool)
+        if receiver.shape != (n,) or keep.shape != (n,):
+            raise ValueError("Received.from_frames: receiver and keep need one value per row")
         rows = np.flatnonzero(keep)
-        position = np.full(batch.n_rows, -1, np.int64)
-        position[rows] = np.arange(rows.size)
-        entries = keep[batch.q_row]
-        return cls(receiver[rows], batch.reward[rows], batch.learning_rate[rows], batch.discount_factor[rows],
-                   q_message=position[batch.q_row[entries]], q_index=batch.q_index[entries].astype(np.int64),
-                   q_value=batch.q_value[entries].astype(np.float64),
-                   q_visits=batch.q_visits[entries].astype(np.int64))
+        got = frames.rows[rows]
+        received = cls(receiver[rows], got["reward"], got["learning_rate"], got["discount_factor"])
+        if frames.q is None:
+            return received
+        q = frames.q.of_rows(rows)
+        return replace(received, q_message=q.row, q_index=q.index, q_value=q.value, q_visits=q.visits)
 
     @classmethod
     def empty(cls) -> Received:

@@ -17,8 +17,8 @@ from os import PathLike
 
 import numpy as np
 
+from cosim.awareness import RoadCode
 from cosim.knowledge import SPEED, Knowledge, X, Y
-from cosim.messages import RoadCode
 from radios.units import NS_PER_S
 from scenarios.merge import HIGHWAY_LEFT, MERGE_JUNCTION, RAMP
 

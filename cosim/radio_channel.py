@@ -25,13 +25,12 @@ import numpy as np
 import simpy
 
 from cosim.appconfig import CommConfig
+from cosim.awareness import Frames
+from cosim.codec import decode, encode
 from cosim.kinematics import Kinematics
 from cosim.knowledge import Path
-from cosim.message_batch import RECORD_DTYPE, MessageBatch, encode_many
-from cosim.messages import FLOAT_FIELDS, HAS_PIGGYBACK
 from cosim.obu import Obu, draw_obus
 from cosim.seeding import component_rng, component_seed
-from cosim.wire import FrameParser, Parsed, QPart, plain_frames
 from radios.ieee80211p.frames import AccessCategory, Frame
 from radios.ieee80211p.medium import Medium
 from radios.lte.network import LteNetwork, PullDelivery
@@ -73,7 +72,7 @@ class RadioChannel:
         self.lte = LteNetwork(env, config.lte, self.server, component_seed(seed, "lte"))
         self.lte.on_deliveries = self._on_pulls
         self._ac = AccessCategory[config.access_category]
-        self._parse = FrameParser()
+        self._decoded: dict = {}  # the decode memo: one parse per distinct payload
         self._frames: list[tuple[bytes, np.ndarray, np.ndarray]] = []  # received since the last drain
         self._pulls: list[PullDelivery] = []
         self._freshness_ns = 0
@@ -85,8 +84,8 @@ class RadioChannel:
         self._heard_80211p = np.zeros((0, 0), dtype=np.int64)
         self._heard_lte = np.zeros((0, 0), dtype=np.int64)
         self._forwarded = np.zeros((0, 0), dtype=np.int64)
-        self._to_80211p: dict[int, dict[int, tuple[int, bytes]]] = {}  # relay slot -> sender -> (ts, record)
-        self._to_lte: dict[int, dict[int, tuple[int, bytes]]] = {}
+        self._to_80211p: dict[int, dict[int, tuple[int, np.void]]] = {}  # relay slot -> sender -> (ts, row)
+        self._to_lte: dict[int, dict[int, tuple[int, np.void]]] = {}
         self.sent = {"80211p": 0, "lte_push": 0, "lte_pull": 0, "relayed_to_80211p": 0, "relayed_to_lte": 0}
         # Accounting (cosim.accounting): messages handed to the channel, those whose sender left before its
         # send time, the send times of the last batch (those after the end are pending), the relay queues'
@@ -167,48 +166,44 @@ class RadioChannel:
 
     # --- sending ----------------------------------------------------------------------------------
 
-    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None:
-        """Send each learner's frame at its own timestamp (its offset within this step)."""
-        if q is None:
-            frames = plain_frames(records)
-        else:
-            columns = {name: records[name] for name in ("sender_id", "timestamp_ns", *FLOAT_FIELDS, "road")}
-            frames = encode_many(MessageBatch.from_columns(q_row=q.row, q_index=q.index, q_value=q.value,
-                                                           q_visits=q.visits, **columns))
-        send_ns = records["timestamp_ns"]
+    def exchange(self, now_ns: int, slots: np.ndarray, messages: Frames) -> None:
+        """Send each learner's frame (one per slot) at its own timestamp (its offset within this step)."""
+        payloads = encode(messages)
+        send_ns = messages.rows["timestamp_ns"]
         self.generated += slots.size
         self.last_send_ns = send_ns
         timeout, on_send = self.env.timeout, self._on_send
-        for slot, frame, ts in zip(slots.tolist(), frames, send_ns.tolist(), strict=True):
-            timeout(ts - now_ns, (slot, frame)).callbacks.append(on_send)
+        for k, (slot, payload, ts) in enumerate(zip(slots.tolist(), payloads, send_ns.tolist(), strict=True)):
+            timeout(ts - now_ns, (slot, payload, messages, k)).callbacks.append(on_send)
 
     def _on_send(self, event: simpy.Event) -> None:
         self._send(*event.value)
 
-    def _send(self, slot: int, frame: bytes) -> None:
+    def _send(self, slot: int, frame: bytes, messages: Frames, k: int) -> None:
         if self.node[slot] < 0:  # left the road before its send time
             self.sender_left += 1
             return
         self.to_radios += 1
         node, obu = int(self.node[slot]), int(self.obu[slot])
         if obu & _HAS_80211P:
-            payload = self._with_relayed(frame, self._to_80211p.get(slot), slot, "relayed_to_80211p")
+            payload = self._with_relayed(frame, messages, k, self._to_80211p.get(slot), slot, "relayed_to_80211p")
             self.medium.radio(node).send(payload, self._ac, replace_key="awareness")
             self.sent["80211p"] += 1
         if obu & _HAS_LTE:
             ue = self.lte.ue(node)
-            ue.push(self._with_relayed(frame, self._to_lte.get(slot), slot, "relayed_to_lte"))
+            ue.push(self._with_relayed(frame, messages, k, self._to_lte.get(slot), slot, "relayed_to_lte"))
             ue.pull()
             self.sent["lte_push"] += 1
             self.sent["lte_pull"] += 1
 
-    def _with_relayed(self, frame: bytes, queue: dict[int, tuple[int, bytes]] | None, slot: int,
-                      counter: str) -> bytes:
-        """The frame with the relay's queued fresh messages piggybacked (each forwarded once)."""
+    def _with_relayed(self, frame: bytes, messages: Frames, k: int, queue: dict[int, tuple[int, np.void]] | None,
+                      slot: int, counter: str) -> bytes:
+        """Frame `k` of `messages` (`frame` its bytes) with the relay's queued fresh messages piggybacked
+        (each forwarded once)."""
         if not queue or not self.config.relay:
             return frame
         oldest = self.env.now - self._freshness_ns
-        fresh = [(sender, ts, rec) for sender, (ts, rec) in queue.items() if ts >= oldest]
+        fresh = [(sender, ts, row) for sender, (ts, row) in queue.items() if ts >= oldest]
         counts = self.relay_counts[counter]
         counts.stale += len(queue) - len(fresh)
         queue.clear()
@@ -221,8 +216,7 @@ class RadioChannel:
             if ts > forwarded[sender]:
                 forwarded[sender] = ts
         self.sent[counter] += len(fresh)
-        head = bytes((frame[0], frame[1] | HAS_PIGGYBACK))
-        return head + frame[2:] + bytes((len(fresh),)) + b"".join(rec for _, _, rec in fresh)
+        return encode(messages.frame(k).with_relayed(np.array([row for _, _, row in fresh])))[0]
 
     # --- receiving --------------------------------------------------------------------------------
 
@@ -243,7 +237,8 @@ class RadioChannel:
         frames, self._frames = self._frames, []
         pulls, self._pulls = self._pulls, []
         if frames:
-            parsed, sizes = self._parse.many([f[0] for f in frames])
+            parsed = decode([f[0] for f in frames], self._decoded)
+            sizes = parsed.sizes
             fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
             receiver, record = frame_pairs(fanout, sizes)
             # a frame's head is its sender's own message, the rest piggybacked: pairs by path, per frame
@@ -255,31 +250,32 @@ class RadioChannel:
                             counts=self.relay_counts["relayed_to_lte"])
         carried = [m.payload for d in pulls for m in d.messages]
         if carried:
-            parsed, sizes = self._parse.many(carried)
+            parsed = decode(carried, self._decoded)
+            sizes = parsed.sizes
             per_pull = np.fromiter((len(d.messages) for d in pulls), dtype=np.int64, count=len(pulls))
             records_per_pull = np.bincount(np.repeat(np.arange(len(pulls)), per_pull), weights=sizes,
                                            minlength=len(pulls)).astype(np.int64)
             receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
             arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
             self.handed_over[Path.CELLULAR] += len(carried)  # one head per carried message, as above
-            self.handed_over[Path.RELAYED] += parsed.records.size - len(carried)
-            self._hand_over(receiver, parsed, np.arange(parsed.records.size), arrival, Path.CELLULAR,
+            self.handed_over[Path.RELAYED] += parsed.rows.size - len(carried)
+            self._hand_over(receiver, parsed, np.arange(parsed.rows.size), arrival, Path.CELLULAR,
                             heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
                             counts=self.relay_counts["relayed_to_80211p"])
 
-    def _hand_over(self, receiver: np.ndarray, parsed: Parsed, record: np.ndarray, arrival: np.ndarray,
+    def _hand_over(self, receiver: np.ndarray, parsed: Frames, record: np.ndarray, arrival: np.ndarray,
                    path: Path, **relay: object) -> None:
         paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
-        self.app.receive_pairs(receiver, parsed.records, record, arrival, paths, parsed.q)
+        self.app.receive_pairs(receiver, parsed, record, arrival, paths)
         if self.config.relay:
             self._queue_for_relay(receiver, parsed, record, **relay)  # type: ignore[arg-type]
 
-    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Parsed, record: np.ndarray, *,
+    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, record: np.ndarray, *,
                          heard: np.ndarray, other: np.ndarray,
-                         queues: dict[int, dict[int, tuple[int, bytes]]], counts: RelayQueueCounts) -> None:
+                         queues: dict[int, dict[int, tuple[int, np.void]]], counts: RelayQueueCounts) -> None:
         """Note who each dual-OBU receiver heard on this technology; queue for the other one the
         messages whose sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
-        rec = parsed.records
+        rec = parsed.rows
         relay = self.app.slots_of(receiver_ids)
         dual = (relay >= 0) & ~parsed.relayed[record]
         dual[dual] = self.obu[relay[dual]] == Obu.DUAL
@@ -296,18 +292,18 @@ class RadioChannel:
         forward = np.flatnonzero(unheard & (ts > self._forwarded[relay, sender]) & (sender != relay))
         if forward.size == 0:
             return
-        wire = _plain_records(rec[record[forward]])
+        rows = rec[record[forward]]  # copies: the relay keeps the rows, not the received frame
         relays = np.unique(relay[forward]).tolist()
         before = sum(len(queues[r]) for r in relays)
         for k, r, s, t in zip(range(forward.size), relay[forward].tolist(), sender[forward].tolist(),
                               ts[forward].tolist(), strict=True):
-            queues[r][s] = (t, wire[k])
+            queues[r][s] = (t, rows[k])
         counts.queued += forward.size
         counts.superseded += forward.size - (sum(len(queues[r]) for r in relays) - before)
 
     # --- metrics ----------------------------------------------------------------------------------
 
-    def relay_queues(self, counter: str) -> dict[int, dict[int, tuple[int, bytes]]]:
+    def relay_queues(self, counter: str) -> dict[int, dict[int, tuple[int, np.void]]]:
         """The relays' queues towards one technology ("relayed_to_80211p" or "relayed_to_lte")."""
         return self._to_80211p if counter == "relayed_to_80211p" else self._to_lte
 
@@ -315,13 +311,14 @@ class RadioChannel:
         """(receiver, message) pairs received since the last drain, by path: at the end, never handed over."""
         waiting = np.zeros(len(Path), dtype=np.int64)
         if self._frames:
-            parsed, sizes = self._parse.many([f[0] for f in self._frames])
+            parsed = decode([f[0] for f in self._frames], self._decoded)
+            sizes = parsed.sizes
             fanout = np.array([f[1].size for f in self._frames], dtype=np.int64)
             paths = np.where(parsed.relayed, Path.RELAYED, Path.DIRECT_80211P)
             waiting += np.bincount(paths, weights=np.repeat(fanout, sizes), minlength=len(Path)).astype(np.int64)
         carried = [m.payload for d in self._pulls for m in d.messages]
         if carried:
-            parsed, _ = self._parse.many(carried)
+            parsed = decode(carried, self._decoded)
             waiting += np.bincount(np.where(parsed.relayed, Path.RELAYED, Path.CELLULAR), minlength=len(Path))
         return waiting
 
@@ -344,11 +341,3 @@ def frame_pairs(fanout: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.n
     record = (np.cumsum(sizes) - sizes)[frame] + within % sizes[frame]
     return receiver, record
 
-
-def _plain_records(records: np.ndarray) -> list[bytes]:
-    """The 50-byte wire records, without Q-table or piggyback (what a relay forwards)."""
-    rec = records.copy()
-    rec["flags"] = 0
-    raw = rec.tobytes()
-    size = RECORD_DTYPE.itemsize
-    return [raw[i * size:(i + 1) * size] for i in range(rec.size)]

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.awareness import RoadCode
 from cosim.kinematics import Kinematics
 from cosim.knowledge import Knowledge
 from cosim.merge_gap import MergeGeometry, before_merge, other_road_vehicles
-from cosim.messages import RoadCode
 from cosim.sumo_bridge import SAFE_SPEED_MODE, UNCHECKED_SPEED_MODE
 from radios.config import check_choice, check_positive, check_range
 

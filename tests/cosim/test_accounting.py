@@ -10,8 +10,8 @@ import simpy
 
 from cosim.accounting import PENDING, entries, unbalanced
 from cosim.appconfig import CommConfig, mode_preset
+from cosim.awareness import MESSAGE, Frames
 from cosim.kernel import KernelConfig
-from cosim.message_batch import RECORD_DTYPE
 from cosim.radio_channel import RadioChannel
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
@@ -92,10 +92,10 @@ def test_a_relay_that_leaves_counts_what_it_had_queued(env: simpy.Environment) -
 def test_a_message_whose_sender_left_before_its_send_time_is_counted(env: simpy.Environment) -> None:
     channel = RadioChannel(env, CommConfig(), 0, 100_000_000)
     channel.attach(np.array([0, 1]), np.array([0, 1]))
-    records = np.zeros(2, RECORD_DTYPE)
+    records = np.zeros(2, MESSAGE)
     records["sender_id"] = [0, 1]
     records["timestamp_ns"] = [10, 20]
-    channel.exchange(0, np.array([0, 1]), records, None)
+    channel.exchange(0, np.array([0, 1]), Frames.own(records))
     channel.detach(np.array([0, 1]))
     env.run(until=15)
     assert (channel.generated, channel.sender_left, channel.to_radios) == (2, 1, 0)

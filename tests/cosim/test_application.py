@@ -92,15 +92,15 @@ def test_no_information_reaches_a_vehicle_before_its_delivery(scenario_cache, se
     original = app.receive_pairs
     checked = []
 
-    def receive_pairs(receivers, records, record, arrival_ns, path, q=None):
-        sent = records["timestamp_ns"][record]
+    def receive_pairs(receivers, messages, record, arrival_ns, path):
+        sent = messages.rows["timestamp_ns"][record]
         assert np.all(arrival_ns <= kernel.now_ns)  # handed over only once arrived
         latency = arrival_ns - sent
         direct = path[record] == Path.DIRECT_80211P
         assert np.all(latency[direct] >= 40_000)  # at least preamble + SIGNAL on air
         assert np.all(latency[~direct] >= 5_000_000)  # at least n+4 TTIs after the SR/grant
         checked.append(latency.size)
-        original(receivers, records, record, arrival_ns, path, q)
+        original(receivers, messages, record, arrival_ns, path)
 
     app.receive_pairs = receive_pairs
     kernel.hooks.stepped.append(

@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cosim.awareness import MESSAGE, Frames, QTables, RoadCode
+from cosim.codec import decode, encode
 from cosim.fedavg import Received, average_q_tables, average_scalars, federate, freshest_per_sender
-from cosim.message_batch import MessageBatch, decode_many, encode_many
-from cosim.messages import AwarenessMessage, RoadCode, SparseQTable, encode
 from cosim.qlearning import FleetQLearner, QLearningConfig
 from cosim.reward import headway_reward
 from cosim.state import StateSpace
@@ -184,19 +184,23 @@ def test_grouped_equals_naive_loop(fleet: tuple) -> None:
 
 # --- from decoded messages, and one whole t_u step ------------------------------------------------
 
-def _msg(sender: int, reward: float, lr: float, gamma: float, q: SparseQTable | None = None,
-         piggyback: tuple[AwarenessMessage, ...] = ()) -> AwarenessMessage:
-    return AwarenessMessage(sender, 0, 0.0, 0.0, 20.0, 0.0, 90.0, 3.0, reward, lr, gamma,
-                            road=RoadCode.HIGHWAY_BEFORE_MERGE, q_table=q, piggyback=piggyback)
+def _rows(*messages: tuple[int, float, float, float]) -> np.ndarray:
+    rows = np.zeros(len(messages), MESSAGE)
+    columns = zip(*messages, strict=True)
+    for name, values in zip(("sender_id", "reward", "learning_rate", "discount_factor"), columns, strict=True):
+        rows[name] = values
+    rows["speed_m_s"], rows["road"] = 20.0, RoadCode.HIGHWAY_BEFORE_MERGE
+    return rows
 
 
 def test_received_from_decoded_frames_with_relayed_rows_and_a_stale_row_dropped() -> None:
-    relayed = _msg(9, 0.25, 0.5, 0.75, q=SparseQTable(np.array([2]), np.array([8.0]), np.array([2])))
-    frames = [encode(_msg(1, 1.0, 0.25, 0.5, piggyback=(relayed,))), encode(_msg(2, 0.5, 0.5, 0.5))]
-    batch = decode_many(frames)
-    receiver_of_frame = np.array([0, 1])
+    head, relayed, other = _rows((1, 1.0, 0.25, 0.5), (9, 0.25, 0.5, 0.75), (2, 0.5, 0.5, 0.5))
+    q = QTables(np.array([0]), np.array([2]), np.array([8.0]), np.array([2]))
+    first = Frames.own(np.array([head]), q).with_relayed(np.array([relayed]))
+    frames = decode(encode(first) + encode(Frames.own(np.array([other]))))
+    receiver_of_row = np.array([0, 0, 1])
     keep = np.array([True, True, False])  # the second frame is stale
-    received = Received.from_batch(batch, receiver_of_frame[batch.frame], keep)
+    received = Received.from_frames(frames, receiver_of_row, keep)
     q = np.zeros((2, 2, 2))
     visits = np.zeros((2, 2, 2), dtype=np.int32)
     visits[0, 1, 0] = 2
@@ -234,18 +238,16 @@ def _fleet_run(seed: int, steps: int = 30) -> tuple[np.ndarray, np.ndarray, list
         next_states, headway = observe()
         reward = headway_reward(headway)
         entries = learner.sparse_entries(slots, max_entries=50)
-        frames = encode_many(MessageBatch.from_columns(
-            sender_id=slots, timestamp_ns=k * 100_000_000, x_m=0.0, y_m=0.0, speed_m_s=20.0, accel_m_s2=0.0,
-            heading_deg=0.0, headway_s=headway, reward=reward, learning_rate=learner.learning_rates(slots),
-            discount_factor=learner.discount_factors(slots), road=0,
-            q_row=entries.row, q_index=entries.index, q_value=entries.value,
-            q_visits=entries.visits))
+        rows = np.zeros(slots.size, MESSAGE)
+        rows["sender_id"], rows["timestamp_ns"], rows["speed_m_s"] = slots, k * 100_000_000, 20.0
+        rows["headway_s"], rows["reward"] = headway, reward
+        rows["learning_rate"], rows["discount_factor"] = learner.learning_rates(slots), learner.discount_factors(slots)
+        frames = encode(Frames.own(rows, QTables(entries.row, entries.index, entries.value, entries.visits)))
         sent += frames
         heard = radio_rng.random((6, 6)) < 0.5  # heard[i, j]: receiver i got sender j's frame
         np.fill_diagonal(heard, False)
         receiver, sender = np.nonzero(heard)
-        batch = decode_many([frames[j] for j in sender])
-        received = Received.from_batch(batch, slots[receiver][batch.frame])
+        received = Received.from_frames(decode([frames[j] for j in sender]), slots[receiver])
         own = np.zeros((3, learner.capacity))
         own[:, slots] = reward, learner.learning_rates(slots), learner.discount_factors(slots)
         fed = federate("qtable", *own, received, q=learner.q, visits=learner.visits)

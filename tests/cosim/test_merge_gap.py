@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cosim.awareness import RoadCode
 from cosim.knowledge import FIELDS, SPEED, Knowledge, X, Y
 from cosim.merge_gap import MergeGeometry, merge_conflict_gap
-from cosim.messages import RoadCode
 from radios.units import NS_PER_S
 
 GEOMETRY = MergeGeometry(merge_x_m=600.0, merge_y_m=0.0)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from cosim.appconfig import mode_preset
+from cosim.awareness import RoadCode
 from cosim.kernel import KernelConfig
 from cosim.knowledge import FIELDS, Knowledge, Path
 from cosim.merge_gap import MergeGeometry
-from cosim.messages import RoadCode
 from cosim.qlearning import QLearningConfig, save_q_table
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig, SafetyLayer, krauss_safe_speed

@@ -1,0 +1,90 @@
+"""The awareness message (Algorithm 1, step 2) as one record type: rows of a structured numpy array.
+
+A vehicle's message is one `MESSAGE` row; what one transmission carries is a frame: the sender's own
+row, then the rows it piggybacks as a relay (a dual-radio vehicle, Table I scenario 3). `Frames`
+holds many frames as one array of rows, with the sparse Q-tables of the rows (`qtable` federation)
+flat over entries. The application builds them, `cosim.codec` turns them into the bytes the radios
+carry and back, the relay forwards rows, the knowledge table stores rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+
+#: The float fields of a message; they travel as float32 (positions keep ~0.5 mm at 5 km).
+FLOAT_FIELDS = ("x_m", "y_m", "speed_m_s", "accel_m_s2", "heading_deg", "headway_s", "reward",
+                "learning_rate", "discount_factor")
+#: One message: sender (its radio node id), generation time, the float fields, where it drives.
+MESSAGE = np.dtype([("sender_id", "<u4"), ("timestamp_ns", "<i8")] + [(name, "<f4") for name in FLOAT_FIELDS]
+                   + [("road", "u1")])
+#: A frame carries at most this many piggybacked messages (their count travels as one byte).
+MAX_PIGGYBACK = 255
+
+
+class RoadCode(IntEnum):
+    """Where the sender drives, relative to the merge."""
+
+    HIGHWAY_BEFORE_MERGE = 0
+    RAMP = 1
+    AFTER_MERGE = 2
+
+
+class QTables(NamedTuple):
+    """Sparse Q-tables of some rows: entry j belongs to row `row[j]` (rows ascending), flat index
+    `index[j]` (state * n_actions + action, ascending within a row), value and visit count."""
+
+    row: np.ndarray
+    index: np.ndarray
+    value: np.ndarray
+    visits: np.ndarray
+
+    def of_rows(self, rows: np.ndarray) -> QTables:
+        """The entries of `rows` (distinct, ascending), renumbered 0, 1, ... in that order."""
+        position = np.full(int(self.row.max(initial=-1)) + 1, -1, dtype=np.int64)
+        inside = rows[rows < position.size]
+        position[inside] = np.flatnonzero(rows < position.size)
+        keep = position[self.row] >= 0
+        return QTables(position[self.row[keep]], self.index[keep], self.value[keep], self.visits[keep])
+
+
+@dataclass(frozen=True)
+class Frames:
+    """Frames as rows: `rows` (MESSAGE), `relayed` True for piggybacked rows (a frame is its head row
+    and the relayed rows after it), `q` the rows' Q-tables (None: no row carries one)."""
+
+    rows: np.ndarray
+    relayed: np.ndarray
+    q: QTables | None = None
+
+    @classmethod
+    def own(cls, rows: np.ndarray, q: QTables | None = None) -> Frames:
+        """One frame per row: each sender's own message."""
+        return cls(rows, np.zeros(rows.size, dtype=bool), q)
+
+    @property
+    def heads(self) -> np.ndarray:
+        """Index of each frame's head row."""
+        return np.flatnonzero(~self.relayed)
+
+    @property
+    def sizes(self) -> np.ndarray:
+        """Rows per frame."""
+        return np.diff(np.append(self.heads, self.relayed.size))
+
+    def frame(self, k: int) -> Frames:
+        """Frame `k` alone."""
+        heads = self.heads
+        end = int(heads[k + 1]) if k + 1 < heads.size else self.relayed.size
+        rows = np.arange(int(heads[k]), end)
+        return Frames(self.rows[rows], self.relayed[rows], None if self.q is None else self.q.of_rows(rows))
+
+    def with_relayed(self, relayed_rows: np.ndarray) -> Frames:
+        """This single frame with `relayed_rows` piggybacked (they travel without Q-tables)."""
+        if relayed_rows.size == 0:
+            return self
+        return Frames(np.concatenate([self.rows, relayed_rows]),
+                      np.concatenate([self.relayed, np.ones(relayed_rows.size, dtype=bool)]), self.q)

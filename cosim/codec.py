@@ -1,0 +1,191 @@
+"""The awareness frames' compact binary codec: one `encode`, one `decode` (the length is what the radios send).
+
+Wire format, version 1, little-endian. A frame is::
+
+    version u8 | record | [q-table] | [count u8 | count x record]   (the bracket iff flags & HAS_PIGGYBACK)
+
+and a record is ``flags u8 | MESSAGE`` (`cosim.awareness`; 50 B)::
+
+    flags u8 | sender_id u32 | timestamp_ns i64 | 9 x f32 | road u8
+    q-table: n u32 | n x index (u16, or u32 if flags & Q_INDEX_32) | n x value f32
+             | n x visits (u16, or u32 if flags & Q_VISITS_32)
+
+A plain frame is 51 bytes; a q-table adds 4 + 8 bytes per entry (12 with wide fields). Widths are
+always the narrowest that fits and a record without Q-entries has no q-table, so every valid frame
+has one encoding. Piggybacked records (relayed
+messages) carry neither a Q-table nor piggybacks of their own (flags 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from cosim.awareness import FLOAT_FIELDS, MAX_PIGGYBACK, MESSAGE, Frames, QTables, RoadCode
+
+WIRE_VERSION = 1
+HAS_Q = 0x01
+Q_INDEX_32 = 0x02
+Q_VISITS_32 = 0x04
+HAS_PIGGYBACK = 0x08
+U16_MAX = 0xFFFF
+RECORD = np.dtype([("flags", "u1"), ("message", MESSAGE)])
+RECORD_SIZE = RECORD.itemsize  # 50
+PLAIN_FRAME_SIZE = 1 + RECORD_SIZE  # 51
+Q_COUNT = np.dtype("<u4")
+#: Parsed frames a decode memo keeps before it starts afresh.
+MEMO_MAX_FRAMES = 16384
+
+
+def encode(frames: Frames) -> list[bytes]:
+    """The bytes of every frame (`decode` gives them back exactly); invalid messages raise ValueError."""
+    if frames.sizes.max(initial=1) > 1 + MAX_PIGGYBACK:
+        raise _fail(f"at most {MAX_PIGGYBACK} piggybacked messages per frame")
+    q = frames.q if frames.q is not None else QTables(*(np.zeros(0, np.int64) for _ in range(4)))
+    if frames.relayed[q.row].any():
+        raise _fail("piggybacked messages travel without Q-tables")
+    _check(frames.rows)
+    with np.errstate(over="ignore"):
+        finite = np.isfinite(np.asarray(q.value, np.float32)).all()
+    if not finite:
+        raise _fail("q-table values must be finite float32")
+    flags = _flags(frames, q)
+    records = np.empty(frames.rows.size, RECORD)
+    records["flags"] = flags
+    records["message"] = frames.rows
+    raw = records.tobytes()
+    entries = np.searchsorted(q.row, np.arange(frames.rows.size + 1)).tolist()
+    out: list[bytes] = []
+    for head, size in zip(frames.heads.tolist(), frames.sizes.tolist(), strict=True):
+        parts = [bytes((WIRE_VERSION,)), raw[head * RECORD_SIZE:(head + 1) * RECORD_SIZE]]
+        if flags[head] & HAS_Q:
+            e = slice(entries[head], entries[head + 1])
+            parts += [np.array([e.stop - e.start], Q_COUNT).tobytes(),
+                      q.index[e].astype("<u4" if flags[head] & Q_INDEX_32 else "<u2").tobytes(),
+                      q.value[e].astype("<f4").tobytes(),
+                      q.visits[e].astype("<u4" if flags[head] & Q_VISITS_32 else "<u2").tobytes()]
+        if size > 1:
+            parts += [bytes((size - 1,)), raw[(head + 1) * RECORD_SIZE:(head + size) * RECORD_SIZE]]
+        out.append(b"".join(parts))
+    return out
+
+
+def _flags(frames: Frames, q: QTables) -> np.ndarray:
+    """Record flag bits per row: Q-table present and the wide fields it needs, piggyback follows."""
+    n = frames.rows.size
+    has_q = np.bincount(q.row, minlength=n) > 0
+    max_index, max_visits = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    np.maximum.at(max_index, q.row, np.asarray(q.index, np.int64))
+    np.maximum.at(max_visits, q.row, np.asarray(q.visits, np.int64))
+    flags = np.where(has_q, HAS_Q, 0) | np.where(max_index > U16_MAX, Q_INDEX_32, 0)
+    flags |= np.where(max_visits > U16_MAX, Q_VISITS_32, 0)
+    piggybacking = np.zeros(n, dtype=bool)
+    piggybacking[frames.heads[frames.sizes > 1]] = True
+    return (flags | np.where(piggybacking, HAS_PIGGYBACK, 0)).astype(np.uint8)
+
+
+class _Split(NamedTuple):
+    """A frame cut into its records (joined bytes) and its head's Q-table (row 0), checked."""
+
+    records: bytes
+    count: int
+    q: QTables | None
+
+
+def decode(payloads: Sequence[bytes], memo: dict[bytes, _Split] | None = None) -> Frames:
+    """The frames of these payloads, in order; malformed or non-canonical bytes raise ValueError.
+
+    A payload already in `memo` (kept by the caller: the same bytes reach many receivers) is not parsed
+    again; the memo starts afresh when it would pass MEMO_MAX_FRAMES.
+    """
+    memo = {} if memo is None else memo
+    missing = [p for p in dict.fromkeys(payloads) if p not in memo]
+    if len(memo) + len(missing) > MEMO_MAX_FRAMES:
+        memo.clear()
+        missing = list(dict.fromkeys(payloads))
+    split = {payload: _split(payload) for payload in missing}
+    if split:
+        _check(np.frombuffer(b"".join(s.records for s in split.values()), RECORD)["message"])
+        memo.update(split)
+    parts = [memo[p] for p in payloads]
+    rows = np.frombuffer(b"".join(p.records for p in parts), RECORD)["message"]
+    counts = np.fromiter((p.count for p in parts), dtype=np.int64, count=len(parts))
+    relayed = np.ones(rows.size, dtype=bool)
+    relayed[np.cumsum(counts) - counts] = False
+    offsets = (np.cumsum(counts) - counts).tolist()
+    with_q = [(p.q, offset) for p, offset in zip(parts, offsets, strict=True) if p.q is not None]
+    if not with_q:
+        return Frames(rows, relayed)
+    q = QTables(np.concatenate([part.row + offset for part, offset in with_q]),
+                *(np.concatenate([getattr(part, f) for part, _ in with_q]) for f in ("index", "value", "visits")))
+    return Frames(rows, relayed, q)
+
+
+def _fail(why: str) -> ValueError:
+    return ValueError(f"malformed awareness frame: {why}")
+
+
+def _split(payload: bytes) -> _Split:
+    """Walk a frame's headers: its records' bytes and its Q-table (checked but for the message fields)."""
+    if not isinstance(payload, bytes | bytearray):
+        raise _fail(f"expected bytes, got {type(payload).__name__}")
+    payload = bytes(payload)
+    if len(payload) < PLAIN_FRAME_SIZE or payload[0] != WIRE_VERSION:
+        raise _fail(f"{len(payload)} bytes, version {payload[0] if payload else None} (expected {WIRE_VERSION})")
+    flags = payload[1]
+    if flags & ~(HAS_Q | Q_INDEX_32 | Q_VISITS_32 | HAS_PIGGYBACK) or (flags & (Q_INDEX_32 | Q_VISITS_32)
+                                                                       and not flags & HAS_Q):
+        raise _fail(f"invalid record flags 0x{flags:02x}")
+    offset = PLAIN_FRAME_SIZE
+    q = None
+    if flags & HAS_Q:
+        q, offset = _q_table(payload, offset, flags)
+    head = payload[1:PLAIN_FRAME_SIZE]
+    if not flags & HAS_PIGGYBACK:
+        if offset != len(payload):
+            raise _fail(f"{len(payload) - offset} trailing bytes after the frame")
+        return _Split(head, 1, q)
+    count = payload[offset] if offset < len(payload) else 0
+    inner = payload[offset + 1:]
+    if count == 0 or len(inner) != count * RECORD_SIZE:
+        raise _fail(f"{len(payload)} bytes do not hold a record and {count} piggybacked records")
+    if any(inner[i * RECORD_SIZE] for i in range(count)):
+        raise _fail("piggybacked records may carry neither Q-tables nor piggybacks")
+    return _Split(head + inner, count + 1, q)
+
+
+def _q_table(payload: bytes, offset: int, flags: int) -> tuple[QTables, int]:
+    """The head's Q-table at `offset` and the offset after it."""
+    if len(payload) < offset + Q_COUNT.itemsize:
+        raise _fail("truncated frame (q-table count)")
+    n = int(np.frombuffer(payload, Q_COUNT, 1, offset)[0])
+    if n == 0:
+        raise _fail("an empty q-table is sent as none (non-canonical frame)")
+    offset += Q_COUNT.itemsize
+    index_dtype = np.dtype("<u4" if flags & Q_INDEX_32 else "<u2")
+    visits_dtype = np.dtype("<u4" if flags & Q_VISITS_32 else "<u2")
+    size = n * (index_dtype.itemsize + 4 + visits_dtype.itemsize)
+    if len(payload) < offset + size:
+        raise _fail("truncated frame (q-table entries)")
+    index = np.frombuffer(payload, index_dtype, n, offset).astype(np.int64)
+    value = np.frombuffer(payload, "<f4", n, offset + n * index_dtype.itemsize).astype(np.float64)
+    visits = np.frombuffer(payload, visits_dtype, n, offset + n * (index_dtype.itemsize + 4)).astype(np.int64)
+    if (np.diff(index) <= 0).any() or not np.isfinite(value).all():
+        raise _fail("q-table indices must be strictly increasing and values finite")
+    wide = (Q_INDEX_32 if n and index.max() > U16_MAX else 0) | (Q_VISITS_32 if n and visits.max() > U16_MAX else 0)
+    if wide != flags & (Q_INDEX_32 | Q_VISITS_32):
+        raise _fail("q-table field widths are not the narrowest (non-canonical frame)")
+    return QTables(np.zeros(n, dtype=np.int64), index, value, visits), offset + size
+
+
+def _check(rows: np.ndarray) -> None:
+    """Message fields a frame may not hold: an unknown road code, NaN or infinite floats (but +inf headway)."""
+    if (rows["road"] > max(RoadCode)).any():
+        raise _fail("unknown road code")
+    for name in FLOAT_FIELDS:
+        values = rows[name]
+        ok = np.isfinite(values) | ((values == np.inf) if name == "headway_s" else False)
+        if not ok.all():
+            raise _fail(f"{name} must be finite" + (" or +inf" if name == "headway_s" else ""))
