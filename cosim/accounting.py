@@ -26,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 from cosim.knowledge import Path
+from cosim.metrics import CommMetrics
 from radios.ieee80211p.frames import Reason
 from radios.outcomes import Outcome
 from radios.units import s_to_ns
@@ -47,8 +48,9 @@ def _lte_outcomes(outcome: np.ndarray) -> dict[str, int]:
     return {PENDING if k == Outcome.PENDING.label else str(k): int(v) for k, v in counts.items()}
 
 
-def accounting(channel: RadioChannel) -> dict[str, Any]:
-    """The accounting of a run on the modelled radios (read once, at its end)."""
+def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
+    """The accounting of a run on the modelled radios (read once, at its end), with what the application
+    made of the pairs it was handed (`delivered`)."""
     sends = {"sent": channel.generated, "to radios": channel.to_radios, "sender left": channel.sender_left,
              PENDING: int(np.count_nonzero(channel.last_send_ns > channel.env.now))}
     records = channel.medium.records
@@ -68,7 +70,7 @@ def accounting(channel: RadioChannel) -> dict[str, Any]:
         relays[name] = {"sent": counts.queued, "forwarded": channel.sent[name], "superseded": counts.superseded,
                         "stale": counts.stale, "over cap": counts.over_cap, "relay left": counts.relay_left,
                         PENDING: sum(len(q) for q in queues.values())}
-    outcomes = channel.app.comm_metrics.outcomes_by_path()
+    outcomes = delivered.outcomes_by_path()
     waiting = channel.waiting_pairs()
     deliveries = {}
     for path in RADIO_PATHS:

@@ -6,22 +6,24 @@ the oracle), (4) updates its Q-table with the federated model (Algorithm 2) of w
 received since its last update and is still fresh, and (5) chooses its next action, which
 the kernel applies every SUMO step with SUMO's safety checks off. A vehicle uses only what
 it sensed itself (its leader by on-board ranging) and what it received, when it arrived.
+Who is who lives in `cosim.fleet`, step (4) in `cosim.fedavg`, the speed cap in `cosim.safety`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 from cosim.appconfig import AppConfig
 from cosim.awareness import MESSAGE, Frames, QTables
-from cosim.fedavg import Received, average_q_tables, federate
+from cosim.channels import Channel, Deliveries
+from cosim.fedavg import FleetFederation
+from cosim.fleet import FleetRegistry
 from cosim.kernel import Kernel
 from cosim.kinematics import Kinematics
-from cosim.knowledge import DISCOUNT, FIELDS, LEARNING_RATE, NEVER, REWARD, Knowledge
+from cosim.knowledge import FIELDS, NEVER, Knowledge
 from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
 from cosim.metrics import CommMetrics
 from cosim.qlearning import FleetQLearner
@@ -32,28 +34,6 @@ from radios.units import s_to_ns
 
 #: Below this speed the time headway is infinite (a standing vehicle cannot reach its leader).
 STANDSTILL_M_S = 0.1
-
-
-class Channel(Protocol):
-    """Carries awareness messages between learners; deliveries come back through `app.receive`."""
-
-    ideal: bool
-
-    def bind(self, app: FleetApplication) -> None: ...
-
-    def attach(self, slots: np.ndarray, node_ids: np.ndarray) -> None: ...
-
-    def detach(self, slots: np.ndarray) -> None: ...
-
-    def move(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None: ...
-
-    def exchange(self, now_ns: int, slots: np.ndarray, messages: Frames) -> None: ...
-
-    def send_offsets_ns(self, slots: np.ndarray) -> np.ndarray: ...
-
-    def drain(self) -> None: ...
-
-    def metrics(self) -> dict[str, object]: ...
 
 
 @dataclass
@@ -70,7 +50,7 @@ class AppTotals:
 
 
 class FleetApplication:
-    """The learners of one run: slots in a FleetQLearner, knowledge of each other, current actions."""
+    """The learners of one run: their slots in a FleetQLearner, knowledge of each other, current actions."""
 
     def __init__(self, kernel: Kernel, config: AppConfig, geometry: MergeGeometry, channel: Channel,
                  rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float,
@@ -93,14 +73,11 @@ class FleetApplication:
         self.knowledge = Knowledge(self.learner.capacity)
         self.totals = AppTotals()
         self.comm_metrics = CommMetrics()
-        self.slot_of: dict[str, int] = {}
-        self.node_of: dict[str, int] = {}
+        self.fleet = FleetRegistry()
+        self.federation = FleetFederation(config.fedavg, frozen=config.qlearning.frozen, pooled=channel.ideal,
+                                          freshness_ns=self.freshness_ns)
         self._grow_slot_arrays(self.learner.capacity)
         self._step = 0
-        self._rows_of: tuple[Kinematics, np.ndarray, np.ndarray] | None = None
-        self._q_inbox: list[tuple[np.ndarray, np.ndarray, QTables]] = []  # (receiver slots, row, entries)
-        self._slot_by_node = np.full(64, -1, dtype=np.int64)  # node id -> slot (-1: not learning)
-        channel.bind(self)
         kernel.controller = self
         kernel.hooks.collided.append(self._on_collided)
         kernel.hooks.arrived.append(self._on_arrived)
@@ -124,7 +101,6 @@ class FleetApplication:
         pad("accel", 0.0, np.float64)
         pad("last_update_ns", -1, np.int64)
         pad("own_reward", 0.0, np.float64)
-        pad("slot_node", -1, np.int64)
         self.knowledge.ensure(capacity)
 
     # --- controller interface ---------------------------------------------------------------------
@@ -139,19 +115,12 @@ class FleetApplication:
             return ()
         slots = self.learner.add(len(learners), self.rng)
         self._grow_slot_arrays(self.learner.capacity)
-        nodes = np.array([self._node_id(v) for v in learners], dtype=np.int64)
+        nodes = self.fleet.join(learners, slots)
         self.knowledge.forget(slots)
         self.prev_state[slots] = -1
         self.accel[slots] = 0.0
         self.last_update_ns[slots] = self.kernel.now_ns
         self.own_reward[slots] = 0.0
-        self.slot_node[slots] = nodes
-        self.slot_of.update(zip(learners, slots.tolist(), strict=True))
-        if nodes.max() >= self._slot_by_node.size:
-            grown = np.full(2 * (int(nodes.max()) + 1), -1, dtype=np.int64)
-            grown[: self._slot_by_node.size] = self._slot_by_node
-            self._slot_by_node = grown
-        self._slot_by_node[nodes] = slots
         self.channel.attach(slots, nodes)
         return learners
 
@@ -160,13 +129,9 @@ class FleetApplication:
         """The SUMO speed mode of the learners: the safety layer's."""
         return self.config.safety.speed_mode
 
-    def _node_id(self, vehicle_id: str) -> int:
-        """A radio node id per vehicle: its order of departure among learners, never reused."""
-        return self.node_of.setdefault(vehicle_id, len(self.node_of))
-
     def accelerations(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
         """The learners' actions, capped by the `informed` safety layer (if any) at what each knows is safe."""
-        rows, slots = self._rows(kin)
+        rows, slots = self.fleet.rows(kin)
         accel = self.accel[slots]
         if self.safety is None or rows.size == 0:
             return rows, accel
@@ -175,31 +140,19 @@ class FleetApplication:
         commanded = self.safety.commanded_speeds(kin, rows, slots, wanted, self.knowledge)
         return rows, (commanded - speed) / self.step_s
 
-    def _rows(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
-        """Rows of `kin` and slots of the learners present, in slot order (cached per step)."""
-        if self._rows_of is not None and self._rows_of[0] is kin:
-            return self._rows_of[1], self._rows_of[2]
-        row = kin.row
-        pairs = sorted((slot, row[v]) for v, slot in self.slot_of.items() if v in row)
-        slots = np.fromiter((p[0] for p in pairs), dtype=np.int64, count=len(pairs))
-        rows = np.fromiter((p[1] for p in pairs), dtype=np.intp, count=len(pairs))
-        self._rows_of = (kin, rows, slots)
-        return rows, slots
-
     # --- lifecycle --------------------------------------------------------------------------------
 
     def _leave(self, vehicle_ids: Sequence[str]) -> np.ndarray:
-        slots = np.array([self.slot_of.pop(v) for v in vehicle_ids if v in self.slot_of], dtype=np.int64)
+        slots = self.fleet.leave(vehicle_ids)
         if slots.size:
-            self._slot_by_node[self.slot_node[slots]] = -1
             self.channel.detach(slots)
             self.learner.remove(slots)
-            self.slot_node[slots] = -1
         return slots
 
     def _on_collided(self, events: Sequence[CollisionEvent]) -> None:
-        crashed = list(dict.fromkeys(v for e in events for v in (e.collider, e.victim) if v in self.slot_of))
-        slots = np.array([self.slot_of[v] for v in crashed], dtype=np.int64)
+        slot_of = self.fleet.slot_of
+        crashed = list(dict.fromkeys(v for e in events for v in (e.collider, e.victim) if v in slot_of))
+        slots = np.array([slot_of[v] for v in crashed], dtype=np.int64)
         if slots.size == 0:
             return
         learned = slots[self.prev_state[slots] >= 0]
@@ -218,7 +171,7 @@ class FleetApplication:
     # --- Algorithm 1 ------------------------------------------------------------------------------
 
     def _on_step(self, kin: Kinematics) -> None:
-        rows, slots = self._rows(kin)
+        rows, slots = self.fleet.rows(kin)
         if slots.size:
             self.channel.move(kin, rows, slots)
         self._step += 1
@@ -255,7 +208,7 @@ class FleetApplication:
     def _messages(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> Frames:
         """Step 2: every learner's awareness message (with, for `qtable`, its Q-table's entries)."""
         rec = np.zeros(slots.size, MESSAGE)
-        rec["sender_id"] = self.slot_node[slots]
+        rec["sender_id"] = self.fleet.slot_node[slots]
         rec["timestamp_ns"] = now_ns + self.channel.send_offsets_ns(slots)
         for name, key in (("x_m", "x"), ("y_m", "y"), ("speed_m_s", "speed"), ("accel_m_s2", "accel"),
                           ("heading_deg", "heading"), ("headway_s", "headway"), ("reward", "reward")):
@@ -270,12 +223,15 @@ class FleetApplication:
 
     def _update(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
         now_ns = kin.time_ns
-        self.channel.drain()
+        self._deliver(self.channel.drain())
         obs = self.observe(kin, rows, slots)
         reward = obs["reward"]
         self.own_reward[slots] = reward
         self.channel.exchange(now_ns, slots, self._messages(now_ns, slots, obs))
-        fed_reward, fed_alpha, fed_gamma = self._federated(now_ns, slots)
+        self._deliver(self.channel.drain())  # what a channel delivers at the send instant (the oracle)
+        fed_reward, fed_alpha, fed_gamma = self.federation.federate(now_ns, slots, self.own_reward[slots],
+                                                                    self.learner, self.knowledge,
+                                                                    self.last_update_ns[slots])
         learned = self.prev_state[slots] >= 0
         if learned.any():
             s = slots[learned]
@@ -288,83 +244,28 @@ class FleetApplication:
         self.prev_state[slots] = obs["state"]
         self.prev_action[slots] = action
         self.last_update_ns[slots] = now_ns
-        self.comm_metrics.tick(now_ns, slots, self.slot_node[slots], kin.xy_m[rows], self.knowledge,
+        self.comm_metrics.tick(now_ns, slots, self.fleet.slot_node[slots], kin.xy_m[rows], self.knowledge,
                                self.freshness_ns)
         tick_reward = float(reward.sum())
         self.totals.cumulative_reward += tick_reward
 
-    def _federated(self, now_ns: int, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Step 4: Algorithm 2 over the fresh messages received since each learner's last update."""
-        mode = self.config.fedavg
-        own_alpha = self.learner.learning_rates(slots)
-        own_gamma = self.learner.discount_factors(slots)
-        if mode == "none":
-            return self.own_reward[slots], own_alpha, own_gamma
-        k = self.knowledge
-        mask = k.fresh(slots, now_ns, self.freshness_ns) & k.received_since(slots, self.last_update_ns[slots])
-        mask[np.arange(slots.size), slots] = False
-        local, sender = np.nonzero(mask)
-        received = Received(local, k.values[REWARD][slots[local], sender],
-                            k.values[LEARNING_RATE][slots[local], sender], k.values[DISCOUNT][slots[local], sender])
-        fed = federate("scalars", self.own_reward[slots], own_alpha, own_gamma, received)
-        if mode == "qtable" and not self.config.qlearning.frozen:
-            self._average_q_tables(slots)
-        return fed.reward, fed.learning_rate, fed.discount_factor
-
-    def _average_q_tables(self, slots: np.ndarray) -> None:
-        """QAvg of the Q-tables received since the last update (ideal channel: everyone's, pooled)."""
-        inbox, self._q_inbox = self._q_inbox, []
-        if getattr(self.channel, "ideal", False):
-            merged, total = self.learner.merged_table(slots, include_removed=False)
-            self.learner.q[slots] = np.where(total > 0, merged, self.learner.q[slots])
-            return
-        parts: list[tuple[np.ndarray, ...]] = []
-        base = 0
-        for receivers, record, q in inbox:
-            live = np.isin(receivers, slots)
-            receivers, record = receivers[live], record[live]
-            if receivers.size == 0:
-                continue
-            counts = np.bincount(q.row, minlength=int(record.max()) + 1)
-            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-            lengths = counts[record]
-            message = base + np.repeat(np.arange(record.size), lengths)
-            entry = np.repeat(starts[record] - np.cumsum(lengths) + lengths, lengths) + np.arange(lengths.sum())
-            parts.append((receivers, message, q.index[entry], q.value[entry], q.visits[entry]))
-            base += record.size
-        if not parts:
-            return
-        receiver, message, q_index, q_value, q_visits = (np.concatenate(c) for c in zip(*parts, strict=True))
-        zeros = np.zeros(receiver.size)
-        average_q_tables(self.learner.q, self.learner.visits,
-                         Received(receiver, zeros, zeros, zeros, message, q_index, q_value, q_visits))
-
-    def slots_of(self, node_ids: np.ndarray) -> np.ndarray:
-        """The learner slot of each node id (-1 for a node that is no longer learning)."""
-        node_ids = np.asarray(node_ids, dtype=np.int64)
-        table = self._slot_by_node
-        inside = node_ids < table.size
-        return np.where(inside, table[np.where(inside, node_ids, 0)], -1)
-
     # --- deliveries -------------------------------------------------------------------------------
 
-    def receive(self, receiver_nodes: np.ndarray, messages: Frames, arrival_ns: np.ndarray, path: np.ndarray) -> None:
-        """Every receiver in `receiver_nodes` got every row (row j over `path[j]`); arrival per receiver."""
-        n = messages.rows.size
-        self.receive_pairs(np.repeat(receiver_nodes, n), messages, np.tile(np.arange(n), receiver_nodes.size),
-                           np.repeat(arrival_ns, n), path)
+    def _deliver(self, deliveries: list[Deliveries]) -> None:
+        """Store what the channel delivered, in its order."""
+        for d in deliveries:
+            self._store(d)
 
-    def receive_pairs(self, receiver_nodes: np.ndarray, messages: Frames, record: np.ndarray,
-                      arrival_ns: np.ndarray, path: np.ndarray) -> None:
-        """Deliveries as pairs: `receiver_nodes[k]` got row `record[k]` of `messages` at `arrival_ns[k]`.
+    def _store(self, d: Deliveries) -> None:
+        """Keep what these pairs brought in the receivers' knowledge (and their Q-tables for QAvg).
 
-        `path` is per record. Messages from or to vehicles no longer learning are not kept, nor a
+        Messages from or to vehicles no longer learning are not kept, nor a
         vehicle's own message coming back to it (through a relay); each such pair is counted with its
         reason (`CommMetrics.dropped`), the kept ones with their latency.
         """
-        records, q = messages.rows, messages.q
-        receivers = self.slots_of(receiver_nodes)
-        senders = self.slots_of(records["sender_id"])[record]
+        records, q, record, arrival_ns, path = d.messages.rows, d.messages.q, d.row, d.arrival_ns, d.path
+        receivers = self.fleet.slots_of(d.receiver)
+        senders = self.fleet.slots_of(records["sender_id"])[record]
         keep = (receivers >= 0) & (senders >= 0) & (receivers != senders)
         if not keep.all():
             lost = ~keep
@@ -378,12 +279,11 @@ class FleetApplication:
         self.comm_metrics.delivered(arrival_ns - timestamp_ns, path)
         values = np.stack([records[name] for name in FIELDS])[:, record]
         self.knowledge.store(receivers, senders, timestamp_ns, arrival_ns, records["road"][record], path, values)
-        if q is not None and self.config.fedavg == "qtable" and not self.channel.ideal:
-            self._q_inbox.append((receivers, record, q))
+        self.federation.received(receivers, record, q)
 
     def message_age_ns(self, receiver: str, sender: str, now_ns: int) -> int | None:
         """Age of the latest message `receiver` holds from `sender` (None: never heard, or not learners)."""
-        r, s = self.slot_of.get(receiver), self.slot_of.get(sender)
+        r, s = self.fleet.slot_of.get(receiver), self.fleet.slot_of.get(sender)
         if r is None or s is None or self.knowledge.timestamp_ns[r, s] == NEVER:
             return None
         return now_ns - int(self.knowledge.timestamp_ns[r, s])
@@ -398,10 +298,6 @@ class FleetApplication:
         return {"safety_overrides": t.overrides,
                 "safety_override_share": t.overrides / t.commands if t.commands else 0.0}
 
-    def alive_slots(self) -> np.ndarray:
-        """Slots of the learners on the road, ascending."""
-        return np.array(sorted(self.slot_of.values()), dtype=np.int64)
-
     def metrics(self) -> dict[str, object]:
         """The learners' totals and the channel's own metrics, JSON-ready."""
         t = self.totals
@@ -414,6 +310,6 @@ class FleetApplication:
             "merge_gap_known_share": t.merge_gap_known / t.merge_gap_asked if t.merge_gap_asked else 0.0,
             **self._safety_metrics(),
             **self.comm_metrics.to_dict(),
-            **self.channel.metrics(),
+            **self.channel.metrics(self.comm_metrics),
         }
 

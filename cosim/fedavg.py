@@ -14,6 +14,7 @@ group mean is an `np.bincount`, never a loop over vehicles. Modes:
 
 A vehicle with no received message keeps its own values exactly. Every row given counts: drop
 stale rows and duplicates (the same sender over two paths) first, e.g. with `freshest_per_sender`.
+`FleetFederation` runs it at each update of a fleet, from its knowledge table and received Q-tables.
 """
 
 from __future__ import annotations
@@ -23,7 +24,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cosim.awareness import Frames
+from cosim.awareness import Frames, QTables
+from cosim.knowledge import DISCOUNT, LEARNING_RATE, REWARD, Knowledge
+from cosim.qlearning import FleetQLearner
 from radios.config import check_choice
 
 FEDAVG_MODES = ("none", "scalars", "qtable")
@@ -211,3 +214,68 @@ def _receivers(receiver: np.ndarray, n: int) -> np.ndarray:
                           or receiver.min() < 0 or receiver.max() >= n):
         raise ValueError(f"receiver ids must be integers in [0, {n})")
     return receiver.astype(np.int64)
+
+
+class FleetFederation:
+    """Algorithm 2 at each learner's update: the reward, learning rate and discount factor averaged over
+    the fresh messages received since its last update; with ``qtable``, QAvg over the Q-tables received
+    meanwhile, or, on an ideal channel (`pooled`: everyone's table at hand), over everyone's."""
+
+    def __init__(self, mode: str, *, frozen: bool, pooled: bool, freshness_ns: int) -> None:
+        check_mode(mode)
+        self.mode = mode
+        self.averages_q = mode == "qtable" and not frozen
+        self.pooled = pooled
+        self.freshness_ns = freshness_ns
+        self._inbox: list[tuple[np.ndarray, np.ndarray, QTables]] = []  # (receiver slots, row, entries)
+
+    def received(self, receivers: np.ndarray, row: np.ndarray, q: QTables | None) -> None:
+        """Keep the Q-tables of these deliveries (`receivers[k]` got row `row[k]`) for the next update."""
+        if q is not None and self.averages_q and not self.pooled:
+            self._inbox.append((receivers, row, q))
+
+    def federate(self, now_ns: int, slots: np.ndarray, own_reward: np.ndarray, learner: FleetQLearner,
+                 knowledge: Knowledge, last_update_ns: np.ndarray) -> Federated:
+        """The values each learner of `slots` updates with (its Q-table averaged in place for ``qtable``)."""
+        own_alpha = learner.learning_rates(slots)
+        own_gamma = learner.discount_factors(slots)
+        if self.mode == "none":
+            return Federated(own_reward, own_alpha, own_gamma)
+        k = knowledge
+        mask = k.fresh(slots, now_ns, self.freshness_ns) & k.received_since(slots, last_update_ns)
+        mask[np.arange(slots.size), slots] = False
+        local, sender = np.nonzero(mask)
+        received = Received(local, k.values[REWARD][slots[local], sender],
+                            k.values[LEARNING_RATE][slots[local], sender], k.values[DISCOUNT][slots[local], sender])
+        fed = federate("scalars", own_reward, own_alpha, own_gamma, received)
+        if self.averages_q:
+            self._average_q_tables(slots, learner)
+        return fed
+
+    def _average_q_tables(self, slots: np.ndarray, learner: FleetQLearner) -> None:
+        """QAvg of the Q-tables received since the last update (pooled: everyone's)."""
+        inbox, self._inbox = self._inbox, []
+        if self.pooled:
+            merged, total = learner.merged_table(slots, include_removed=False)
+            learner.q[slots] = np.where(total > 0, merged, learner.q[slots])
+            return
+        parts: list[tuple[np.ndarray, ...]] = []
+        base = 0
+        for receivers, record, q in inbox:
+            live = np.isin(receivers, slots)
+            receivers, record = receivers[live], record[live]
+            if receivers.size == 0:
+                continue
+            counts = np.bincount(q.row, minlength=int(record.max()) + 1)
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            lengths = counts[record]
+            message = base + np.repeat(np.arange(record.size), lengths)
+            entry = np.repeat(starts[record] - np.cumsum(lengths) + lengths, lengths) + np.arange(lengths.sum())
+            parts.append((receivers, message, q.index[entry], q.value[entry], q.visits[entry]))
+            base += record.size
+        if not parts:
+            return
+        receiver, message, q_index, q_value, q_visits = (np.concatenate(c) for c in zip(*parts, strict=True))
+        zeros = np.zeros(receiver.size)
+        average_q_tables(learner.q, learner.visits, Received(receiver, zeros, zeros, zeros, message, q_index,
+                                                             q_value, q_visits))

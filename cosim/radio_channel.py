@@ -19,25 +19,24 @@ the end of the run.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import simpy
 
 from cosim.appconfig import CommConfig
 from cosim.awareness import Frames
+from cosim.channels import Deliveries, frame_pairs
 from cosim.codec import decode, encode
+from cosim.fleet import NodeSlots
 from cosim.kinematics import Kinematics
 from cosim.knowledge import Path
+from cosim.metrics import CommMetrics
 from cosim.obu import Obu, draw_obus
 from cosim.seeding import component_rng, component_seed
 from radios.ieee80211p.frames import AccessCategory, Frame
 from radios.ieee80211p.medium import Medium
 from radios.lte.network import LteNetwork, PullDelivery
 from radios.relay import RelayServer
-
-if TYPE_CHECKING:
-    from cosim.application import FleetApplication
 
 # The OBU types are bit sets (DUAL = DSRC | CELLULAR), so "has this radio" is one AND.
 _HAS_80211P, _HAS_LTE = int(Obu.DSRC), int(Obu.CELLULAR)
@@ -56,11 +55,12 @@ class RelayQueueCounts:
 
 
 class RadioChannel:
-    """Routes each learner's message over the radios of its OBU and hands deliveries to the application."""
+    """Routes each learner's message over the radios of its OBU; `drain` returns what arrived."""
 
     ideal = False
 
-    def __init__(self, env: simpy.Environment, config: CommConfig, seed: int, step_ns: int) -> None:
+    def __init__(self, env: simpy.Environment, config: CommConfig, seed: int, step_ns: int,
+                 freshness_ns: int) -> None:
         self.env = env
         self.step_ns = step_ns
         self._offset_rng = component_rng(seed, "send-offsets")
@@ -75,7 +75,8 @@ class RadioChannel:
         self._decoded: dict = {}  # the decode memo: one parse per distinct payload
         self._frames: list[tuple[bytes, np.ndarray, np.ndarray]] = []  # received since the last drain
         self._pulls: list[PullDelivery] = []
-        self._freshness_ns = 0
+        self._freshness_ns = freshness_ns  # what a relay forwards: at most this old (the application's window)
+        self._slots = NodeSlots()
         self.obu = np.zeros(0, dtype=np.int8)
         self.node = np.zeros(0, dtype=np.int64)
         self.offset_ns = np.zeros(0, dtype=np.int64)
@@ -96,10 +97,6 @@ class RadioChannel:
         self.last_send_ns = np.zeros(0, dtype=np.int64)
         self.relay_counts = {"relayed_to_80211p": RelayQueueCounts(), "relayed_to_lte": RelayQueueCounts()}
         self.handed_over = np.zeros(len(Path), dtype=np.int64)
-
-    def bind(self, app: FleetApplication) -> None:
-        self.app = app
-        self._freshness_ns = app.freshness_ns
 
     # --- membership and positions -----------------------------------------------------------------
 
@@ -122,6 +119,7 @@ class RadioChannel:
         obus = draw_obus(slots.size, self.config.obu_shares, self._obu_rng)
         self.obu[slots] = obus
         self.node[slots] = node_ids
+        self._slots.add(node_ids, slots)
         self.offset_ns[slots] = self._offset_rng.integers(0, self.step_ns, slots.size)
         for table in (self._heard_80211p, self._heard_lte, self._forwarded):
             table[slots, :] = NEVER
@@ -146,6 +144,7 @@ class RadioChannel:
                                   (self._to_lte.pop(slot, None), self.relay_counts["relayed_to_lte"])):
                 if queue:
                     counts.relay_left += len(queue)
+            self._slots.remove(self.node[[slot]])
             self.obu[slot] = 0
             self.node[slot] = -1
 
@@ -227,8 +226,9 @@ class RadioChannel:
     def _on_pulls(self, deliveries: list[PullDelivery]) -> None:
         self._pulls.extend(deliveries)
 
-    def drain(self) -> None:
-        """Hand everything received since the last update to the application (and the relays) at once.
+    def drain(self) -> list[Deliveries]:
+        """Everything received since the last update, 802.11p frames then LTE pulls (the relays queue
+        what they will forward meanwhile).
 
         The application runs every t_u (Algorithm 1), so what arrived in between is used at the update
         after its arrival, never before: batching the hand-over changes no outcome and saves the
@@ -236,39 +236,48 @@ class RadioChannel:
         """
         frames, self._frames = self._frames, []
         pulls, self._pulls = self._pulls, []
+        out = []
         if frames:
-            parsed = decode([f[0] for f in frames], self._decoded)
-            sizes = parsed.sizes
-            fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
-            receiver, record = frame_pairs(fanout, sizes)
-            # a frame's head is its sender's own message, the rest piggybacked: pairs by path, per frame
-            self.handed_over[Path.DIRECT_80211P] += int(fanout.sum())
-            self.handed_over[Path.RELAYED] += int((fanout * (sizes - 1)).sum())
-            self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
-                            np.concatenate([f[2] for f in frames])[receiver], Path.DIRECT_80211P,
-                            heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte,
-                            counts=self.relay_counts["relayed_to_lte"])
+            out.append(self._direct(frames))
+        if any(d.messages for d in pulls):
+            out.append(self._pulled(pulls))
+        return out
+
+    def _direct(self, frames: list[tuple[bytes, np.ndarray, np.ndarray]]) -> Deliveries:
+        """The pairs of the 802.11p frames received: every receiver of a frame with each of its rows."""
+        parsed = decode([f[0] for f in frames], self._decoded)
+        sizes = parsed.sizes
+        fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
+        receiver, record = frame_pairs(fanout, sizes)
+        # a frame's head is its sender's own message, the rest piggybacked: pairs by path, per frame
+        self.handed_over[Path.DIRECT_80211P] += int(fanout.sum())
+        self.handed_over[Path.RELAYED] += int((fanout * (sizes - 1)).sum())
+        return self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
+                               np.concatenate([f[2] for f in frames])[receiver], Path.DIRECT_80211P,
+                               heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte,
+                               counts=self.relay_counts["relayed_to_lte"])
+
+    def _pulled(self, pulls: list[PullDelivery]) -> Deliveries:
+        """The pairs of the LTE pull responses delivered: each puller with every row it was served."""
         carried = [m.payload for d in pulls for m in d.messages]
-        if carried:
-            parsed = decode(carried, self._decoded)
-            sizes = parsed.sizes
-            per_pull = np.fromiter((len(d.messages) for d in pulls), dtype=np.int64, count=len(pulls))
-            records_per_pull = np.bincount(np.repeat(np.arange(len(pulls)), per_pull), weights=sizes,
-                                           minlength=len(pulls)).astype(np.int64)
-            receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
-            arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
-            self.handed_over[Path.CELLULAR] += len(carried)  # one head per carried message, as above
-            self.handed_over[Path.RELAYED] += parsed.rows.size - len(carried)
-            self._hand_over(receiver, parsed, np.arange(parsed.rows.size), arrival, Path.CELLULAR,
-                            heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
-                            counts=self.relay_counts["relayed_to_80211p"])
+        parsed = decode(carried, self._decoded)
+        per_pull = np.fromiter((len(d.messages) for d in pulls), dtype=np.int64, count=len(pulls))
+        records_per_pull = np.bincount(np.repeat(np.arange(len(pulls)), per_pull), weights=parsed.sizes,
+                                       minlength=len(pulls)).astype(np.int64)
+        receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
+        arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
+        self.handed_over[Path.CELLULAR] += len(carried)  # one head per carried message, as above
+        self.handed_over[Path.RELAYED] += parsed.rows.size - len(carried)
+        return self._hand_over(receiver, parsed, np.arange(parsed.rows.size), arrival, Path.CELLULAR,
+                               heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
+                               counts=self.relay_counts["relayed_to_80211p"])
 
     def _hand_over(self, receiver: np.ndarray, parsed: Frames, record: np.ndarray, arrival: np.ndarray,
-                   path: Path, **relay: object) -> None:
-        paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
-        self.app.receive_pairs(receiver, parsed, record, arrival, paths)
+                   path: Path, **relay: object) -> Deliveries:
         if self.config.relay:
             self._queue_for_relay(receiver, parsed, record, **relay)  # type: ignore[arg-type]
+        paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
+        return Deliveries(receiver, parsed, record, arrival, paths)
 
     def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, record: np.ndarray, *,
                          heard: np.ndarray, other: np.ndarray,
@@ -276,13 +285,13 @@ class RadioChannel:
         """Note who each dual-OBU receiver heard on this technology; queue for the other one the
         messages whose sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
         rec = parsed.rows
-        relay = self.app.slots_of(receiver_ids)
+        relay = self._slots.slots_of(receiver_ids)
         dual = (relay >= 0) & ~parsed.relayed[record]
         dual[dual] = self.obu[relay[dual]] == Obu.DUAL
         if not dual.any():
             return
         relay, record = relay[dual], record[dual]
-        senders = self.app.slots_of(rec["sender_id"])
+        senders = self._slots.slots_of(rec["sender_id"])
         known = senders[record] >= 0
         relay, record = relay[known], record[known]
         sender, ts = senders[record], rec["timestamp_ns"][record]
@@ -312,32 +321,21 @@ class RadioChannel:
         waiting = np.zeros(len(Path), dtype=np.int64)
         if self._frames:
             parsed = decode([f[0] for f in self._frames], self._decoded)
-            sizes = parsed.sizes
             fanout = np.array([f[1].size for f in self._frames], dtype=np.int64)
             paths = np.where(parsed.relayed, Path.RELAYED, Path.DIRECT_80211P)
-            waiting += np.bincount(paths, weights=np.repeat(fanout, sizes), minlength=len(Path)).astype(np.int64)
+            waiting += np.bincount(paths, weights=np.repeat(fanout, parsed.sizes), minlength=len(Path)).astype(np.int64)
         carried = [m.payload for d in self._pulls for m in d.messages]
         if carried:
             parsed = decode(carried, self._decoded)
             waiting += np.bincount(np.where(parsed.relayed, Path.RELAYED, Path.CELLULAR), minlength=len(Path))
         return waiting
 
-    def metrics(self) -> dict[str, object]:
+    def metrics(self, outcomes: CommMetrics) -> dict[str, object]:
         """Radio-level counters: frames, outcomes, channel busy ratio, LTE latency and outcomes, and the
         accounting of every message (`cosim.accounting`)."""
         from cosim.accounting import accounting
         from cosim.radio_metrics import radio_metrics
 
-        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte), "accounting": accounting(self)}
-
-
-def frame_pairs(fanout: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Every (receiver, record) pair of a batch of frames: frame i reached `fanout[i]` receivers and
-    carries `sizes[i]` records. Indices are into the concatenated receivers and records of the batch."""
-    pairs = fanout * sizes
-    frame = np.repeat(np.arange(fanout.size), pairs)
-    within = np.arange(frame.size) - np.repeat(np.cumsum(pairs) - pairs, pairs)
-    receiver = (np.cumsum(fanout) - fanout)[frame] + within // sizes[frame]
-    record = (np.cumsum(sizes) - sizes)[frame] + within % sizes[frame]
-    return receiver, record
+        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte),
+                "accounting": accounting(self, outcomes)}
 

@@ -96,7 +96,8 @@ def make_channel(config: RunConfig, kernel: Kernel):
         return OracleChannel()
     from cosim.radio_channel import RadioChannel
 
-    return RadioChannel(kernel.env, config.comm, config.seed, kernel.config.step_ns)
+    freshness_ns = s_to_ns(config.app.freshness_s) if config.app is not None else 0
+    return RadioChannel(kernel.env, config.comm, config.seed, kernel.config.step_ns, freshness_ns)
 
 
 def make_application(config: RunConfig, kernel: Kernel) -> FleetApplication | None:

@@ -33,7 +33,7 @@ def _flows(config: RunConfig, cache) -> tuple[Counter, object]:
     seen: Counter = Counter()
 
     def look(kin) -> None:
-        slots = app.alive_slots()
+        slots = app.fleet.alive_slots()
         if slots.size < 2:
             return
         ts = app.knowledge.timestamp_ns[np.ix_(slots, slots)]
@@ -89,20 +89,22 @@ def test_no_information_reaches_a_vehicle_before_its_delivery(scenario_cache, se
     config = _config(15, seed=seed, comm=CommConfig(scenario=scenario))
     kernel = make_kernel(config, cache_dir=scenario_cache)
     app = make_application(config, kernel)
-    original = app.receive_pairs
+    original = app.channel.drain
     checked = []
 
-    def receive_pairs(receivers, messages, record, arrival_ns, path):
-        sent = messages.rows["timestamp_ns"][record]
-        assert np.all(arrival_ns <= kernel.now_ns)  # handed over only once arrived
-        latency = arrival_ns - sent
-        direct = path[record] == Path.DIRECT_80211P
-        assert np.all(latency[direct] >= 40_000)  # at least preamble + SIGNAL on air
-        assert np.all(latency[~direct] >= 5_000_000)  # at least n+4 TTIs after the SR/grant
-        checked.append(latency.size)
-        original(receivers, messages, record, arrival_ns, path)
+    def drain():
+        deliveries = original()
+        for d in deliveries:
+            sent = d.messages.rows["timestamp_ns"][d.row]
+            assert np.all(d.arrival_ns <= kernel.now_ns)  # handed over only once arrived
+            latency = d.arrival_ns - sent
+            direct = d.path[d.row] == Path.DIRECT_80211P
+            assert np.all(latency[direct] >= 40_000)  # at least preamble + SIGNAL on air
+            assert np.all(latency[~direct] >= 5_000_000)  # at least n+4 TTIs after the SR/grant
+            checked.append(latency.size)
+        return deliveries
 
-    app.receive_pairs = receive_pairs
+    app.channel.drain = drain
     kernel.hooks.stepped.append(
         lambda kin: np.all(app.knowledge.arrival_ns <= kin.time_ns) or pytest.fail("knowledge from the future"))
     kernel.run()
