@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from cosim.knowledge import Path
+from cosim.knowledge import Route
 from cosim.metrics import CommMetrics
 from radios.ieee80211p.frames import Reason
 from radios.outcomes import Outcome
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 PENDING = "pending at end"
 #: The paths a modelled radio delivers over (the oracle is not one).
-RADIO_PATHS = (Path.DIRECT_80211P, Path.CELLULAR, Path.RELAYED)
+RADIO_PATHS = (Route.DIRECT_80211P, Route.CELLULAR, Route.RELAYED)
 
 
 def _label(reason: str) -> str:

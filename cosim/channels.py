@@ -15,7 +15,7 @@ import numpy as np
 
 from cosim.awareness import Frames
 from cosim.kinematics import Kinematics
-from cosim.knowledge import Path
+from cosim.knowledge import Route
 from cosim.metrics import CommMetrics
 
 
@@ -109,7 +109,7 @@ class OracleChannel(NoChannel):
         nodes = messages.rows["sender_id"]
         n = nodes.size
         self._sent.append(Deliveries(np.repeat(nodes, n), Frames.own(messages.rows), np.tile(np.arange(n), n),
-                                     np.full(n * n, now_ns, dtype=np.int64), np.full(n, Path.ORACLE, dtype=np.int8)))
+                                     np.full(n * n, now_ns, dtype=np.int64), np.full(n, Route.ORACLE, dtype=np.int8)))
 
     def drain(self) -> list[Deliveries]:
         """Everything sent, delivered at its send instant."""

@@ -19,8 +19,8 @@ X, Y, SPEED, REWARD, LEARNING_RATE, DISCOUNT = range(len(FIELDS))
 NEVER = -1
 
 
-class Path(IntEnum):
-    """How a message reached its receiver."""
+class Route(IntEnum):
+    """How a message reached its receiver (its `path` in the tables)."""
 
     DIRECT_80211P = 0
     CELLULAR = 1

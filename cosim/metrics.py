@@ -16,11 +16,11 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-from cosim.knowledge import Knowledge, Path
+from cosim.knowledge import Knowledge, Route
 from radios.units import NS_PER_MS, s_to_ns
 
 NEIGHBOUR_RANGE_M = 300.0
-_PATH_NAMES = [p.name.lower() for p in sorted(Path)]  # by path value
+_PATH_NAMES = [p.name.lower() for p in sorted(Route)]  # by path value
 #: Why a delivered pair is not kept, in this precedence: the receiver, then the sender, is no longer a
 #: learner (left the road, or never was one), or the message is the receiver's own, come back by a relay.
 DROP_REASONS = ("receiver left", "sender left", "own message")
@@ -42,13 +42,13 @@ class CommMetrics:
 
     graph_every_s: float = 1.0
     neighbour_range_m: float = NEIGHBOUR_RANGE_M
-    _latency: dict[int, list[np.ndarray]] = field(default_factory=lambda: {p.value: [] for p in Path})
+    _latency: dict[int, list[np.ndarray]] = field(default_factory=lambda: {p.value: [] for p in Route})
     _aoi_ns: list[np.ndarray] = field(default_factory=list)
     _connected: dict[str, list[float]] = field(default_factory=dict)
     _sampled_ns: list[int] = field(default_factory=list)  # when each graph sample was taken
     _next_graph_ns: int = 0
     graphs_sampled: int = 0
-    _dropped: np.ndarray = field(default_factory=lambda: np.zeros((len(Path), len(DROP_REASONS)), np.int64))
+    _dropped: np.ndarray = field(default_factory=lambda: np.zeros((len(Route), len(DROP_REASONS)), np.int64))
 
     def delivered(self, latency_ns: np.ndarray, path: np.ndarray) -> None:
         """Deliveries to learners: one latency and path per (receiver, message)."""

@@ -251,11 +251,6 @@ class FleetQLearner:
 
     # --- export -----------------------------------------------------------------------------------
 
-    def q_table_snapshot(self, slots: np.ndarray | None = None) -> np.ndarray:
-        """A copy of the Q-tables of the given (default: all active) slots, (n, n_states, n_actions)."""
-        slots = self.active_slots() if slots is None else self._slots(slots)
-        return self.q[slots].copy()
-
     def merged_table(self, slots: np.ndarray | None = None, *,
                      include_removed: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Visit-weighted average Q-table (and summed visits) of the slots (default: all active).

@@ -29,7 +29,7 @@ from cosim.channels import Deliveries, frame_pairs
 from cosim.codec import decode, encode
 from cosim.fleet import NodeSlots
 from cosim.kinematics import Kinematics
-from cosim.knowledge import Path
+from cosim.knowledge import Route
 from cosim.metrics import CommMetrics
 from cosim.obu import Obu, draw_obus
 from cosim.seeding import component_rng, component_seed
@@ -96,7 +96,7 @@ class RadioChannel:
         self.sender_left = 0
         self.last_send_ns = np.zeros(0, dtype=np.int64)
         self.relay_counts = {"relayed_to_80211p": RelayQueueCounts(), "relayed_to_lte": RelayQueueCounts()}
-        self.handed_over = np.zeros(len(Path), dtype=np.int64)
+        self.handed_over = np.zeros(len(Route), dtype=np.int64)
 
     # --- membership and positions -----------------------------------------------------------------
 
@@ -250,10 +250,10 @@ class RadioChannel:
         fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
         receiver, record = frame_pairs(fanout, sizes)
         # a frame's head is its sender's own message, the rest piggybacked: pairs by path, per frame
-        self.handed_over[Path.DIRECT_80211P] += int(fanout.sum())
-        self.handed_over[Path.RELAYED] += int((fanout * (sizes - 1)).sum())
+        self.handed_over[Route.DIRECT_80211P] += int(fanout.sum())
+        self.handed_over[Route.RELAYED] += int((fanout * (sizes - 1)).sum())
         return self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
-                               np.concatenate([f[2] for f in frames])[receiver], Path.DIRECT_80211P,
+                               np.concatenate([f[2] for f in frames])[receiver], Route.DIRECT_80211P,
                                heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte,
                                counts=self.relay_counts["relayed_to_lte"])
 
@@ -266,17 +266,17 @@ class RadioChannel:
                                        minlength=len(pulls)).astype(np.int64)
         receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
         arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
-        self.handed_over[Path.CELLULAR] += len(carried)  # one head per carried message, as above
-        self.handed_over[Path.RELAYED] += parsed.rows.size - len(carried)
-        return self._hand_over(receiver, parsed, np.arange(parsed.rows.size), arrival, Path.CELLULAR,
+        self.handed_over[Route.CELLULAR] += len(carried)  # one head per carried message, as above
+        self.handed_over[Route.RELAYED] += parsed.rows.size - len(carried)
+        return self._hand_over(receiver, parsed, np.arange(parsed.rows.size), arrival, Route.CELLULAR,
                                heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
                                counts=self.relay_counts["relayed_to_80211p"])
 
     def _hand_over(self, receiver: np.ndarray, parsed: Frames, record: np.ndarray, arrival: np.ndarray,
-                   path: Path, **relay: object) -> Deliveries:
+                   path: Route, **relay: object) -> Deliveries:
         if self.config.relay:
             self._queue_for_relay(receiver, parsed, record, **relay)  # type: ignore[arg-type]
-        paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
+        paths = np.where(parsed.relayed, Route.RELAYED, path).astype(np.int8)
         return Deliveries(receiver, parsed, record, arrival, paths)
 
     def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, record: np.ndarray, *,
@@ -318,16 +318,17 @@ class RadioChannel:
 
     def waiting_pairs(self) -> np.ndarray:
         """(receiver, message) pairs received since the last drain, by path: at the end, never handed over."""
-        waiting = np.zeros(len(Path), dtype=np.int64)
+        waiting = np.zeros(len(Route), dtype=np.int64)
         if self._frames:
             parsed = decode([f[0] for f in self._frames], self._decoded)
             fanout = np.array([f[1].size for f in self._frames], dtype=np.int64)
-            paths = np.where(parsed.relayed, Path.RELAYED, Path.DIRECT_80211P)
-            waiting += np.bincount(paths, weights=np.repeat(fanout, parsed.sizes), minlength=len(Path)).astype(np.int64)
+            paths = np.where(parsed.relayed, Route.RELAYED, Route.DIRECT_80211P)
+            pairs = np.repeat(fanout, parsed.sizes)
+            waiting += np.bincount(paths, weights=pairs, minlength=len(Route)).astype(np.int64)
         carried = [m.payload for d in self._pulls for m in d.messages]
         if carried:
             parsed = decode(carried, self._decoded)
-            waiting += np.bincount(np.where(parsed.relayed, Path.RELAYED, Path.CELLULAR), minlength=len(Path))
+            waiting += np.bincount(np.where(parsed.relayed, Route.RELAYED, Route.CELLULAR), minlength=len(Route))
         return waiting
 
     def metrics(self, outcomes: CommMetrics) -> dict[str, object]:

@@ -108,11 +108,6 @@ class StateSpace:
         gap_bin = np.where(before, gap_bin, self.merge_gap_not_applicable_bin)
         return np.ravel_multi_index((h_bin, v_bin, dv_bin, gap_bin), self.shape).astype(np.int64)
 
-    def bins(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Inverse of `index`: the (headway, speed, dv, merge gap) bin of each flat state id."""
-        h, v, dv, gap = np.unravel_index(np.asarray(state), self.shape)
-        return h, v, dv, gap
-
 
 def _bin(edges: tuple[float, ...], x: np.ndarray) -> np.ndarray:
     """Bin i holds edges[i-1] < x <= edges[i] (bin 0 everything <= edges[0], the last bin +inf)."""

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from cosim.appconfig import AppConfig, CommConfig, mode_preset
 from cosim.kernel import KernelConfig
-from cosim.knowledge import NEVER, Path
+from cosim.knowledge import NEVER, Route
 from cosim.obu import Obu
 from cosim.runconfig import RunConfig
 from cosim.simulation import make_application, make_kernel, run
@@ -40,7 +40,7 @@ def _flows(config: RunConfig, cache) -> tuple[Counter, object]:
         path = app.knowledge.path[np.ix_(slots, slots)]
         obu = app.channel.obu[slots]
         for i, j in zip(*np.nonzero(ts != NEVER), strict=True):
-            seen[(Obu(int(obu[i])), Obu(int(obu[j])), Path(int(path[i, j])))] += 1
+            seen[(Obu(int(obu[i])), Obu(int(obu[j])), Route(int(path[i, j])))] += 1
 
     kernel.hooks.stepped.append(look)
     kernel.run()
@@ -51,13 +51,13 @@ def test_scenario1_sends_no_80211p_frame(scenario_cache):
     seen, app = _flows(_config(30, comm=CommConfig(scenario="scenario1")), scenario_cache)
     assert app.channel.sent["80211p"] == 0 and len(app.channel.medium.records.transmissions()["frame_id"]) == 0
     assert app.channel.sent["lte_push"] > 0
-    assert seen and {path for _, _, path in seen} == {Path.CELLULAR}
+    assert seen and {path for _, _, path in seen} == {Route.CELLULAR}
 
 
 def test_scenario2_uses_only_80211p(scenario_cache):
     seen, app = _flows(_config(30, comm=CommConfig(scenario="scenario2")), scenario_cache)
     assert app.channel.sent["lte_push"] == 0 and app.channel.sent["80211p"] > 0
-    assert seen and {path for _, _, path in seen} == {Path.DIRECT_80211P}
+    assert seen and {path for _, _, path in seen} == {Route.DIRECT_80211P}
     # every decoded (frame, receiver) pair reaches the receiver's knowledge, but for receivers or senders
     # that left the road between the reception and the next update
     decoded = app.channel.medium.records.outcome_counts()["DECODED"]
@@ -69,11 +69,11 @@ def test_scenario3_80211p_only_vehicles_hear_cellular_only_ones_through_a_relay(
     seen, app = _flows(_config(40, seed=3, comm=CommConfig(scenario="scenario3")), scenario_cache)
     a_from_c = {path: n for (r, s, path), n in seen.items() if r == Obu.DSRC and s == Obu.CELLULAR}
     c_from_a = {path: n for (r, s, path), n in seen.items() if r == Obu.CELLULAR and s == Obu.DSRC}
-    assert a_from_c and set(a_from_c) == {Path.RELAYED}  # C -> BS -> relay -> BS -> B -> A
-    assert c_from_a and set(c_from_a) == {Path.RELAYED}  # and back, through B's pushes
+    assert a_from_c and set(a_from_c) == {Route.RELAYED}  # C -> BS -> relay -> BS -> B -> A
+    assert c_from_a and set(c_from_a) == {Route.RELAYED}  # and back, through B's pushes
     assert app.channel.sent["relayed_to_80211p"] > 0 and app.channel.sent["relayed_to_lte"] > 0
     b_direct = {path for (r, s, path) in seen if r == Obu.DUAL and s == Obu.DSRC}
-    assert Path.DIRECT_80211P in b_direct
+    assert Route.DIRECT_80211P in b_direct
 
 
 def test_without_relaying_the_two_technologies_never_meet(scenario_cache):
@@ -98,7 +98,7 @@ def test_no_information_reaches_a_vehicle_before_its_delivery(scenario_cache, se
             sent = d.messages.rows["timestamp_ns"][d.row]
             assert np.all(d.arrival_ns <= kernel.now_ns)  # handed over only once arrived
             latency = d.arrival_ns - sent
-            direct = d.path[d.row] == Path.DIRECT_80211P
+            direct = d.path[d.row] == Route.DIRECT_80211P
             assert np.all(latency[direct] >= 40_000)  # at least preamble + SIGNAL on air
             assert np.all(latency[~direct] >= 5_000_000)  # at least n+4 TTIs after the SR/grant
             checked.append(latency.size)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.knowledge import FIELDS, NEVER, REWARD, Knowledge, Path
+from cosim.knowledge import FIELDS, NEVER, REWARD, Knowledge, Route
 
 
 def _values(m: int, reward: float | list[float]) -> np.ndarray:
@@ -16,23 +16,23 @@ def _values(m: int, reward: float | list[float]) -> np.ndarray:
 def test_newest_message_wins_over_older_and_duplicates():
     k = Knowledge(4)
     # receiver 0 gets sender 1's messages of t=30, then 10, then 30 again and 20 in one batch
-    k.store([0], [1], [30], [35], [0], [Path.DIRECT_80211P], _values(1, 3.0))
+    k.store([0], [1], [30], [35], [0], [Route.DIRECT_80211P], _values(1, 3.0))
     k.store([0, 0, 0], [1, 1, 1], [10, 30, 20], [40, 41, 42], [0, 1, 1],
-            [Path.CELLULAR, Path.RELAYED, Path.CELLULAR], _values(3, [1.0, 9.0, 2.0]))
+            [Route.CELLULAR, Route.RELAYED, Route.CELLULAR], _values(3, [1.0, 9.0, 2.0]))
     assert k.timestamp_ns[0, 1] == 30 and k.arrival_ns[0, 1] == 35 and k.values[REWARD, 0, 1] == 3.0
-    k.store([0, 0], [1, 1], [50, 40], [60, 61], [1, 1], [Path.RELAYED, Path.CELLULAR], _values(2, [5.0, 4.0]))
-    assert k.timestamp_ns[0, 1] == 50 and k.values[REWARD, 0, 1] == 5.0 and k.path[0, 1] == Path.RELAYED
+    k.store([0, 0], [1, 1], [50, 40], [60, 61], [1, 1], [Route.RELAYED, Route.CELLULAR], _values(2, [5.0, 4.0]))
+    assert k.timestamp_ns[0, 1] == 50 and k.values[REWARD, 0, 1] == 5.0 and k.path[0, 1] == Route.RELAYED
 
 
 def test_one_message_arriving_twice_in_a_batch_keeps_the_last_copy_given():
     # the same message directly and through a relay, among other cells, interleaved
     k = Knowledge(4)
     k.store([2, 0, 2, 0, 1], [3, 1, 3, 1, 0], [70, 30, 70, 20, 5], [71, 31, 75, 21, 6], [0] * 5,
-            [Path.DIRECT_80211P, Path.DIRECT_80211P, Path.RELAYED, Path.CELLULAR, Path.CELLULAR],
+            [Route.DIRECT_80211P, Route.DIRECT_80211P, Route.RELAYED, Route.CELLULAR, Route.CELLULAR],
             _values(5, [1.0, 2.0, 3.0, 4.0, 5.0]))
-    assert k.path[2, 3] == Path.RELAYED and k.arrival_ns[2, 3] == 75 and k.values[REWARD, 2, 3] == 3.0
-    assert k.path[0, 1] == Path.DIRECT_80211P and k.timestamp_ns[0, 1] == 30 and k.values[REWARD, 0, 1] == 2.0
-    assert k.timestamp_ns[1, 0] == 5 and k.path[1, 0] == Path.CELLULAR
+    assert k.path[2, 3] == Route.RELAYED and k.arrival_ns[2, 3] == 75 and k.values[REWARD, 2, 3] == 3.0
+    assert k.path[0, 1] == Route.DIRECT_80211P and k.timestamp_ns[0, 1] == 30 and k.values[REWARD, 0, 1] == 2.0
+    assert k.timestamp_ns[1, 0] == 5 and k.path[1, 0] == Route.CELLULAR
 
 
 def test_fresh_and_received_since_masks():

@@ -11,7 +11,7 @@ import pytest
 from cosim.appconfig import mode_preset
 from cosim.awareness import RoadCode
 from cosim.kernel import KernelConfig
-from cosim.knowledge import FIELDS, Knowledge, Path
+from cosim.knowledge import FIELDS, Knowledge, Route
 from cosim.merge_gap import MergeGeometry
 from cosim.qlearning import QLearningConfig, save_q_table
 from cosim.runconfig import RunConfig
@@ -61,7 +61,7 @@ def _knowledge(receiver: int, sender: int, x_m: float, speed_m_s: float, road: R
     values = np.zeros((len(FIELDS), 1))
     values[FIELDS.index("x_m")], values[FIELDS.index("speed_m_s")] = x_m, speed_m_s
     k.store(np.array([receiver]), np.array([sender]), np.array([ts_ns]), np.array([ts_ns]), np.array([road]),
-            np.array([Path.ORACLE]), values)
+            np.array([Route.ORACLE]), values)
     return k
 
 

@@ -22,7 +22,7 @@ def _one(space: StateSpace = SPACE, h: float = 3.0, v: float = 5.0, dv: float = 
          known: bool = True, before: bool = True) -> tuple[int, int, int, int]:
     state = space.index(np.array([h]), np.array([v]), np.array([dv]), np.array([gap]),
                         np.array([known]), np.array([before]))
-    return tuple(int(b[0]) for b in space.bins(state))  # type: ignore[return-value]
+    return tuple(int(b[0]) for b in np.unravel_index(state, space.shape))  # type: ignore[return-value]
 
 
 def test_shape_and_n_states() -> None:
@@ -65,7 +65,7 @@ def test_index_is_vectorised_and_broadcasts() -> None:
     states = SPACE.index(h, 12.0, 0.0, 5.0, True, False)
     assert states.shape == (4,)
     assert states.dtype == np.int64
-    hb, vb, dvb, gb = SPACE.bins(states)
+    hb, vb, dvb, gb = np.unravel_index(states, SPACE.shape)
     np.testing.assert_array_equal(hb, [0, 1, 2, 3])
     np.testing.assert_array_equal(vb, [1, 1, 1, 1])
     np.testing.assert_array_equal(dvb, [1, 1, 1, 1])
@@ -86,12 +86,11 @@ def test_index_is_vectorised_and_broadcasts() -> None:
         max_size=30,
     )
 )
-def test_index_always_in_range_and_inverse_of_bins(rows: list[tuple]) -> None:
+def test_index_always_in_range(rows: list[tuple]) -> None:
     space = StateSpace()
     cols = [np.array(c) for c in zip(*rows, strict=True)]
     states = space.index(*cols)
     assert ((states >= 0) & (states < space.n_states)).all()
-    assert np.array_equal(np.ravel_multi_index(space.bins(states), space.shape), states)
 
 
 def test_distinct_bins_give_distinct_states() -> None:
