@@ -51,7 +51,7 @@ class QTables(NamedTuple):
         return QTables(position[self.row[keep]], self.index[keep], self.value[keep], self.visits[keep])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Frames:
     """Frames as rows: `rows` (MESSAGE), `relayed` True for piggybacked rows (a frame is its head row
     and the relayed rows after it), `q` the rows' Q-tables (None: no row carries one)."""

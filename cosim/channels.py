@@ -19,7 +19,7 @@ from cosim.knowledge import Route
 from cosim.metrics import CommMetrics
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Deliveries:
     """(receiver, message) pairs: `receiver[k]` (a node id) got row `row[k]` of `messages` at
     `arrival_ns[k]`; `path[j]` is how row j travelled."""
