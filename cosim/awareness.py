@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -65,12 +66,12 @@ class Frames:
         """One frame per row: each sender's own message."""
         return cls(rows, np.zeros(rows.size, dtype=bool), q)
 
-    @property
+    @cached_property
     def heads(self) -> np.ndarray:
         """Index of each frame's head row."""
         return np.flatnonzero(~self.relayed)
 
-    @property
+    @cached_property
     def sizes(self) -> np.ndarray:
         """Rows per frame."""
         return np.diff(np.append(self.heads, self.relayed.size))
@@ -78,13 +79,17 @@ class Frames:
     def frame(self, k: int) -> Frames:
         """Frame `k` alone."""
         heads = self.heads
-        end = int(heads[k + 1]) if k + 1 < heads.size else self.relayed.size
-        rows = np.arange(int(heads[k]), end)
-        return Frames(self.rows[rows], self.relayed[rows], None if self.q is None else self.q.of_rows(rows))
+        start, end = int(heads[k]), int(heads[k + 1]) if k + 1 < heads.size else self.relayed.size
+        q = None if self.q is None else self.q.of_rows(np.arange(start, end))
+        return Frames(self.rows[start:end], self.relayed[start:end], q)
 
     def with_relayed(self, relayed_rows: np.ndarray) -> Frames:
         """This single frame with `relayed_rows` piggybacked (they travel without Q-tables)."""
         if relayed_rows.size == 0:
             return self
-        return Frames(np.concatenate([self.rows, relayed_rows]),
-                      np.concatenate([self.relayed, np.ones(relayed_rows.size, dtype=bool)]), self.q)
+        rows = np.empty(self.rows.size + relayed_rows.size, MESSAGE)
+        rows[: self.rows.size] = self.rows
+        rows[self.rows.size:] = relayed_rows
+        relayed = np.ones(rows.size, dtype=bool)
+        relayed[: self.rows.size] = self.relayed
+        return Frames(rows, relayed, self.q)

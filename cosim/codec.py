@@ -40,50 +40,50 @@ MEMO_MAX_FRAMES = 16384
 
 
 def encode(frames: Frames) -> list[bytes]:
-    """The bytes of every frame (`decode` gives them back exactly); invalid messages raise ValueError."""
-    if frames.sizes.max(initial=1) > 1 + MAX_PIGGYBACK:
+    """The bytes of every frame (`decode` gives them back exactly); the rows must be valid messages
+    (the application makes them so, and `decode` rejects any that are not)."""
+    heads, sizes = frames.heads, frames.sizes
+    if sizes.max(initial=1) > 1 + MAX_PIGGYBACK:
         raise _fail(f"at most {MAX_PIGGYBACK} piggybacked messages per frame")
-    q = frames.q if frames.q is not None else QTables(*(np.zeros(0, np.int64) for _ in range(4)))
-    if frames.relayed[q.row].any():
-        raise _fail("piggybacked messages travel without Q-tables")
-    _check(frames.rows)
-    with np.errstate(over="ignore"):
-        finite = np.isfinite(np.asarray(q.value, np.float32)).all()
-    if not finite:
-        raise _fail("q-table values must be finite float32")
-    flags = _flags(frames, q)
+    flags = np.zeros(frames.rows.size, dtype=np.uint8)
+    flags[heads[sizes > 1]] = HAS_PIGGYBACK
+    q = frames.q
+    if q is not None and q.row.size:
+        flags |= _q_flags(frames, q)
     records = np.empty(frames.rows.size, RECORD)
     records["flags"] = flags
     records["message"] = frames.rows
     raw = records.tobytes()
-    entries = np.searchsorted(q.row, np.arange(frames.rows.size + 1)).tolist()
+    entries = np.searchsorted(q.row, np.arange(frames.rows.size + 1)).tolist() if q is not None else []
     out: list[bytes] = []
-    for head, size in zip(frames.heads.tolist(), frames.sizes.tolist(), strict=True):
+    for head, size, f in zip(heads.tolist(), sizes.tolist(), flags[heads].tolist(), strict=True):
         parts = [bytes((WIRE_VERSION,)), raw[head * RECORD_SIZE:(head + 1) * RECORD_SIZE]]
-        if flags[head] & HAS_Q:
+        if f & HAS_Q:
             e = slice(entries[head], entries[head + 1])
             parts += [np.array([e.stop - e.start], Q_COUNT).tobytes(),
-                      q.index[e].astype("<u4" if flags[head] & Q_INDEX_32 else "<u2").tobytes(),
+                      q.index[e].astype("<u4" if f & Q_INDEX_32 else "<u2").tobytes(),
                       q.value[e].astype("<f4").tobytes(),
-                      q.visits[e].astype("<u4" if flags[head] & Q_VISITS_32 else "<u2").tobytes()]
+                      q.visits[e].astype("<u4" if f & Q_VISITS_32 else "<u2").tobytes()]
         if size > 1:
             parts += [bytes((size - 1,)), raw[(head + 1) * RECORD_SIZE:(head + size) * RECORD_SIZE]]
         out.append(b"".join(parts))
     return out
 
 
-def _flags(frames: Frames, q: QTables) -> np.ndarray:
-    """Record flag bits per row: Q-table present and the wide fields it needs, piggyback follows."""
+def _q_flags(frames: Frames, q: QTables) -> np.ndarray:
+    """Record flag bits per row for its Q-table: present, and the wide fields it needs."""
+    if frames.relayed[q.row].any():
+        raise _fail("piggybacked messages travel without Q-tables")
+    with np.errstate(over="ignore"):
+        finite = np.isfinite(np.asarray(q.value, np.float32)).all()
+    if not finite:
+        raise _fail("q-table values must be finite float32")
     n = frames.rows.size
-    has_q = np.bincount(q.row, minlength=n) > 0
     max_index, max_visits = np.zeros(n, np.int64), np.zeros(n, np.int64)
     np.maximum.at(max_index, q.row, np.asarray(q.index, np.int64))
     np.maximum.at(max_visits, q.row, np.asarray(q.visits, np.int64))
-    flags = np.where(has_q, HAS_Q, 0) | np.where(max_index > U16_MAX, Q_INDEX_32, 0)
-    flags |= np.where(max_visits > U16_MAX, Q_VISITS_32, 0)
-    piggybacking = np.zeros(n, dtype=bool)
-    piggybacking[frames.heads[frames.sizes > 1]] = True
-    return (flags | np.where(piggybacking, HAS_PIGGYBACK, 0)).astype(np.uint8)
+    flags = np.where(np.bincount(q.row, minlength=n) > 0, HAS_Q, 0) | np.where(max_index > U16_MAX, Q_INDEX_32, 0)
+    return (flags | np.where(max_visits > U16_MAX, Q_VISITS_32, 0)).astype(np.uint8)
 
 
 class _Split(NamedTuple):

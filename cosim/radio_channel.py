@@ -24,7 +24,7 @@ import numpy as np
 import simpy
 
 from cosim.appconfig import CommConfig
-from cosim.awareness import Frames
+from cosim.awareness import MESSAGE, Frames
 from cosim.channels import Deliveries, frame_pairs
 from cosim.codec import decode, encode
 from cosim.fleet import NodeSlots
@@ -215,7 +215,8 @@ class RadioChannel:
             if ts > forwarded[sender]:
                 forwarded[sender] = ts
         self.sent[counter] += len(fresh)
-        return encode(messages.frame(k).with_relayed(np.array([row for _, _, row in fresh])))[0]
+        relayed = np.fromiter((row for _, _, row in fresh), dtype=MESSAGE, count=len(fresh))
+        return encode(messages.frame(k).with_relayed(relayed))[0]
 
     # --- receiving --------------------------------------------------------------------------------
 

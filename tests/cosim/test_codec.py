@@ -142,9 +142,7 @@ def test_every_truncation_trailing_byte_and_bad_field_rejected():
         decode([bytes(nested)])
 
 
-def test_encode_refuses_what_decode_would_refuse():
-    with pytest.raises(ValueError, match="reward"):
-        encode(as_frames([(_plain(reward=float("nan")), [])]))
+def test_encode_refuses_frames_outside_the_format():
     relayed_q = as_frames([(_plain(), [(*_plain(2)[:12], ((1, 0.5, 2),))])])
     with pytest.raises(ValueError, match="without Q-tables"):
         encode(relayed_q)
