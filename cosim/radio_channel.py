@@ -20,26 +20,24 @@ from __future__ import annotations
 
 from collections.abc import Generator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import simpy
 
 from cosim.appconfig import CommConfig
+from cosim.awareness import MESSAGE, Frames
+from cosim.channels import Deliveries, frame_pairs
+from cosim.codec import decode, encode
+from cosim.fleet import NodeSlots
 from cosim.kinematics import Kinematics
-from cosim.knowledge import Path
-from cosim.message_batch import RECORD_DTYPE, MessageBatch, encode_many
-from cosim.messages import FLOAT_FIELDS, HAS_PIGGYBACK
+from cosim.knowledge import Route
+from cosim.metrics import CommMetrics
 from cosim.obu import Obu, draw_obus
 from cosim.seeding import component_rng, component_seed
-from cosim.wire import FrameParser, Parsed, QPart, plain_frames
 from radios.ieee80211p.frames import AccessCategory, Frame
 from radios.ieee80211p.medium import Medium
 from radios.lte.network import LteNetwork, PullDelivery
 from radios.relay import RelayServer
-
-if TYPE_CHECKING:
-    from cosim.application import FleetApplication
 
 # The OBU types are bit sets (DUAL = DSRC | CELLULAR), so "has this radio" is one AND.
 _HAS_80211P, _HAS_LTE = int(Obu.DSRC), int(Obu.CELLULAR)
@@ -58,11 +56,12 @@ class RelayQueueCounts:
 
 
 class RadioChannel:
-    """Routes each learner's message over the radios of its OBU and hands deliveries to the application."""
+    """Routes each learner's message over the radios of its OBU; `drain` returns what arrived."""
 
     ideal = False
 
-    def __init__(self, env: simpy.Environment, config: CommConfig, seed: int, step_ns: int) -> None:
+    def __init__(self, env: simpy.Environment, config: CommConfig, seed: int, step_ns: int,
+                 freshness_ns: int) -> None:
         self.env = env
         self.step_ns = step_ns
         self._offset_rng = component_rng(seed, "send-offsets")
@@ -74,10 +73,11 @@ class RadioChannel:
         self.lte = LteNetwork(env, config.lte, self.server, component_seed(seed, "lte"))
         self.lte.on_deliveries = self._on_pulls
         self._ac = AccessCategory[config.access_category]
-        self._parse = FrameParser()
+        self._decoded: dict = {}  # the decode memo: one parse per distinct payload
         self._frames: list[tuple[bytes, np.ndarray, np.ndarray]] = []  # received since the last drain
         self._pulls: list[PullDelivery] = []
-        self._freshness_ns = 0
+        self._freshness_ns = freshness_ns  # what a relay forwards: at most this old (the application's window)
+        self._slots = NodeSlots()
         self.obu = np.zeros(0, dtype=np.int8)
         self.node = np.zeros(0, dtype=np.int64)
         self.offset_ns = np.zeros(0, dtype=np.int64)
@@ -86,8 +86,8 @@ class RadioChannel:
         self._heard_80211p = np.zeros((0, 0), dtype=np.int64)
         self._heard_lte = np.zeros((0, 0), dtype=np.int64)
         self._forwarded = np.zeros((0, 0), dtype=np.int64)
-        self._to_80211p: dict[int, dict[int, tuple[int, bytes]]] = {}  # relay slot -> sender -> (ts, record)
-        self._to_lte: dict[int, dict[int, tuple[int, bytes]]] = {}
+        self._to_80211p: dict[int, dict[int, tuple[int, np.void]]] = {}  # relay slot -> sender -> (ts, row)
+        self._to_lte: dict[int, dict[int, tuple[int, np.void]]] = {}
         self.sent = {"80211p": 0, "lte_push": 0, "lte_pull": 0, "relayed_to_80211p": 0, "relayed_to_lte": 0}
         # Accounting (cosim.accounting): messages handed to the channel, those whose sender left before its
         # send time, the send times of the last batch (those after the end are pending), the relay queues'
@@ -97,11 +97,7 @@ class RadioChannel:
         self.sender_left = 0
         self.last_send_ns = np.zeros(0, dtype=np.int64)
         self.relay_counts = {"relayed_to_80211p": RelayQueueCounts(), "relayed_to_lte": RelayQueueCounts()}
-        self.handed_over = np.zeros(len(Path), dtype=np.int64)
-
-    def bind(self, app: FleetApplication) -> None:
-        self.app = app
-        self._freshness_ns = app.freshness_ns
+        self.handed_over = np.zeros(len(Route), dtype=np.int64)
 
     # --- membership and positions -----------------------------------------------------------------
 
@@ -124,6 +120,7 @@ class RadioChannel:
         obus = draw_obus(slots.size, self.config.obu_shares, self._obu_rng)
         self.obu[slots] = obus
         self.node[slots] = node_ids
+        self._slots.add(node_ids, slots)
         self.offset_ns[slots] = self._offset_rng.integers(0, self.step_ns, slots.size)
         for table in (self._heard_80211p, self._heard_lte, self._forwarded):
             table[slots, :] = NEVER
@@ -148,6 +145,7 @@ class RadioChannel:
                                   (self._to_lte.pop(slot, None), self.relay_counts["relayed_to_lte"])):
                 if queue:
                     counts.relay_left += len(queue)
+            self._slots.remove(self.node[[slot]])
             self.obu[slot] = 0
             self.node[slot] = -1
 
@@ -168,53 +166,51 @@ class RadioChannel:
 
     # --- sending ----------------------------------------------------------------------------------
 
-    def exchange(self, now_ns: int, slots: np.ndarray, records: np.ndarray, q: QPart | None) -> None:
-        """Send each learner's frame at its own timestamp (its offset within this step)."""
-        if q is None:
-            frames = plain_frames(records)
-        else:
-            columns = {name: records[name] for name in ("sender_id", "timestamp_ns", *FLOAT_FIELDS, "road")}
-            frames = encode_many(MessageBatch.from_columns(q_row=q.row, q_index=q.index, q_value=q.value,
-                                                           q_visits=q.visits, **columns))
-        send_ns = records["timestamp_ns"]
+    def exchange(self, now_ns: int, slots: np.ndarray, messages: Frames) -> None:
+        """Send each learner's frame (one per slot) at its own timestamp (its offset within this step)."""
+        payloads = encode(messages)
+        send_ns = messages.rows["timestamp_ns"]
         self.generated += slots.size
         self.last_send_ns = send_ns
-        in_turn = np.argsort(send_ns, kind="stable")
-        self.env.process(self._send_in_turn(slots[in_turn].tolist(), [frames[i] for i in in_turn.tolist()],
-                                            send_ns[in_turn].tolist()))
+        in_turn = np.argsort(send_ns, kind="stable").tolist()
+        self.env.process(self._send_in_turn([int(slots[i]) for i in in_turn], [payloads[i] for i in in_turn],
+                                            [int(send_ns[i]) for i in in_turn], messages, in_turn))
 
-    def _send_in_turn(self, slots: list[int], frames: list[bytes], send_ns: list[int]) -> Generator:
-        """One handler for the sends of an update: each frame at its own instant, in time order (the
-        802.11p ones then contend for the medium with their own CSMA/CA from that instant)."""
-        for slot, frame, t_ns in zip(slots, frames, send_ns, strict=True):
+    def _send_in_turn(self, slots: list[int], frames: list[bytes], send_ns: list[int], messages: Frames,
+                      rows: list[int]) -> Generator:
+        """One handler for the sends of an update: each frame (row `rows[i]` of `messages`) at its own
+        instant, in time order (the 802.11p ones then contend for the medium with their own CSMA/CA from
+        that instant)."""
+        for slot, frame, t_ns, k in zip(slots, frames, send_ns, rows, strict=True):
             if t_ns > self.env.now:
                 yield self.env.timeout(t_ns - self.env.now)
-            self._send(slot, frame)
+            self._send(slot, frame, messages, k)
 
-    def _send(self, slot: int, frame: bytes) -> None:
+    def _send(self, slot: int, frame: bytes, messages: Frames, k: int) -> None:
         if self.node[slot] < 0:  # left the road before its send time
             self.sender_left += 1
             return
         self.to_radios += 1
         node, obu = int(self.node[slot]), int(self.obu[slot])
         if obu & _HAS_80211P:
-            payload = self._with_relayed(frame, self._to_80211p.get(slot), slot, "relayed_to_80211p")
+            payload = self._with_relayed(frame, messages, k, self._to_80211p.get(slot), slot, "relayed_to_80211p")
             self.medium.radio(node).send(payload, self._ac, replace_key="awareness")
             self.sent["80211p"] += 1
         if obu & _HAS_LTE:
             ue = self.lte.ue(node)
-            ue.push(self._with_relayed(frame, self._to_lte.get(slot), slot, "relayed_to_lte"))
+            ue.push(self._with_relayed(frame, messages, k, self._to_lte.get(slot), slot, "relayed_to_lte"))
             ue.pull()
             self.sent["lte_push"] += 1
             self.sent["lte_pull"] += 1
 
-    def _with_relayed(self, frame: bytes, queue: dict[int, tuple[int, bytes]] | None, slot: int,
-                      counter: str) -> bytes:
-        """The frame with the relay's queued fresh messages piggybacked (each forwarded once)."""
+    def _with_relayed(self, frame: bytes, messages: Frames, k: int, queue: dict[int, tuple[int, np.void]] | None,
+                      slot: int, counter: str) -> bytes:
+        """Frame `k` of `messages` (`frame` its bytes) with the relay's queued fresh messages piggybacked
+        (each forwarded once)."""
         if not queue or not self.config.relay:
             return frame
         oldest = self.env.now - self._freshness_ns
-        fresh = [(sender, ts, rec) for sender, (ts, rec) in queue.items() if ts >= oldest]
+        fresh = [(sender, ts, row) for sender, (ts, row) in queue.items() if ts >= oldest]
         counts = self.relay_counts[counter]
         counts.stale += len(queue) - len(fresh)
         queue.clear()
@@ -227,8 +223,8 @@ class RadioChannel:
             if ts > forwarded[sender]:
                 forwarded[sender] = ts
         self.sent[counter] += len(fresh)
-        head = bytes((frame[0], frame[1] | HAS_PIGGYBACK))
-        return head + frame[2:] + bytes((len(fresh),)) + b"".join(rec for _, _, rec in fresh)
+        relayed = np.fromiter((row for _, _, row in fresh), dtype=MESSAGE, count=len(fresh))
+        return encode(messages.frame(k).with_relayed(relayed))[0]
 
     # --- receiving --------------------------------------------------------------------------------
 
@@ -239,8 +235,9 @@ class RadioChannel:
     def _on_pulls(self, deliveries: list[PullDelivery]) -> None:
         self._pulls.extend(deliveries)
 
-    def drain(self) -> None:
-        """Hand everything received since the last update to the application (and the relays) at once.
+    def drain(self) -> list[Deliveries]:
+        """Everything received since the last update, 802.11p frames then LTE pulls (the relays queue
+        what they will forward meanwhile).
 
         The application runs every t_u (Algorithm 1), so what arrived in between is used at the update
         after its arrival, never before: batching the hand-over changes no outcome and saves the
@@ -248,51 +245,62 @@ class RadioChannel:
         """
         frames, self._frames = self._frames, []
         pulls, self._pulls = self._pulls, []
+        out = []
         if frames:
-            parsed, sizes = self._parse.many([f[0] for f in frames])
-            fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
-            receiver, record = frame_pairs(fanout, sizes)
-            # a frame's head is its sender's own message, the rest piggybacked: pairs by path, per frame
-            self.handed_over[Path.DIRECT_80211P] += int(fanout.sum())
-            self.handed_over[Path.RELAYED] += int((fanout * (sizes - 1)).sum())
-            self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
-                            np.concatenate([f[2] for f in frames])[receiver], Path.DIRECT_80211P,
-                            heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte,
-                            counts=self.relay_counts["relayed_to_lte"])
-        carried = [m.payload for d in pulls for m in d.messages]
-        if carried:
-            parsed, sizes = self._parse.many(carried)
-            per_pull = np.fromiter((len(d.messages) for d in pulls), dtype=np.int64, count=len(pulls))
-            records_per_pull = np.bincount(np.repeat(np.arange(len(pulls)), per_pull), weights=sizes,
-                                           minlength=len(pulls)).astype(np.int64)
-            receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
-            arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
-            self.handed_over[Path.CELLULAR] += len(carried)  # one head per carried message, as above
-            self.handed_over[Path.RELAYED] += parsed.records.size - len(carried)
-            self._hand_over(receiver, parsed, np.arange(parsed.records.size), arrival, Path.CELLULAR,
-                            heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
-                            counts=self.relay_counts["relayed_to_80211p"])
+            out.append(self._direct(frames))
+        if any(d.messages for d in pulls):
+            out.append(self._pulled(pulls))
+        return out
 
-    def _hand_over(self, receiver: np.ndarray, parsed: Parsed, record: np.ndarray, arrival: np.ndarray,
-                   path: Path, **relay: object) -> None:
-        paths = np.where(parsed.relayed, Path.RELAYED, path).astype(np.int8)
-        self.app.receive_pairs(receiver, parsed.records, record, arrival, paths, parsed.q)
+    def _direct(self, frames: list[tuple[bytes, np.ndarray, np.ndarray]]) -> Deliveries:
+        """The pairs of the 802.11p frames received: every receiver of a frame with each of its rows."""
+        parsed = decode([f[0] for f in frames], self._decoded)
+        sizes = parsed.sizes
+        fanout = np.fromiter((f[1].size for f in frames), dtype=np.int64, count=len(frames))
+        receiver, record = frame_pairs(fanout, sizes)
+        # a frame's head is its sender's own message, the rest piggybacked: pairs by path, per frame
+        self.handed_over[Route.DIRECT_80211P] += int(fanout.sum())
+        self.handed_over[Route.RELAYED] += int((fanout * (sizes - 1)).sum())
+        return self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
+                               np.concatenate([f[2] for f in frames])[receiver], Route.DIRECT_80211P,
+                               heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte,
+                               counts=self.relay_counts["relayed_to_lte"])
+
+    def _pulled(self, pulls: list[PullDelivery]) -> Deliveries:
+        """The pairs of the LTE pull responses delivered: each puller with every row it was served."""
+        carried = [m.payload for d in pulls for m in d.messages]
+        parsed = decode(carried, self._decoded)
+        per_pull = np.fromiter((len(d.messages) for d in pulls), dtype=np.int64, count=len(pulls))
+        records_per_pull = np.bincount(np.repeat(np.arange(len(pulls)), per_pull), weights=parsed.sizes,
+                                       minlength=len(pulls)).astype(np.int64)
+        receiver = np.repeat([d.receiver for d in pulls], records_per_pull)
+        arrival = np.repeat([d.delivered_ns for d in pulls], records_per_pull)
+        self.handed_over[Route.CELLULAR] += len(carried)  # one head per carried message, as above
+        self.handed_over[Route.RELAYED] += parsed.rows.size - len(carried)
+        return self._hand_over(receiver, parsed, np.arange(parsed.rows.size), arrival, Route.CELLULAR,
+                               heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
+                               counts=self.relay_counts["relayed_to_80211p"])
+
+    def _hand_over(self, receiver: np.ndarray, parsed: Frames, record: np.ndarray, arrival: np.ndarray,
+                   path: Route, **relay: object) -> Deliveries:
         if self.config.relay:
             self._queue_for_relay(receiver, parsed, record, **relay)  # type: ignore[arg-type]
+        paths = np.where(parsed.relayed, Route.RELAYED, path).astype(np.int8)
+        return Deliveries(receiver, parsed, record, arrival, paths)
 
-    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Parsed, record: np.ndarray, *,
+    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, record: np.ndarray, *,
                          heard: np.ndarray, other: np.ndarray,
-                         queues: dict[int, dict[int, tuple[int, bytes]]], counts: RelayQueueCounts) -> None:
+                         queues: dict[int, dict[int, tuple[int, np.void]]], counts: RelayQueueCounts) -> None:
         """Note who each dual-OBU receiver heard on this technology; queue for the other one the
         messages whose sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
-        rec = parsed.records
-        relay = self.app.slots_of(receiver_ids)
+        rec = parsed.rows
+        relay = self._slots.slots_of(receiver_ids)
         dual = (relay >= 0) & ~parsed.relayed[record]
         dual[dual] = self.obu[relay[dual]] == Obu.DUAL
         if not dual.any():
             return
         relay, record = relay[dual], record[dual]
-        senders = self.app.slots_of(rec["sender_id"])
+        senders = self._slots.slots_of(rec["sender_id"])
         known = senders[record] >= 0
         relay, record = relay[known], record[known]
         sender, ts = senders[record], rec["timestamp_ns"][record]
@@ -302,59 +310,42 @@ class RadioChannel:
         forward = np.flatnonzero(unheard & (ts > self._forwarded[relay, sender]) & (sender != relay))
         if forward.size == 0:
             return
-        wire = _plain_records(rec[record[forward]])
+        rows = rec[record[forward]]  # copies: the relay keeps the rows, not the received frame
         relays = np.unique(relay[forward]).tolist()
         before = sum(len(queues[r]) for r in relays)
         for k, r, s, t in zip(range(forward.size), relay[forward].tolist(), sender[forward].tolist(),
                               ts[forward].tolist(), strict=True):
-            queues[r][s] = (t, wire[k])
+            queues[r][s] = (t, rows[k])
         counts.queued += forward.size
         counts.superseded += forward.size - (sum(len(queues[r]) for r in relays) - before)
 
     # --- metrics ----------------------------------------------------------------------------------
 
-    def relay_queues(self, counter: str) -> dict[int, dict[int, tuple[int, bytes]]]:
+    def relay_queues(self, counter: str) -> dict[int, dict[int, tuple[int, np.void]]]:
         """The relays' queues towards one technology ("relayed_to_80211p" or "relayed_to_lte")."""
         return self._to_80211p if counter == "relayed_to_80211p" else self._to_lte
 
     def waiting_pairs(self) -> np.ndarray:
         """(receiver, message) pairs received since the last drain, by path: at the end, never handed over."""
-        waiting = np.zeros(len(Path), dtype=np.int64)
+        waiting = np.zeros(len(Route), dtype=np.int64)
         if self._frames:
-            parsed, sizes = self._parse.many([f[0] for f in self._frames])
+            parsed = decode([f[0] for f in self._frames], self._decoded)
             fanout = np.array([f[1].size for f in self._frames], dtype=np.int64)
-            paths = np.where(parsed.relayed, Path.RELAYED, Path.DIRECT_80211P)
-            waiting += np.bincount(paths, weights=np.repeat(fanout, sizes), minlength=len(Path)).astype(np.int64)
+            paths = np.where(parsed.relayed, Route.RELAYED, Route.DIRECT_80211P)
+            pairs = np.repeat(fanout, parsed.sizes)
+            waiting += np.bincount(paths, weights=pairs, minlength=len(Route)).astype(np.int64)
         carried = [m.payload for d in self._pulls for m in d.messages]
         if carried:
-            parsed, _ = self._parse.many(carried)
-            waiting += np.bincount(np.where(parsed.relayed, Path.RELAYED, Path.CELLULAR), minlength=len(Path))
+            parsed = decode(carried, self._decoded)
+            waiting += np.bincount(np.where(parsed.relayed, Route.RELAYED, Route.CELLULAR), minlength=len(Route))
         return waiting
 
-    def metrics(self) -> dict[str, object]:
+    def metrics(self, outcomes: CommMetrics) -> dict[str, object]:
         """Radio-level counters: frames, outcomes, channel busy ratio, LTE latency and outcomes, and the
         accounting of every message (`cosim.accounting`)."""
         from cosim.accounting import accounting
         from cosim.radio_metrics import radio_metrics
 
-        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte), "accounting": accounting(self)}
+        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte),
+                "accounting": accounting(self, outcomes)}
 
-
-def frame_pairs(fanout: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Every (receiver, record) pair of a batch of frames: frame i reached `fanout[i]` receivers and
-    carries `sizes[i]` records. Indices are into the concatenated receivers and records of the batch."""
-    pairs = fanout * sizes
-    frame = np.repeat(np.arange(fanout.size), pairs)
-    within = np.arange(frame.size) - np.repeat(np.cumsum(pairs) - pairs, pairs)
-    receiver = (np.cumsum(fanout) - fanout)[frame] + within // sizes[frame]
-    record = (np.cumsum(sizes) - sizes)[frame] + within % sizes[frame]
-    return receiver, record
-
-
-def _plain_records(records: np.ndarray) -> list[bytes]:
-    """The 50-byte wire records, without Q-table or piggyback (what a relay forwards)."""
-    rec = records.copy()
-    rec["flags"] = 0
-    raw = rec.tobytes()
-    size = RECORD_DTYPE.itemsize
-    return [raw[i * size:(i + 1) * size] for i in range(rec.size)]

@@ -45,7 +45,7 @@ class MergeEgoEnv(gym.Env):
         if not obs:
             raise RuntimeError(f"no learner departed in run {self.fleet.seed}: lengthen sim_time_s")
         app = self.fleet.simulation.app  # the first to depart: the lowest radio node id
-        self.ego = min(obs, key=app.node_of.__getitem__)
+        self.ego = min(obs, key=app.fleet.node_of.__getitem__)
         return obs[self.ego], _scalar_info(infos[self.ego])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:

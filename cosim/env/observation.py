@@ -11,7 +11,7 @@ and flags where a value does not exist. `FEATURES` is the layout, in column orde
     merge_gap_s          |merge conflict gap| (cosim.merge_gap), capped at MERGE_GAP_CAP_S (also when unknown)
     merge_gap_known      1 if a fresh awareness message tells of an other-road vehicle
     before_merge         1 on the highway before the merge point or on the ramp
-    on_highway_before    road section, one-hot (cosim.messages.RoadCode)
+    on_highway_before    road section, one-hot (cosim.awareness.RoadCode)
     on_ramp
     after_merge
     fed_reward           Algorithm 2's federated reward of this update (own Eq. (1) reward averaged with the
@@ -26,7 +26,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cosim.application import FleetApplication, Update
-from cosim.messages import RoadCode
+from cosim.awareness import RoadCode
 
 HEADWAY_CAP_S = 10.0
 MERGE_GAP_CAP_S = 10.0

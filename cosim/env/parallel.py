@@ -28,8 +28,7 @@ from pettingzoo import ParallelEnv
 from cosim.application import Update
 from cosim.env.control import CallerControl
 from cosim.env.observation import observation_space, observations
-from cosim.knowledge import NEVER
-from cosim.knowledge import Path as MessagePath
+from cosim.knowledge import NEVER, Route
 from cosim.runconfig import RunConfig
 from cosim.simulation import RunResult, Simulation, assemble
 from cosim.sumo_bridge import CollisionEvent
@@ -202,7 +201,7 @@ class MergeParallelEnv(ParallelEnv):
         self._finished = {}
         ids: list[str] = []
         if update is not None:
-            vehicle_of = {slot: v for v, slot in app.slot_of.items()}
+            vehicle_of = {slot: v for v, slot in app.fleet.slot_of.items()}
             ids = [vehicle_of[s] for s in update.slots.tolist()]
             rows = observations(app, update, self._observation_space)
             ages = self._message_ages_s(update)
@@ -244,7 +243,7 @@ class MergeParallelEnv(ParallelEnv):
         handed = getattr(channel, "handed_over", None)
         if handed is None:
             return sent
-        return sent | {f"handed_over_{p.name.lower()}": int(handed[p]) for p in MessagePath}
+        return sent | {f"handed_over_{p.name.lower()}": int(handed[p]) for p in Route}
 
     def _radio_step(self) -> dict[str, int]:
         counters = self._radio_counters()
