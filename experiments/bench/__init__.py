@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
+import argparse
 import pkgutil
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import replace
+
+from cosim.appconfig import mode_preset
+from cosim.kernel import KernelConfig
+from cosim.runconfig import RunConfig
+from cosim.safety import SAFETY_MODES, SafetyConfig
+from experiments.cli import number
+from radios.config import MAX_TIME_S, MIN_TIME_S
+from scenarios.merge import MergeConfig
 
 #: Upper bounds of the benchmarks' options (their lower bounds are in their parsers): a day simulated, ten
 #: thousand UEs or vehicles, 1 MB messages, a thousand repeats.
@@ -28,3 +38,18 @@ def median_wall_s(fn: Callable[[], object], repeats: int) -> tuple[float, list[f
         fn()
         samples.append(time.perf_counter() - start)
     return statistics.median(samples), samples
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    """The options of the benchmarks that time a whole run: repeats, simulated time, mode, safety layer."""
+    p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs of each (median)")
+    p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
+    p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
+    p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
+
+
+def run_config(args: argparse.Namespace) -> RunConfig:
+    """The benchmarked run: the mode's preset at 1400 veh/h with the chosen safety layer."""
+    comm, app = mode_preset(args.mode)
+    return RunConfig(traffic=MergeConfig(flow_rate_veh_h=1400.0), kernel=KernelConfig(sim_time_s=args.sim_time),
+                     comm=comm, app=replace(app, safety=SafetyConfig(mode=args.safety)))

@@ -15,16 +15,12 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 
-from cosim.appconfig import mode_preset
 from cosim.env import MergeParallelEnv
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
-from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import RunResult, run
-from experiments.bench import MAX_REPEATS
-from experiments.cli import ArgumentParser, number
-from radios.config import MAX_TIME_S, MIN_TIME_S
-from scenarios.merge import MergeConfig
+from experiments.bench import add_run_options, run_config
+from experiments.cli import ArgumentParser
 
 TARGET_OVERHEAD = 0.20
 
@@ -57,14 +53,9 @@ def record_text(result: RunResult) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.bench env", description=__doc__)
-    p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs of each (median)")
-    p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
-    p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
-    p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
+    add_run_options(p)
     args = p.parse_args(argv)
-    comm, app = mode_preset(args.mode)
-    cfg = RunConfig(traffic=MergeConfig(flow_rate_veh_h=1400.0), kernel=KernelConfig(sim_time_s=args.sim_time),
-                    comm=comm, app=replace(app, safety=SafetyConfig(mode=args.safety)))
+    cfg = run_config(args)
     warm = replace(cfg, kernel=KernelConfig(sim_time_s=5.0))  # the scenario cache, imports, the OS file cache
     run(warm)
     env_episode(warm)

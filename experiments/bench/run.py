@@ -16,18 +16,11 @@ from __future__ import annotations
 import cProfile
 import pstats
 from collections.abc import Sequence
-from dataclasses import replace
 
-from cosim.appconfig import mode_preset
-from cosim.kernel import KernelConfig
-from cosim.runconfig import RunConfig
-from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
-from experiments.bench import MAX_REPEATS, median_wall_s
+from experiments.bench import add_run_options, median_wall_s, run_config
 from experiments.bench.kernel import _bare_run
-from experiments.cli import ArgumentParser, number
-from radios.config import MAX_TIME_S, MIN_TIME_S
-from scenarios.merge import MergeConfig
+from experiments.cli import ArgumentParser
 
 TARGET_RATIO = 8.0
 OTHER = "other"
@@ -81,15 +74,9 @@ def split(stats: pstats.Stats) -> dict[str, float]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m experiments.bench run", description=__doc__)
-    p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs (median)")
-    p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
-    p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
-    p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
+    add_run_options(p)
     args = p.parse_args(argv)
-    comm, app = mode_preset(args.mode)
-    app = replace(app, safety=SafetyConfig(mode=args.safety))
-    cfg = RunConfig(traffic=MergeConfig(flow_rate_veh_h=1400.0), kernel=KernelConfig(sim_time_s=args.sim_time),
-                    comm=comm, app=app)
+    cfg = run_config(args)
     bare, _ = median_wall_s(lambda: _bare_run(cfg), 3)
     # The whole call, as the bare run is timed: scenario and SUMO start, the run, and its metrics.
     wall, walls = median_wall_s(lambda: run(cfg), int(args.repeats))
