@@ -7,13 +7,17 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cosim.appconfig import mode_preset
 from cosim.qlearning import load_q_table
+from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
+from experiments.models import checked_prior, model_path
 from experiments.train import visit_weighted
 
 REPO = Path(__file__).resolve().parents[2]
@@ -113,3 +117,18 @@ def test_cumulative_pooling_is_the_visit_weighted_average_of_the_episodes():
     episode = (np.array([[5.0, 4.0, 8.0]]), np.array([[1, 2, 0]]))
     q, visits = visit_weighted(earlier, episode)
     assert q.tolist() == [[2.0, 4.0, 9.0]] and visits.tolist() == [[4, 2, 0]]
+
+
+def test_every_committed_model_is_whole_and_named_for_what_it_was_trained_for():
+    """Each model in results/models passes the check a run makes before starting from it, under the name
+    its training settings give (so `--prior trained` of that mode, federation, safety, reward finds it)."""
+    sidecars = sorted((REPO / "results" / "models").glob("*.json"))
+    assert sidecars
+    for side in sidecars:
+        training = json.loads(side.read_text())["training"]
+        _, app = mode_preset(training["mode"])
+        app = replace(app, fedavg=training["fedavg"], safety=SafetyConfig(mode=training["safety"]),
+                      reward_form=training["reward"], t_u_s=training.get("t_u_s", 0.1))
+        model = side.with_suffix(".npz")
+        assert model_path(training["mode"], app, side.parent) == model
+        assert checked_prior("--prior", model, training["mode"], app) == model
