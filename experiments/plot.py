@@ -29,6 +29,7 @@ LABELS = {"none": "no FL (no communication)", "v2n": "V2N FL (cellular)", "v2x":
           "oracle": "oracle (ideal communication)"}
 ORDER = ("none", "v2n", "v2x", "oracle")
 FED_ORDER = ("none", "scalars", "qtable")  # the paper's federation, then ours
+FED_NAMES = {"none": "no FL", "scalars": "scalars", "qtable": "qtable"}  # none beside a radio mode: no Algorithm 2
 SHORT = {"none": "no FL", "v2n": "V2N FL", "v2x": "V2X FL", "oracle": "oracle"}
 COLORS = {"none": "tab:blue", "v2n": "tab:orange", "v2x": "tab:green", "oracle": "tab:red"}
 DODGE = 0.008  # horizontal offset between lines, as a share of the x range
@@ -52,7 +53,7 @@ def summary(table: pd.DataFrame, metric: str) -> pd.DataFrame:
 
 def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     label = LABELS.get(mode, mode)
-    return f"{label}, {fedavg}" if mode != "none" and len(fedavgs) > 1 else label
+    return f"{label}, {FED_NAMES[fedavg]}" if mode != "none" and len(fedavgs) > 1 else label
 
 
 def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = 0.1) -> Path:
@@ -133,8 +134,8 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
         s["fed_order"] = s["fedavg"].map({f: i for i, f in enumerate(FED_ORDER)})
         s = s.sort_values(["order", "fed_order"])
         modes, feds = s["mode"].tolist(), s["fedavg"].tolist()
-        labels = [SHORT[m] + (f"\n{f}" if m != "none" and len(fedavgs) > 1 else "") for m, f in zip(modes, feds,
-                                                                                                   strict=True)]
+        labels = [SHORT[m] + (f"\n{FED_NAMES[f]}" if m != "none" and len(fedavgs) > 1 else "")
+                  for m, f in zip(modes, feds, strict=True)]
         bars = ax.bar(range(len(s)), s["mean"], yerr=s["ci95"], capsize=6, color=[COLORS[m] for m in modes],
                       alpha=0.85, hatch=["//" if f == "qtable" else "" for f in feds], edgecolor="white")
         ax.bar_label(bars, labels=[f"{v:,.0f}" for v in s["mean"]], label_type="center", fontsize=8,

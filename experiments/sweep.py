@@ -216,7 +216,7 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "outages", "seed_index"]
+    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "outages", "seed_index"]
     table = table.sort_values(order, kind="stable", ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
@@ -230,7 +230,9 @@ def parser() -> ArgumentParser:
     p.add_argument("--seeds", type=number(1, MAX_SEEDS, integer=True), default=None,
                    help=f"seeds per point (default 10, at most {MAX_SEEDS})")
     p.add_argument("--modes", default="none,v2n,v2x,oracle", help="comma-separated modes")
-    p.add_argument("--fedavg", default="scalars", help="federation(s) of the modes with FL: scalars, qtable or both")
+    p.add_argument("--fedavg", default="scalars",
+                   help="federation(s) of the modes with FL, comma-separated: scalars (Algorithm 2), qtable "
+                   "(QAvg), none (each learner alone, with the mode's radios, knowledge and safety layer)")
     p.add_argument("--safety", default="informed",
                    help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed; the committed "
                    "records are off runs)")

@@ -141,7 +141,7 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
     for mode in modes:
         check_choice("modes", mode, MODES)
     for fedavg in fedavgs:
-        check_choice("fedavg", fedavg, [m for m in FEDAVG_MODES if m != "none"])
+        check_choice("fedavg", fedavg, FEDAVG_MODES)  # none with radios: knowledge and safety without Algorithm 2
     if values is not None and sweep.parameter == "reward":
         raise ConfigError("values", values, f"no values: the {sweep.name} sweep has its one point")
     xs = values if values is not None else sweep.values + ((LONG_SIM_TIME_S,) if long and

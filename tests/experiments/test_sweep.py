@@ -251,6 +251,16 @@ def test_another_update_interval_is_in_the_key_the_run_the_model_and_the_figure_
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), t_u_s=0.15)
 
 
+def test_a_radio_mode_without_federation_keeps_its_radios_and_drops_algorithm_2():
+    specs = plan(SWEEPS["reward"], seeds=1, modes=("none", "v2x"), fedavgs=("scalars", "none"))
+    assert [(s.mode, s.fedavg) for s in specs] == [("none", "none"), ("v2x", "scalars"), ("v2x", "none")]
+    alone = specs[2].run_config()
+    assert alone.app.fedavg == "none" and alone.comm == specs[1].run_config().comm
+    assert specs[2].key.startswith("v2x_none_") and specs[2].seed == specs[1].seed
+    with pytest.raises(ConfigError, match="fedavg"):
+        plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("average",))
+
+
 # Corrupt records: each is redone and reported, never used. The genuine record is made once, by a real run.
 SPEC = plan(SWEEPS["flow_rate"], seeds=1, modes=("none",), fedavgs=("scalars",), values=(1000.0,),
             sim_time_s=20.0)[0]
