@@ -10,7 +10,8 @@ sample average of Sutton and Barto, 2nd ed., 2.4: each episode moves an entry by
 visits, so the model settles instead of following the last episode's traffic); `last` keeps the
 last episode's table alone (the models trained before this option existed). Writes
 `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>].npz` with a JSON sidecar (digest, state space,
-settings, curve) and `<out>/train_<safety>.png`, the learning curves of every model of that safety layer.
+settings, curve) and `<out>/train_<safety>[_tu<t_u>].png`, the learning curves of every model of that
+safety layer and t_u.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, check_output, number, run_cli
-from experiments.models import model_name, model_path, sidecar, sidecar_path
+from experiments.models import DEFAULT_T_U_S, model_name, model_path, sidecar, sidecar_path
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
 from scenarios.registry import DEFAULT_SCENARIO, make
@@ -95,7 +96,7 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     first = episode_config(args, 0, None)  # every value is checked before anything runs or is written
     name = model_name(args.mode, first.app)
     model = model_path(args.mode, first.app, args.out / "models")
-    for path in (model, sidecar_path(model), args.out / f"train_{args.safety}.png"):
+    for path in (model, sidecar_path(model), curves_path(args.out, args.safety, args.t_u)):
         check_output("--out", path)
     revision = provenance()  # of the code that runs, taken before it runs
     curve: list[dict[str, Any]] = []
@@ -133,25 +134,32 @@ def visit_weighted(*tables: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, 
     return np.where(visits > 0, weighted / np.maximum(visits, 1), tables[0][0]), visits
 
 
-def plot_curves(models_dir: Path, safety: str, out: Path) -> Path:
-    """The learning curves of every model of one safety layer, side by side: reward and accidents per episode."""
+def curves_path(out: Path, safety: str, t_u_s: float) -> Path:
+    """`train_<safety>.png`, with `_tu<t_u>` for an update interval other than 0.1 s."""
+    return out / f"train_{safety}{'' if t_u_s == DEFAULT_T_U_S else f'_tu{t_u_s:g}'}.png"
+
+
+def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT_T_U_S) -> Path:
+    """The learning curves of every model of one safety layer and update interval, side by side: reward and
+    accidents per episode."""
     fig, (reward_ax, accident_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), dpi=120)
     for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
         meta = json.loads(side.read_text())
-        episodes = [row["episode"] for row in meta["curve"]]
         training = meta["training"]
-        t_u = training.get("t_u_s", 0.1)
-        label = f"{training['mode']} ({training['fedavg']}, {training['reward']}" + \
-            (")" if t_u == 0.1 else f", t_u {t_u:g} s)")
+        if training.get("t_u_s", DEFAULT_T_U_S) != t_u_s:
+            continue
+        episodes = [row["episode"] for row in meta["curve"]]
+        label = f"{training['mode']} ({training['fedavg']}, {training['reward']})"
         reward_ax.plot(episodes, [row["mean_reward"] for row in meta["curve"]], marker="o", label=label)
         accident_ax.plot(episodes, [row["accidents"] for row in meta["curve"]], marker="o", label=label)
-    reward_ax.set(xlabel="episode", ylabel="mean reward per update", title=f"Training (safety {safety})")
+    reward_ax.set(xlabel="episode", ylabel="mean reward per update",
+                  title=f"Training (safety {safety}, t_u {t_u_s:g} s)")
     accident_ax.set(xlabel="episode", ylabel="accidents per episode")
     for ax in (reward_ax, accident_ax):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    path = out / f"train_{safety}.png"
+    path = curves_path(out, safety, t_u_s)
     fig.savefig(path)
     plt.close(fig)
     return path
@@ -160,7 +168,7 @@ def plot_curves(models_dir: Path, safety: str, out: Path) -> Path:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     model, curve = train(args)
-    figure = plot_curves(model.parent, args.safety, args.out)
+    figure = plot_curves(model.parent, args.safety, args.out, args.t_u)
     last = curve[-1]
     print(f"{model} ({len(curve)} episodes; last: accidents={last['accidents']} departed={last['departed']} "
           f"mean_reward={last['mean_reward']:.3f}) {figure}")
