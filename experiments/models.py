@@ -23,12 +23,17 @@ MODELS_DIR = Path("results") / "models"
 DEFAULT_T_U_S = AppConfig().t_u_s
 
 
+def t_u_tag(t_u_s: float) -> str:
+    """How names tell an update interval apart: "" for the paper's 0.1 s, else e.g. "tu1"."""
+    return "" if t_u_s == DEFAULT_T_U_S else f"tu{t_u_s:g}"
+
+
 def model_name(mode: str, app: AppConfig) -> str:
     """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s: one
     trained model per mode, federation, safety layer, reward and update interval (what a table learnt
     depends on all of them)."""
-    t_u = "" if app.t_u_s == DEFAULT_T_U_S else f"_tu{app.t_u_s:g}"
-    return f"{mode}_{app.fedavg}_{app.safety.mode}_{app.reward_form}{t_u}"
+    tag = t_u_tag(app.t_u_s)
+    return f"{mode}_{app.fedavg}_{app.safety.mode}_{app.reward_form}{'_' + tag if tag else ''}"
 
 
 def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR) -> Path:
@@ -51,7 +56,7 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
 
 def train_command(mode: str, app: AppConfig) -> str:
     """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
-    t_u = "" if app.t_u_s == DEFAULT_T_U_S else f" --t-u {app.t_u_s:g}"
+    t_u = f" --t-u {app.t_u_s:g}" if t_u_tag(app.t_u_s) else ""
     return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode} "
             f"--reward {app.reward_form}{t_u} --episodes K --episode-time S")
 

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
+from experiments.models import DEFAULT_T_U_S, t_u_tag
 from experiments.sweeps import SWEEPS, Sweep
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
@@ -56,12 +57,11 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {FED_NAMES[fedavg]}" if mode != "none" and len(fedavgs) > 1 else label
 
 
-def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = 0.1) -> Path:
+def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = DEFAULT_T_U_S) -> Path:
     """Where the figure of the sweep run as `name` goes (a `-quick` sweep, runs with outages and runs at another
     update interval have their own)."""
     figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
-    suffix = ("" if t_u_s == VARIANT_DEFAULTS["t_u_s"] else f"-tu{t_u_s:g}") + \
-        ("" if outages == "none" else f"-{outages}")
+    suffix = "".join(f"-{tag}" for tag in (t_u_tag(t_u_s), "" if outages == "none" else outages) if tag)
     return out / figure.replace(".png", f"{suffix}.png")
 
 
@@ -95,9 +95,9 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 #: The columns that tell one variant of a run from another, with the value of the records made before
 #: each existed (no safety layer, Eq. (1), empty tables, no outages), and the default a figure shows otherwise.
 VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none",
-                                           "t_u_s": 0.1}
+                                           "t_u_s": DEFAULT_T_U_S}
 VARIANT_DEFAULTS: dict[str, str | float] = {"safety": "informed", "reward": "capped", "prior": "none",
-                                            "outages": "none", "t_u_s": 0.1}
+                                            "outages": "none", "t_u_s": DEFAULT_T_U_S}
 #: The plot command's option of each variant column.
 VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),
                    "outages": ("--outages", str), "t_u_s": ("--t-u", float)}
@@ -116,7 +116,9 @@ def default_variant(table: pd.DataFrame) -> dict[str, str | float]:
 
 
 def variant_label(variant: dict[str, str | float]) -> str:
-    return ", ".join(f"t_u {float(variant[c]):g} s" if c == "t_u_s" else f"{c} {variant[c]}" for c in VARIANT_COLUMNS)
+    """The variant's columns as a figure says them, in the table's order (those given)."""
+    return ", ".join(f"t_u {float(variant[c]):g} s" if c == "t_u_s" else f"{c} {variant[c]}"
+                     for c in VARIANT_COLUMNS if c in variant)
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
@@ -192,8 +194,7 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
         ax.bar_label(bars, labels=[f"{v:.1f}" for v in s["mean"]], fontsize=7, padding=2)
     ax.set_xticks(range(len(ORDER)), [SHORT[m] for m in ORDER])
     ax.set_ylabel("accidents per run (mean, 95 % CI)")
-    ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n({variant_label(variant)})"
-                 .replace(f"safety {variant['safety']}, ", ""))
+    ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n({variant_label(others)})")
     ax.legend(fontsize=9)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, axis="y")

@@ -37,6 +37,7 @@ from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
+from experiments.models import DEFAULT_T_U_S
 from experiments.plot import SAFETY_FIGURE, figure_path, plot_safety, plot_sweep
 from experiments.record_check import record_problem, spec_of
 from experiments.records import provenance, write_record
@@ -240,8 +241,8 @@ def parser() -> ArgumentParser:
     p.add_argument("--prior", default="none", help="what every vehicle starts from: none (an empty table, the "
                    "default) or trained (results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train, "
                    "with _tu<t_u> for another --t-u)")
-    p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
-                   help="update interval t_u, s (a multiple of the 0.1 s SUMO step; default 0.1)")
+    p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
+                   help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="every LTE base station down from START to END s in every radio run (repeatable)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",

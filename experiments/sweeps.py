@@ -20,7 +20,7 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
-from experiments.models import checked_prior, model_path
+from experiments.models import DEFAULT_T_U_S, checked_prior, model_path, t_u_tag
 from radios.config import ConfigError, check_choice
 from scenarios.registry import DEFAULT_SCENARIO, make
 
@@ -77,7 +77,7 @@ class RunSpec:
     safety: str = "off"  # (records written before the safety layer existed are `off` runs)
     reward: str = "capped"
     prior: str = "none"  # none | trained (experiments.train's model of this mode, federation, safety, reward, t_u)
-    t_u_s: float = 0.1  # Algorithm 1's update interval (Flow's merge example steps its RL agents every 1 s)
+    t_u_s: float = DEFAULT_T_U_S  # Algorithm 1's update interval (Flow's merge example steps its RL agents every 1 s)
     bs_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of every base station's outages
     server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
 
@@ -99,7 +99,7 @@ class RunSpec:
     @property
     def key(self) -> str:
         variant = "".join(f"_{v}" for v, default in ((self.safety, "off"), (self.reward, "capped"),
-                                                      (self.prior, "none"), (f"tu{self.t_u_s:g}", "tu0.1"))
+                                                      (self.prior, "none"), (t_u_tag(self.t_u_s), ""))
                           if v != default)
         outages = "" if self.outages == "none" else f"_{self.outages}"
         return (f"{self.mode}_{self.fedavg}{variant}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
@@ -132,7 +132,8 @@ def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: S
 
 def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
-         long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none", t_u_s: float = 0.1,
+         long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none",
+         t_u_s: float = DEFAULT_T_U_S,
          bs_outages_s: tuple[tuple[float, float], ...] = (),
          server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""

@@ -40,7 +40,7 @@ from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, check_output, number, run_cli
-from experiments.models import DEFAULT_T_U_S, model_name, model_path, sidecar, sidecar_path
+from experiments.models import DEFAULT_T_U_S, model_name, model_path, sidecar, sidecar_path, t_u_tag
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
 from scenarios.registry import DEFAULT_SCENARIO, make
@@ -56,8 +56,8 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
-    p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
-                   help="update interval t_u, s (a multiple of the 0.1 s SUMO step; default 0.1)")
+    p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
+                   help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
                    help="every entry of the first model (> 0: optimistic; default 0)")
     p.add_argument("--episodes", type=number(1, MAX_EPISODES, integer=True), required=True, help="episodes (>= 1)")
@@ -136,7 +136,8 @@ def visit_weighted(*tables: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, 
 
 def curves_path(out: Path, safety: str, t_u_s: float) -> Path:
     """`train_<safety>.png`, with `_tu<t_u>` for an update interval other than 0.1 s."""
-    return out / f"train_{safety}{'' if t_u_s == DEFAULT_T_U_S else f'_tu{t_u_s:g}'}.png"
+    tag = t_u_tag(t_u_s)
+    return out / f"train_{safety}{'_' + tag if tag else ''}.png"
 
 
 def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT_T_U_S) -> Path:
