@@ -115,6 +115,12 @@ def default_variant(table: pd.DataFrame) -> dict[str, str | float]:
     return {c: values.pop() if len(values) == 1 else VARIANT_DEFAULTS[c] for c, values in present.items()}
 
 
+def of_variant(table: pd.DataFrame, variant: dict[str, str | float]) -> pd.DataFrame:
+    """The runs of `table` (with every variant column, see `with_variants`) whose columns equal `variant`'s."""
+    table = with_variants(table)
+    return table[(table[list(variant)] == pd.Series(variant)).all(axis=1)]
+
+
 def variant_label(variant: dict[str, str | float]) -> str:
     """The variant's columns as a figure says them, in the table's order (those given)."""
     return ", ".join(f"t_u {float(variant[c]):g} s" if c == "t_u_s" else f"{c} {variant[c]}"
@@ -126,8 +132,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
     table (default: `default_variant`); returns the PNG path."""
     variant = {**default_variant(table), **(variant or {})}
     path = figure_path(sweep, str(table["sweep"].iloc[0]), out, str(variant["outages"]), float(variant["t_u_s"]))
-    table = with_variants(table)
-    table = table[(table[list(variant)] == pd.Series(variant)).all(axis=1)]
+    table = of_variant(table, variant)
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
     if sweep.parameter == "reward":
@@ -178,9 +183,9 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
     """`safety.png` from the reward sweep's table (1400 veh/h, 7.5 m/s, 5 min): accidents per run by mode,
     one bar per safety layer, of the paper's federation (scalars) and the variant's reward, prior and outages;
     None when the table holds fewer than two safety layers."""
-    table = with_variants(table)
     others = {c: v for c, v in variant.items() if c != "safety"}
-    table = table[(table[list(others)] == pd.Series(others)).all(axis=1) & table["fedavg"].isin(("none", "scalars"))]
+    table = of_variant(table, others)
+    table = table[table["fedavg"].isin(("none", "scalars"))]
     layers = [layer for layer in SAFETY_ORDER if layer in set(table["safety"])]
     if len(layers) < 2:
         return None
@@ -224,8 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             continue
         table = read_table(csv, sweep)
         variant = {c: v if getattr(args, c) is None else getattr(args, c) for c, v in default_variant(table).items()}
-        chosen = with_variants(table)[list(variant)] == pd.Series(variant)
-        if not chosen.all(axis=1).any():
+        if of_variant(table, variant).empty:
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant
         check_output("--out", figure_path(sweep, name, args.out, str(variant["outages"]), float(variant["t_u_s"])))
