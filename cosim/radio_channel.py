@@ -172,9 +172,10 @@ class RadioChannel:
         send_ns = messages.rows["timestamp_ns"]
         self.generated += slots.size
         self.last_send_ns = send_ns
-        in_turn = np.argsort(send_ns, kind="stable").tolist()
-        self.env.process(self._send_in_turn([int(slots[i]) for i in in_turn], [payloads[i] for i in in_turn],
-                                            [int(send_ns[i]) for i in in_turn], messages, in_turn))
+        in_turn = np.argsort(send_ns, kind="stable")
+        rows = in_turn.tolist()
+        self.env.process(self._send_in_turn(slots[in_turn].tolist(), [payloads[i] for i in rows],
+                                            send_ns[in_turn].tolist(), messages, rows))
 
     def _send_in_turn(self, slots: list[int], frames: list[bytes], send_ns: list[int], messages: Frames,
                       rows: list[int]) -> Generator:
