@@ -65,11 +65,11 @@ def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
                                **_lte_outcomes(channel.lte.pull_table()["outcome"])},
                  "relay_server": relay_server_fates(channel)}
     relays = {}
-    for name, counts in channel.relay_counts.items():
-        queues = channel.relay_queues(name)
-        relays[name] = {"sent": counts.queued, "forwarded": channel.sent[name], "superseded": counts.superseded,
+    for name, queues in channel.relays.items():
+        counts = queues.counts
+        relays[name] = {"sent": counts.queued, "forwarded": queues.forwarded, "superseded": counts.superseded,
                         "stale": counts.stale, "over cap": counts.over_cap, "relay left": counts.relay_left,
-                        PENDING: sum(len(q) for q in queues.values())}
+                        PENDING: queues.pending()}
     outcomes = delivered.outcomes_by_path()
     waiting = channel.waiting_pairs()
     deliveries = {}

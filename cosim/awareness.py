@@ -76,20 +76,17 @@ class Frames:
         """Rows per frame."""
         return np.diff(np.append(self.heads, self.relayed.size))
 
-    def frame(self, k: int) -> Frames:
-        """Frame `k` alone."""
-        heads = self.heads
-        start, end = int(heads[k]), int(heads[k + 1]) if k + 1 < heads.size else self.relayed.size
-        q = None if self.q is None else self.q.of_rows(np.arange(start, end))
-        return Frames(self.rows[start:end], self.relayed[start:end], q)
-
-    def with_relayed(self, relayed_rows: np.ndarray) -> Frames:
-        """This single frame with `relayed_rows` piggybacked (they travel without Q-tables)."""
-        if relayed_rows.size == 0:
-            return self
-        rows = np.empty(self.rows.size + relayed_rows.size, MESSAGE)
-        rows[: self.rows.size] = self.rows
-        rows[self.rows.size:] = relayed_rows
+    def relaying(self, heads: np.ndarray, relayed_rows: np.ndarray, counts: np.ndarray) -> Frames:
+        """Frames whose heads are these rows of one-row frames (distinct, ascending), frame i with the
+        next `counts[i]` rows of `relayed_rows` piggybacked (they travel without Q-tables)."""
+        sizes = 1 + counts
+        starts = np.cumsum(sizes) - sizes
+        rows = np.empty(int(sizes.sum()), MESSAGE)
         relayed = np.ones(rows.size, dtype=bool)
-        relayed[: self.rows.size] = self.relayed
-        return Frames(rows, relayed, self.q)
+        relayed[starts] = False
+        rows[starts] = self.rows[heads]
+        rows[relayed] = relayed_rows
+        if self.q is None:
+            return Frames(rows, relayed)
+        q = self.q.of_rows(heads)
+        return Frames(rows, relayed, QTables(starts[q.row], q.index, q.value, q.visits))

@@ -19,13 +19,12 @@ the end of the run.
 from __future__ import annotations
 
 from collections.abc import Generator
-from dataclasses import dataclass
 
 import numpy as np
 import simpy
 
 from cosim.appconfig import CommConfig
-from cosim.awareness import MESSAGE, Frames
+from cosim.awareness import Frames
 from cosim.channels import Deliveries, frame_pairs
 from cosim.codec import decode, encode
 from cosim.fleet import NodeSlots
@@ -33,6 +32,7 @@ from cosim.kinematics import Kinematics
 from cosim.knowledge import Route
 from cosim.metrics import CommMetrics
 from cosim.obu import Obu, draw_obus
+from cosim.relaying import Piggyback, RelayQueues
 from cosim.seeding import component_rng, component_seed
 from radios.ieee80211p.frames import AccessCategory, Frame
 from radios.ieee80211p.medium import Medium
@@ -42,17 +42,6 @@ from radios.relay import RelayServer
 # The OBU types are bit sets (DUAL = DSRC | CELLULAR), so "has this radio" is one AND.
 _HAS_80211P, _HAS_LTE = int(Obu.DSRC), int(Obu.CELLULAR)
 NEVER = -1
-
-
-@dataclass
-class RelayQueueCounts:
-    """What became of the messages a relay queued for its other technology (but those it forwarded)."""
-
-    queued: int = 0
-    superseded: int = 0  # a newer message of the same sender took its place in the queue
-    stale: int = 0  # older than the freshness window at the relay's next send
-    over_cap: int = 0  # beyond `relay_max_messages` at that send
-    relay_left: int = 0  # the relay left the road with the message queued
 
 
 class RadioChannel:
@@ -86,9 +75,9 @@ class RadioChannel:
         self._heard_80211p = np.zeros((0, 0), dtype=np.int64)
         self._heard_lte = np.zeros((0, 0), dtype=np.int64)
         self._forwarded = np.zeros((0, 0), dtype=np.int64)
-        self._to_80211p: dict[int, dict[int, tuple[int, np.void]]] = {}  # relay slot -> sender -> (ts, row)
-        self._to_lte: dict[int, dict[int, tuple[int, np.void]]] = {}
-        self.sent = {"80211p": 0, "lte_push": 0, "lte_pull": 0, "relayed_to_80211p": 0, "relayed_to_lte": 0}
+        self.relays = {name: RelayQueues(freshness_ns, config.relay_max_messages)
+                       for name in ("relayed_to_80211p", "relayed_to_lte")}
+        self._sent = {"80211p": 0, "lte_push": 0, "lte_pull": 0}
         # Accounting (cosim.accounting): messages handed to the channel, those whose sender left before its
         # send time, the send times of the last batch (those after the end are pending), the relay queues'
         # fates, and the (receiver, message) pairs handed to the application, by path.
@@ -96,7 +85,6 @@ class RadioChannel:
         self.to_radios = 0
         self.sender_left = 0
         self.last_send_ns = np.zeros(0, dtype=np.int64)
-        self.relay_counts = {"relayed_to_80211p": RelayQueueCounts(), "relayed_to_lte": RelayQueueCounts()}
         self.handed_over = np.zeros(len(Route), dtype=np.int64)
 
     # --- membership and positions -----------------------------------------------------------------
@@ -131,8 +119,8 @@ class RadioChannel:
             if obu & _HAS_LTE:
                 self.lte.add_ue(node)
             if obu == Obu.DUAL:
-                self._to_80211p[slot] = {}
-                self._to_lte[slot] = {}
+                for queues in self.relays.values():
+                    queues.open(slot)
 
     def detach(self, slots: np.ndarray) -> None:
         for slot in slots.tolist():
@@ -141,10 +129,8 @@ class RadioChannel:
                 self.medium.remove_radio(node)
             if obu & _HAS_LTE:
                 self.lte.remove_ue(node)
-            for queue, counts in ((self._to_80211p.pop(slot, None), self.relay_counts["relayed_to_80211p"]),
-                                  (self._to_lte.pop(slot, None), self.relay_counts["relayed_to_lte"])):
-                if queue:
-                    counts.relay_left += len(queue)
+            for queues in self.relays.values():
+                queues.close(slot)
             self._slots.remove(self.node[[slot]])
             self.obu[slot] = 0
             self.node[slot] = -1
@@ -172,60 +158,43 @@ class RadioChannel:
         send_ns = messages.rows["timestamp_ns"]
         self.generated += slots.size
         self.last_send_ns = send_ns
+        relays = np.flatnonzero(self.obu[slots] == Obu.DUAL) if self.config.relay else np.zeros(0, np.int64)
+        piggybacks = {name: queues.piggybacks(messages, slots, send_ns, relays) for name, queues in self.relays.items()}
         in_turn = np.argsort(send_ns, kind="stable")
         rows = in_turn.tolist()
         self.env.process(self._send_in_turn(slots[in_turn].tolist(), [payloads[i] for i in rows],
-                                            send_ns[in_turn].tolist(), messages, rows))
+                                            send_ns[in_turn].tolist(), rows, piggybacks))
 
-    def _send_in_turn(self, slots: list[int], frames: list[bytes], send_ns: list[int], messages: Frames,
-                      rows: list[int]) -> Generator:
-        """One handler for the sends of an update: each frame (row `rows[i]` of `messages`) at its own
-        instant, in time order (the 802.11p ones then contend for the medium with their own CSMA/CA from
-        that instant)."""
+    def _send_in_turn(self, slots: list[int], frames: list[bytes], send_ns: list[int], rows: list[int],
+                      piggybacks: dict[str, dict[int, Piggyback]]) -> Generator:
+        """One handler for the sends of an update: each frame (row `rows[i]` of the update's messages) at
+        its own instant, in time order (the 802.11p ones then contend for the medium with their own
+        CSMA/CA from that instant)."""
         for slot, frame, t_ns, k in zip(slots, frames, send_ns, rows, strict=True):
             if t_ns > self.env.now:
                 yield self.env.timeout(t_ns - self.env.now)
-            self._send(slot, frame, messages, k)
+            self._send(slot, frame, {counter: p.get(k) for counter, p in piggybacks.items()})
 
-    def _send(self, slot: int, frame: bytes, messages: Frames, k: int) -> None:
+    def _send(self, slot: int, frame: bytes, piggybacks: dict[str, Piggyback | None]) -> None:
         if self.node[slot] < 0:  # left the road before its send time
             self.sender_left += 1
             return
         self.to_radios += 1
         node, obu = int(self.node[slot]), int(self.obu[slot])
         if obu & _HAS_80211P:
-            payload = self._with_relayed(frame, messages, k, self._to_80211p.get(slot), slot, "relayed_to_80211p")
+            payload = self._relayed(slot, frame, piggybacks, "relayed_to_80211p")
             self.medium.radio(node).send(payload, self._ac, replace_key="awareness")
-            self.sent["80211p"] += 1
+            self._sent["80211p"] += 1
         if obu & _HAS_LTE:
             ue = self.lte.ue(node)
-            ue.push(self._with_relayed(frame, messages, k, self._to_lte.get(slot), slot, "relayed_to_lte"))
+            ue.push(self._relayed(slot, frame, piggybacks, "relayed_to_lte"))
             ue.pull()
-            self.sent["lte_push"] += 1
-            self.sent["lte_pull"] += 1
+            self._sent["lte_push"] += 1
+            self._sent["lte_pull"] += 1
 
-    def _with_relayed(self, frame: bytes, messages: Frames, k: int, queue: dict[int, tuple[int, np.void]] | None,
-                      slot: int, counter: str) -> bytes:
-        """Frame `k` of `messages` (`frame` its bytes) with the relay's queued fresh messages piggybacked
-        (each forwarded once)."""
-        if not queue or not self.config.relay:
-            return frame
-        oldest = self.env.now - self._freshness_ns
-        fresh = [(sender, ts, row) for sender, (ts, row) in queue.items() if ts >= oldest]
-        counts = self.relay_counts[counter]
-        counts.stale += len(queue) - len(fresh)
-        queue.clear()
-        counts.over_cap += max(0, len(fresh) - self.config.relay_max_messages)
-        fresh = fresh[: self.config.relay_max_messages]
-        if not fresh:
-            return frame
-        forwarded = self._forwarded[slot]  # a view: a few scalar updates beat a fancy-indexed one
-        for sender, ts, _ in fresh:
-            if ts > forwarded[sender]:
-                forwarded[sender] = ts
-        self.sent[counter] += len(fresh)
-        relayed = np.fromiter((row for _, _, row in fresh), dtype=MESSAGE, count=len(fresh))
-        return encode(messages.frame(k).with_relayed(relayed))[0]
+    def _relayed(self, slot: int, frame: bytes, piggybacks: dict[str, Piggyback | None], name: str) -> bytes:
+        """The frame towards one technology, with what the relay (if it is one) forwards on it."""
+        return self.relays[name].forward(slot, frame, piggybacks[name], self._forwarded[slot])
 
     # --- receiving --------------------------------------------------------------------------------
 
@@ -264,8 +233,7 @@ class RadioChannel:
         self.handed_over[Route.RELAYED] += int((fanout * (sizes - 1)).sum())
         return self._hand_over(np.concatenate([f[1] for f in frames])[receiver], parsed, record,
                                np.concatenate([f[2] for f in frames])[receiver], Route.DIRECT_80211P,
-                               heard=self._heard_80211p, other=self._heard_lte, queues=self._to_lte,
-                               counts=self.relay_counts["relayed_to_lte"])
+                               heard=self._heard_80211p, other=self._heard_lte, queues=self.relays["relayed_to_lte"])
 
     def _pulled(self, pulls: list[PullDelivery]) -> Deliveries:
         """The pairs of the LTE pull responses delivered: each puller with every row it was served."""
@@ -279,8 +247,8 @@ class RadioChannel:
         self.handed_over[Route.CELLULAR] += len(carried)  # one head per carried message, as above
         self.handed_over[Route.RELAYED] += parsed.rows.size - len(carried)
         return self._hand_over(receiver, parsed, np.arange(parsed.rows.size), arrival, Route.CELLULAR,
-                               heard=self._heard_lte, other=self._heard_80211p, queues=self._to_80211p,
-                               counts=self.relay_counts["relayed_to_80211p"])
+                               heard=self._heard_lte, other=self._heard_80211p,
+                               queues=self.relays["relayed_to_80211p"])
 
     def _hand_over(self, receiver: np.ndarray, parsed: Frames, record: np.ndarray, arrival: np.ndarray,
                    path: Route, **relay: object) -> Deliveries:
@@ -290,8 +258,7 @@ class RadioChannel:
         return Deliveries(receiver, parsed, record, arrival, paths)
 
     def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, record: np.ndarray, *,
-                         heard: np.ndarray, other: np.ndarray,
-                         queues: dict[int, dict[int, tuple[int, np.void]]], counts: RelayQueueCounts) -> None:
+                         heard: np.ndarray, other: np.ndarray, queues: RelayQueues) -> None:
         """Note who each dual-OBU receiver heard on this technology; queue for the other one the
         messages whose sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
         rec = parsed.rows
@@ -311,20 +278,15 @@ class RadioChannel:
         forward = np.flatnonzero(unheard & (ts > self._forwarded[relay, sender]) & (sender != relay))
         if forward.size == 0:
             return
-        rows = rec[record[forward]]  # copies: the relay keeps the rows, not the received frame
-        relays = np.unique(relay[forward]).tolist()
-        before = sum(len(queues[r]) for r in relays)
-        for k, r, s, t in zip(range(forward.size), relay[forward].tolist(), sender[forward].tolist(),
-                              ts[forward].tolist(), strict=True):
-            queues[r][s] = (t, rows[k])
-        counts.queued += forward.size
-        counts.superseded += forward.size - (sum(len(queues[r]) for r in relays) - before)
+        # copies of the rows: the relay keeps them, not the received frame
+        queues.put(relay[forward], sender[forward], ts[forward], rec[record[forward]])
 
     # --- metrics ----------------------------------------------------------------------------------
 
-    def relay_queues(self, counter: str) -> dict[int, dict[int, tuple[int, np.void]]]:
-        """The relays' queues towards one technology ("relayed_to_80211p" or "relayed_to_lte")."""
-        return self._to_80211p if counter == "relayed_to_80211p" else self._to_lte
+    @property
+    def sent(self) -> dict[str, int]:
+        """Frames handed to each radio, and the messages the relays piggybacked towards each."""
+        return {**self._sent, **{name: queues.forwarded for name, queues in self.relays.items()}}
 
     def waiting_pairs(self) -> np.ndarray:
         """(receiver, message) pairs received since the last drain, by path: at the end, never handed over."""

@@ -196,7 +196,7 @@ def _rows(*messages: tuple[int, float, float, float]) -> np.ndarray:
 def test_received_from_decoded_frames_with_relayed_rows_and_a_stale_row_dropped() -> None:
     head, relayed, other = _rows((1, 1.0, 0.25, 0.5), (9, 0.25, 0.5, 0.75), (2, 0.5, 0.5, 0.5))
     q = QTables(np.array([0]), np.array([2]), np.array([8.0]), np.array([2]))
-    first = Frames.own(np.array([head]), q).with_relayed(np.array([relayed]))
+    first = Frames.own(np.array([head]), q).relaying(np.array([0]), np.array([relayed]), np.array([1]))
     frames = decode(encode(first) + encode(Frames.own(np.array([other]))))
     receiver_of_row = np.array([0, 0, 1])
     keep = np.array([True, True, False])  # the second frame is stale
