@@ -84,7 +84,9 @@ class Medium:
                  config: Ieee80211pConfig | None = None, initial_nodes: int = 64) -> None:
         self.env = env
         self.config = config = config or Ieee80211pConfig()
-        fading_rng, decoding_rng, backoff_rng = (DrawAhead(g) for g in _generators(rng, 3))
+        # the propagation models draw from a plain Generator (any of its methods); the decider's Gumbel
+        # draws and the MAC's backoffs come in blocks from theirs (radios.ieee80211p.draws)
+        fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
         phy = config.phy
         self._rate_mbps = phy.rate_mbps
         eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
@@ -99,8 +101,8 @@ class Medium:
         self.table = SignalTable(n)
         self.sensing = ChannelSensing(self.table, float(dbm_to_mw(phy.cca_threshold_dbm)))
         self.decider = Decider(self.table, phy.rate_mbps, float(dbm_to_mw(phy.sensitivity_dbm)),
-                               float(dbm_to_mw(noise_dbm)), decoding_rng)
-        self.mac = Edca(config.mac, n, backoff_rng, self.sensing)
+                               float(dbm_to_mw(noise_dbm)), DrawAhead(decoding_rng))
+        self.mac = Edca(config.mac, n, DrawAhead(backoff_rng), self.sensing)
         self.records = Records(config.record_receptions)
         self.on_delivery: DeliveryHook | None = None
         self._grid = SpatialGrid(self.range_m)
