@@ -16,6 +16,8 @@ whose sum is not, and a busy interval still to come that is withdrawn.
 
 from __future__ import annotations
 
+from typing import NamedTuple, Protocol
+
 import numpy as np
 
 from radios.ieee80211p.signals import LOCKING, SignalTable
@@ -23,6 +25,26 @@ from radios.ieee80211p.signals import LOCKING, SignalTable
 NEVER_NS = np.iinfo(np.int64).min // 4  # "before anything", safe to add durations to
 _MAX_NS = np.iinfo(np.int64).max
 Intervals = tuple[np.ndarray, np.ndarray, np.ndarray]  # nodes, start_ns, end_ns
+
+
+class BusyChange(NamedTuple):
+    """Where the medium turned busy for a new frame: the nodes, whether a new busy period opened at each
+    (else the frame merged into the latest one), and each node's latest period before the change."""
+
+    nodes: np.ndarray
+    opened: np.ndarray
+    old_start_ns: np.ndarray
+    old_end_ns: np.ndarray
+
+
+class CarrierSense(Protocol):
+    """What the MAC reads of carrier sense (it never writes it)."""
+
+    def state_at(self, slot: int, now_ns: int) -> tuple[bool, int]: ...
+
+    def period(self, slot: int) -> tuple[int, int]: ...
+
+    def periods(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 class ChannelSensing:
@@ -54,6 +76,15 @@ class ChannelSensing:
         self.busy_start[slots] = np.minimum(self.busy_start[slots], start_ns[merge])
         self.busy_end[slots] = np.maximum(old_end[merge], end_ns[merge])
         return opens
+
+    def mark_busy(self, nodes: np.ndarray, start_ns: np.ndarray, end_ns: np.ndarray, now_ns: int) -> BusyChange:
+        """`add` these intervals, saying what changed."""
+        old_start, old_end = self.periods(nodes)
+        return BusyChange(nodes, self.add(nodes, start_ns, end_ns, now_ns), old_start, old_end)
+
+    def periods(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The latest busy period (start, end) of each of these nodes."""
+        return self.busy_start[nodes], self.busy_end[nodes]
 
     def period(self, slot: int) -> tuple[int, int]:
         """The node's latest busy period (start, end)."""

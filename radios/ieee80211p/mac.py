@@ -18,7 +18,7 @@ import numpy as np
 
 from radios.ieee80211p import constants as k
 from radios.ieee80211p.backoff import carry_over, due_ns
-from radios.ieee80211p.cca import ChannelSensing
+from radios.ieee80211p.cca import BusyChange, CarrierSense
 from radios.ieee80211p.config import MacConfig
 from radios.ieee80211p.draws import DrawAhead
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
@@ -46,7 +46,7 @@ class Counter:
 class Edca:
     """Queues and channel access of every node, indexed by node slot."""
 
-    def __init__(self, config: MacConfig, n_slots: int, rng: DrawAhead, sensing: ChannelSensing) -> None:
+    def __init__(self, config: MacConfig, n_slots: int, rng: DrawAhead, sensing: CarrierSense) -> None:
         self.capacity = config.queue_length
         self.rng = rng
         self.sensing = sensing
@@ -91,18 +91,15 @@ class Edca:
         self._settle(slot, c, now_ns)
         return None
 
-    def on_busy(self, nodes: np.ndarray, start_ns: np.ndarray, end_ns: np.ndarray, now_ns: int) -> None:
-        """The medium will be busy over [start, end) at these nodes (start >= now): update the CCA
-        summary and the counters counting there."""
-        sensing = self.sensing
-        at = self.counting[nodes]
-        if not at.any():  # no counter counts there: only the summary changes
-            sensing.add(nodes, start_ns, end_ns, now_ns)
+    def on_busy(self, change: BusyChange, now_ns: int) -> None:
+        """The medium turned busy at these nodes (carrier sense has their new busy summary): retime the
+        counters counting there."""
+        at = self.counting[change.nodes]
+        if not at.any():  # no counter counts there
             return
-        counting = nodes[at]
-        old_start, old_end = sensing.busy_start[counting], sensing.busy_end[counting]
-        opened = sensing.add(nodes, start_ns, end_ns, now_ns)[at]
-        new_start, new_end = sensing.busy_start[counting], sensing.busy_end[counting]
+        counting = change.nodes[at]
+        opened, old_start, old_end = change.opened[at], change.old_start_ns[at], change.old_end_ns[at]
+        new_start, new_end = self.sensing.periods(counting)
         # a counter can change only where a period opened, the period moved, or a transmission restarted it
         todo = opened | (new_start != old_start) | (new_end != old_end)
         for slot in self._restarted:

@@ -26,16 +26,14 @@ from collections.abc import Callable, Hashable
 import numpy as np
 import simpy
 
-from radios.ieee80211p.cca import ChannelSensing
 from radios.ieee80211p.config import Ieee80211pConfig
 from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
-from radios.ieee80211p.decider import Decider
 from radios.ieee80211p.draws import DrawAhead
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
 from radios.ieee80211p.mac import FOREVER_NS, Edca
 from radios.ieee80211p.phy import airtime_ns, noise_floor_dbm
+from radios.ieee80211p.receivers import Receivers
 from radios.ieee80211p.records import Records
-from radios.ieee80211p.signals import SignalTable
 from radios.ieee80211p.spatial import SpatialGrid
 from radios.units import NS_PER_S, SPEED_OF_LIGHT_M_S, dbm_to_mw
 
@@ -45,7 +43,6 @@ ReceiveCallback = Callable[[Frame, float, int], None]
 
 INTERFERENCE_MARGIN_DB = 10.0  # signals weaker than noise - 10 dB are ignored
 _NS_PER_M = NS_PER_S / SPEED_OF_LIGHT_M_S
-RELEASE_AT_ROWS = 8  # release old signal rows once this many are in use
 
 
 class Radio:
@@ -98,11 +95,9 @@ class Medium:
         limit_m = SPEED_OF_LIGHT_M_S * (airtime_ns(0, phy.rate_mbps) - 1) / NS_PER_S
         self.range_m = self._chain.range_m(eirp_dbm, noise_dbm - INTERFERENCE_MARGIN_DB, limit_m)
         n = initial_nodes
-        self.table = SignalTable(n)
-        self.sensing = ChannelSensing(self.table, float(dbm_to_mw(phy.cca_threshold_dbm)))
-        self.decider = Decider(self.table, phy.rate_mbps, float(dbm_to_mw(phy.sensitivity_dbm)),
-                               float(dbm_to_mw(noise_dbm)), DrawAhead(decoding_rng))
-        self.mac = Edca(config.mac, n, DrawAhead(backoff_rng), self.sensing)
+        self.phy = Receivers(n, phy.rate_mbps, float(dbm_to_mw(phy.sensitivity_dbm)), float(dbm_to_mw(noise_dbm)),
+                             float(dbm_to_mw(phy.cca_threshold_dbm)), DrawAhead(decoding_rng))
+        self.mac = Edca(config.mac, n, DrawAhead(backoff_rng), self.phy.sensing)
         self.records = Records(config.record_receptions)
         self.on_delivery: DeliveryHook | None = None
         self._grid = SpatialGrid(self.range_m)
@@ -141,8 +136,7 @@ class Medium:
         self._xy[slot] = np.nan if xy_m is None else _finite(xy_m)
         self._grid_dirty = True
         self.mac.reset(slot)
-        self.decider.reset(slot)
-        self.sensing.start(slot)
+        self.phy.join(slot)
         return radio
 
     def remove_radio(self, node_id: int) -> None:
@@ -155,8 +149,7 @@ class Medium:
         now = self.env.now
         for frame in self.mac.reset(slot):
             self.records.drop(frame, Reason.NODE_REMOVED, now)
-        self._past_nodes.append((node_id, int(self._joined_ns[slot]), now, self.sensing.busy_ns(slot, now)))
-        self.decider.abandon(slot, now)
+        self._past_nodes.append((node_id, int(self._joined_ns[slot]), now, self.phy.leave(slot, now)))
         radio = self._radio_at[slot]
         assert radio is not None
         radio.removed = True
@@ -164,7 +157,7 @@ class Medium:
         self._alive[slot] = False
         self._listen(slot, False)
         self._grid_dirty = True
-        self._retiring.append((slot, self.table.next_serial()))
+        self._retiring.append((slot, self.phy.next_serial()))
 
     def set_positions(self, node_ids: np.ndarray, xy_m: np.ndarray) -> None:
         """Positions (metres, shape (n, 2)) of these nodes, constant until the next update."""
@@ -189,7 +182,7 @@ class Medium:
     def channel_busy_ratio(self) -> dict[str, np.ndarray]:
         """Per node (present and past): time observed, time the medium was sensed busy, their ratio."""
         now = self.env.now
-        rows = self._past_nodes + [(node, int(self._joined_ns[slot]), now, self.sensing.busy_ns(slot, now))
+        rows = self._past_nodes + [(node, int(self._joined_ns[slot]), now, self.phy.busy_ns(slot, now))
                                    for node, slot in self._slot_of.items()]
         node, joined, until, busy = np.array(rows, np.int64).reshape(-1, 4).T
         observed = until - joined
@@ -239,21 +232,17 @@ class Medium:
         now = self.env.now
         airtime = airtime_ns(len(frame.payload), self._rate_mbps)
         frame.tx_start_ns = now
-        withdrawn = self.decider.transmit(slot, now, airtime)
         rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot)
         power = self._chain.apply_random(median_mw, distance, self._fading_rng, self._tx_mw)
         last_end = now + max_delay + airtime
-        row = self.table.open(frame, slot, now, airtime, rx, ids, distance, delay, power, last_end)
-        arrival = self.table.tx[row].arrival_ns
-        locks, taken_over = self.decider.arrive(row, rx, arrival, airtime, power)
+        on_air = self.phy.transmit(frame, slot, now, airtime, rx, ids, distance, delay, power, last_end)
         self.records.transmission(frame, airtime)
-        self.mac.on_busy(*self.sensing.made_busy(row, slot, rx, arrival, airtime, power, locks, now), now)
-        retracted = np.concatenate((taken_over, (slot,))) if withdrawn else taken_over
-        if retracted.size:
-            self.sensing.retract(retracted, now)
-            self.mac.refresh(retracted, now)
+        self.mac.on_busy(on_air.busy, now)
+        if on_air.withdrawn.size:
+            self.phy.recompute(on_air.withdrawn, now)
+            self.mac.refresh(on_air.withdrawn, now)
         end = self.env.timeout(last_end - now)
-        end.callbacks.append(lambda _event, row=row: self._end_of_frame(row))
+        end.callbacks.append(lambda _event, row=on_air.row: self._end_of_frame(row))
 
     def _geometry(self, slot: int) -> Geometry:
         """The nodes within range of a sender (slots and ids), their distance, propagation delay (ns) and
@@ -285,21 +274,14 @@ class Medium:
     # --- receiving ---------------------------------------------------------------------------------
 
     def _end_of_frame(self, row: int) -> None:
-        t = self.table
-        tx = t.tx[row]
-        assert tx is not None
-        frame, rx, arrival, power = tx.frame, tx.receivers, tx.arrival_ns, tx.power_mw
-        status, locked, sinr, ok = self.decider.decode(row, rx, arrival, power, len(frame.payload))
-        tx.finalized = True
-        airtime = tx.airtime_ns
-        ids = tx.receiver_ids
+        tx, status, locked, sinr, ok = self.phy.end_of_frame(row, self.env.now)
+        frame, airtime, ids, power = tx.frame, tx.airtime_ns, tx.receiver_ids, tx.power_mw
         self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, tx.delay_ns, status, locked,
                                    sinr)
         if (self.on_delivery is not None or self._listeners) and ok.any():
             decoded = locked[ok]
-            self._deliver(frame, rx[decoded], ids[decoded], power[decoded], arrival[decoded] + airtime)
-        if len(t.active) >= RELEASE_AT_ROWS:
-            t.release_before(t.undecided_since_ns(self.env.now))
+            self._deliver(frame, tx.receivers[decoded], ids[decoded], power[decoded],
+                          tx.arrival_ns[decoded] + airtime)
 
     def _deliver(self, frame: Frame, slots: np.ndarray, ids: np.ndarray, power_mw: np.ndarray,
                  rx_end_ns: np.ndarray) -> None:
@@ -317,8 +299,8 @@ class Medium:
 
     def _take_slot(self) -> int:
         if self._retiring:
-            self.table.release_before(self.table.undecided_since_ns(self.env.now))
-        oldest = self.table.oldest_serial()
+            self.phy.release(self.env.now)
+        oldest = self.phy.oldest_serial()
         reusable = [s for s, serial in self._retiring if serial <= oldest]
         if reusable:
             self._retiring = [(s, serial) for s, serial in self._retiring if serial > oldest]
@@ -330,10 +312,8 @@ class Medium:
 
     def _grow(self, n: int) -> None:
         old = self._node_at.size
-        self.table.grow_slots(n)
-        self.sensing.grow(n)
+        self.phy.grow(n)
         self.mac.grow(n)
-        self.decider.grow(n)
         self._radio_at.extend([None] * (n - old))
         self._node_at = np.pad(self._node_at, (0, n - old), constant_values=-1)
         self._joined_ns = np.pad(self._joined_ns, (0, n - old))
