@@ -13,6 +13,7 @@ busy somewhere, so the cost per frame follows the number of contending nodes, no
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
@@ -50,6 +51,8 @@ class Edca:
         self.capacity = config.queue_length
         self.rng = rng
         self.sensing = sensing
+        #: how a backoff is drawn from a contention window; a test may put fixed backoffs in its place
+        self.draw_backoff: Callable[[int], int] = self.uniform_backoff
         self._counters: list[list[Counter]] = [[] for _ in range(n_slots)]
         self._active: list[list[Counter]] = [[] for _ in range(n_slots)]  # the counting counters
         self.counting = np.zeros(n_slots, bool)  # some counter of the node is counting
@@ -84,7 +87,7 @@ class Edca:
             if not busy and now_ns - idle_since >= c.aifs_ns:
                 c.slots_left, c.gap_start_ns, c.due_ns = 0, idle_since, now_ns
             else:
-                c.slots_left = self._draw(c.cw)
+                c.slots_left = self.draw_backoff(c.cw)
                 c.gap_start_ns = now_ns if busy else idle_since
                 busy_start, busy_end = self.sensing.period(slot)
                 c.due_ns = due_ns(c.gap_start_ns, c.slots_left, busy_start, busy_end, c.aifs_ns, k.SLOT_NS)
@@ -180,14 +183,14 @@ class Edca:
         self._restart(slot, winner, now_ns)
         return frame
 
-    def _draw(self, cw: int) -> int:
-        """A backoff uniform in [0, cw] slots."""
+    def uniform_backoff(self, cw: int) -> int:
+        """A backoff uniform in [0, cw] slots (10.22.2.2)."""
         return int(self.rng.uniform() * (cw + 1))
 
     def _restart(self, slot: int, c: Counter, now_ns: int) -> None:
         self._count(slot, c)
         self._restarted.add(slot)
-        c.slots_left = self._draw(c.cw)
+        c.slots_left = self.draw_backoff(c.cw)
         c.gap_start_ns = now_ns  # the node is busy from now: it transmits
         c.due_ns = _ON_AIR
         self._ready.pop((slot, c.ac), None)

@@ -46,7 +46,7 @@ def fixed_backoffs(medium: Medium, slots: list[int]) -> list[int]:
         windows.append(cw)
         return queue.pop(0)
 
-    medium.mac._draw = draw  # type: ignore[method-assign]
+    medium.mac.draw_backoff = draw
     return windows
 
 
