@@ -40,9 +40,9 @@ class BusyChange(NamedTuple):
 class CarrierSense(Protocol):
     """What the MAC reads of carrier sense (it never writes it)."""
 
-    def state_at(self, slot: int, now_ns: int) -> tuple[bool, int]: ...
+    def state_at(self, station: int, now_ns: int) -> tuple[bool, int]: ...
 
-    def period(self, slot: int) -> tuple[int, int]: ...
+    def period(self, station: int) -> tuple[int, int]: ...
 
     def periods(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
@@ -53,7 +53,7 @@ class ChannelSensing:
     def __init__(self, table: SignalTable, cca_threshold_mw: float) -> None:
         self.table = table
         self.threshold_mw = cca_threshold_mw
-        n = table.n_slots
+        n = table.n_stations
         self.idle_before = np.full(n, NEVER_NS)  # start of the idle period before the latest busy one
         self.busy_start = np.full(n, NEVER_NS)  # the latest busy period
         self.busy_end = np.full(n, NEVER_NS)
@@ -66,15 +66,15 @@ class ChannelSensing:
         period opened."""
         old_end = self.busy_end[nodes]
         opens = old_end < now_ns
-        slots, ended = nodes[opens], old_end[opens]
-        self.past_busy_ns[slots] += ended - self.busy_start[slots]
-        self.idle_before[slots] = ended
-        self.busy_start[slots] = start_ns[opens]
-        self.busy_end[slots] = end_ns[opens]
+        stations, ended = nodes[opens], old_end[opens]
+        self.past_busy_ns[stations] += ended - self.busy_start[stations]
+        self.idle_before[stations] = ended
+        self.busy_start[stations] = start_ns[opens]
+        self.busy_end[stations] = end_ns[opens]
         merge = ~opens
-        slots = nodes[merge]
-        self.busy_start[slots] = np.minimum(self.busy_start[slots], start_ns[merge])
-        self.busy_end[slots] = np.maximum(old_end[merge], end_ns[merge])
+        stations = nodes[merge]
+        self.busy_start[stations] = np.minimum(self.busy_start[stations], start_ns[merge])
+        self.busy_end[stations] = np.maximum(old_end[merge], end_ns[merge])
         return opens
 
     def mark_busy(self, nodes: np.ndarray, start_ns: np.ndarray, end_ns: np.ndarray, now_ns: int) -> BusyChange:
@@ -86,9 +86,9 @@ class ChannelSensing:
         """The latest busy period (start, end) of each of these nodes."""
         return self.busy_start[nodes], self.busy_end[nodes]
 
-    def period(self, slot: int) -> tuple[int, int]:
+    def period(self, station: int) -> tuple[int, int]:
         """The node's latest busy period (start, end)."""
-        return self.busy_start.item(slot), self.busy_end.item(slot)
+        return self.busy_start.item(station), self.busy_end.item(station)
 
     def made_busy(self, row: int, sender: int, rx: np.ndarray, arrival_ns: np.ndarray, airtime_ns: int,
                   power_mw: np.ndarray, locks: np.ndarray, now_ns: int) -> Intervals:
@@ -118,25 +118,25 @@ class ChannelSensing:
         return (np.concatenate((nodes, summed[busy])), np.concatenate((start, energy_start[busy])),
                 np.concatenate((end, energy_end[busy])))
 
-    def state_at(self, slot: int, now_ns: int) -> tuple[bool, int]:
+    def state_at(self, station: int, now_ns: int) -> tuple[bool, int]:
         """(busy now, start of the current idle period) at one node."""
-        busy_start, busy_end = self.period(slot)
+        busy_start, busy_end = self.period(station)
         if now_ns >= busy_end:
             return False, busy_end
         if now_ns >= busy_start:
             return True, now_ns
-        return False, self.idle_before.item(slot)
+        return False, self.idle_before.item(station)
 
-    def busy_ns(self, slot: int, now_ns: int) -> int:
+    def busy_ns(self, station: int, now_ns: int) -> int:
         """Busy time the node has sensed up to now."""
-        busy_start, busy_end = self.period(slot)
+        busy_start, busy_end = self.period(station)
         current = min(busy_end, now_ns) - busy_start if busy_start <= now_ns else 0
-        return self.past_busy_ns.item(slot) + current
+        return self.past_busy_ns.item(station) + current
 
-    def start(self, slot: int) -> None:
+    def start(self, station: int) -> None:
         """A node joins: idle, nothing accounted."""
-        self.idle_before[slot] = self.busy_start[slot] = self.busy_end[slot] = NEVER_NS
-        self.past_busy_ns[slot] = 0
+        self.idle_before[station] = self.busy_start[station] = self.busy_end[station] = NEVER_NS
+        self.past_busy_ns[station] = 0
 
     def ahead(self, nodes: np.ndarray, now_ns: int) -> tuple[np.ndarray, np.ndarray]:
         """From an exact sweep: per node, the busy time from now on as one interval [start, end)
@@ -160,14 +160,14 @@ class ChannelSensing:
         self.busy_start[nodes[pending]] = start[pending]
         self.busy_end[nodes] = end
 
-    def busy_profile(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(times, busy), both (len(slots), events): change times sorted per node (ends before starts
+    def busy_profile(self, stations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(times, busy), both (len(stations), events): change times sorted per node (ends before starts
         at equal times, intervals being half-open) and the busy state just after each change."""
         t = self.table
         rows = t.rows()
-        arrival = t.arrival_ns[rows][:, slots].T
-        power = t.power_mw[rows][:, slots].T
-        locking = (t.status[rows][:, slots] >= LOCKING).T.astype(np.int8)
+        arrival = t.arrival_ns[rows][:, stations].T
+        power = t.power_mw[rows][:, stations].T
+        locking = (t.status[rows][:, stations] >= LOCKING).T.astype(np.int8)
         key = np.hstack((2 * arrival + 1, 2 * (arrival + t.airtime_ns[rows])))
         order = key.argsort(axis=1, kind="stable")
         flat = (order + np.arange(0, key.size, key.shape[1])[:, None]).ravel()
@@ -176,8 +176,8 @@ class ChannelSensing:
         locks = np.hstack((locking, -locking)).ravel()[flat].reshape(key.shape).cumsum(axis=1)
         return times, (locks > 0) | (energy >= self.threshold_mw)
 
-    def grow(self, n_slots: int) -> None:
-        extra = n_slots - self.busy_end.size
+    def grow(self, n_stations: int) -> None:
+        extra = n_stations - self.busy_end.size
         for name in ("idle_before", "busy_start", "busy_end"):
             setattr(self, name, np.pad(getattr(self, name), (0, extra), constant_values=NEVER_NS))
         self.past_busy_ns = np.pad(self.past_busy_ns, (0, extra))

@@ -43,7 +43,7 @@ class Decider:
         self.noise_mw = noise_mw
         self.rng = rng
         self._payload_models: dict[int, tuple[int, float]] = {}
-        n = table.n_slots
+        n = table.n_stations
         self.lock_start_ns = np.full(n, -1, np.int64)  # the latest lock (possibly still to come)
         self.lock_end_ns = np.full(n, -1, np.int64)
         self.previous_lock_end_ns = np.full(n, -1, np.int64)  # the lock before the latest
@@ -76,43 +76,43 @@ class Decider:
         self.lock_end_ns[r] = arrival + airtime_ns
         return new, taken_over
 
-    def transmit(self, slot: int, start_ns: int, airtime_ns: int) -> bool:
+    def transmit(self, station: int, start_ns: int, airtime_ns: int) -> bool:
         """The node goes on air: frames it was about to hear arrive while it transmits. Returns whether
         this withdrew a lock still to come (only then can frames be pending at the node)."""
-        self.tx_end_ns[slot] = start_ns + airtime_ns
-        if self.lock_start_ns[slot] < start_ns:
+        self.tx_end_ns[station] = start_ns + airtime_ns
+        if self.lock_start_ns[station] < start_ns:
             return False
         t = self.table
         rows = t.rows()
-        status = t.status[rows, slot]
-        pending = ((status == _LOCKED) | (status == _BUSY)) & (t.arrival_ns[rows, slot] >= start_ns)
-        t.status[rows[pending], slot] = _TX
-        self.lock_start_ns[slot] = self.lock_end_ns[slot] = -1
+        status = t.status[rows, station]
+        pending = ((status == _LOCKED) | (status == _BUSY)) & (t.arrival_ns[rows, station] >= start_ns)
+        t.status[rows[pending], station] = _TX
+        self.lock_start_ns[station] = self.lock_end_ns[station] = -1
         return True
 
-    def abandon(self, slot: int, now_ns: int) -> None:
+    def abandon(self, station: int, now_ns: int) -> None:
         """The node leaves: its ongoing and future receptions end with NODE_REMOVED."""
         t = self.table
         rows = t.rows()
-        status = t.status[rows, slot]
-        gone = (status == _LOCKED) | ((t.arrival_ns[rows, slot] > now_ns) & (status > 0) & (status < _LOCKED))
-        t.status[rows[gone], slot] = _REMOVED
-        self.reset(slot)
+        status = t.status[rows, station]
+        gone = (status == _LOCKED) | ((t.arrival_ns[rows, station] > now_ns) & (status > 0) & (status < _LOCKED))
+        t.status[rows[gone], station] = _REMOVED
+        self.reset(station)
 
     _PER_NODE = ("lock_start_ns", "lock_end_ns", "previous_lock_end_ns", "tx_end_ns")
 
-    def reset(self, slot: int) -> None:
+    def reset(self, station: int) -> None:
         """No lock, no transmission: a node that joins."""
         for name in self._PER_NODE:
-            getattr(self, name)[slot] = -1
+            getattr(self, name)[station] = -1
 
-    def _take_over(self, slots: np.ndarray, pending_start_ns: np.ndarray) -> None:
+    def _take_over(self, stations: np.ndarray, pending_start_ns: np.ndarray) -> None:
         """The locks still to come at these nodes (arriving at pending_start_ns) lose to an earlier frame."""
         t = self.table
         rows = t.rows()
-        ix = np.ix_(rows, slots)
+        ix = np.ix_(rows, stations)
         r, c = ((t.status[ix] == _LOCKED) & (t.arrival_ns[ix] == pending_start_ns)).nonzero()
-        t.status[rows[r], slots[c]] = _BUSY
+        t.status[rows[r], stations[c]] = _BUSY
 
     def decode(self, row: int, rx: np.ndarray, arrival_ns: np.ndarray, power_mw: np.ndarray,
                payload_bytes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -173,7 +173,7 @@ class Decider:
         on = (arrival[None] <= instants[:, None]) & (instants[:, None] < end[None])
         return np.where(inside, (power[None] * on).sum(axis=1), 0.0).max(axis=0)
 
-    def grow(self, n_slots: int) -> None:
+    def grow(self, n_stations: int) -> None:
         for name in self._PER_NODE:
             old = getattr(self, name)
-            setattr(self, name, np.pad(old, (0, n_slots - old.size), constant_values=-1))
+            setattr(self, name, np.pad(old, (0, n_stations - old.size), constant_values=-1))

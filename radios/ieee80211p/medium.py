@@ -12,10 +12,11 @@ those receivers that set one (time_ns is that receiver's own end of reception). 
 a frame before its exact end of reception; a receiver may learn of it up to the spread of propagation
 delays (at most a few microseconds within a few kilometres) after it.
 
-Nodes. A node that joins hears, and senses, only the frames that go on air after it joined; a frame's
-received powers and delays are fixed by the positions when it goes on air. Records (`medium.records`)
-hold every transmission, every (frame, in-range receiver) outcome and every dropped frame;
-`channel_busy_ratio()` gives each node's sensed busy time.
+Nodes. Each radio is a station: a dense index (reused once its node has left and no signal row can hold
+it) into the per-node arrays of the PHY and the MAC. A node that joins hears, and senses, only the frames
+that go on air after it joined; a frame's received powers and delays are fixed by the positions when it
+goes on air. Records (`medium.records`) hold every transmission, every (frame, in-range receiver) outcome
+and every dropped frame; `channel_busy_ratio()` gives each node's sensed busy time.
 """
 
 from __future__ import annotations
@@ -48,11 +49,11 @@ _NS_PER_M = NS_PER_S / SPEED_OF_LIGHT_M_S
 class Radio:
     """A node's 802.11p interface: `send(payload, ac)`; set `on_receive` to hear decoded frames."""
 
-    __slots__ = ("_medium", "_on_receive", "_slot", "node_id", "removed")
+    __slots__ = ("_medium", "_on_receive", "_station", "node_id", "removed")
 
-    def __init__(self, medium: Medium, node_id: int, slot: int) -> None:
+    def __init__(self, medium: Medium, node_id: int, station: int) -> None:
         self._medium = medium
-        self._slot = slot
+        self._station = station
         self._on_receive: ReceiveCallback | None = None
         self.node_id = node_id
         self.removed = False
@@ -65,7 +66,7 @@ class Radio:
     @on_receive.setter
     def on_receive(self, fn: ReceiveCallback | None) -> None:
         self._on_receive = fn
-        self._medium._listen(self._slot, fn is not None)
+        self._medium._listen(self._station, fn is not None)
 
     def send(self, payload: bytes, ac: AccessCategory = AccessCategory.BE,
              replace_key: Hashable | None = None) -> Frame:
@@ -106,7 +107,7 @@ class Medium:
         self._near: tuple[np.ndarray, ...] = ()
         self._near_count: list[int] = []
         self._max_delay_ns: list[int] = []
-        self._slot_of: dict[int, int] = {}
+        self._station_of: dict[int, int] = {}
         self._radio_at: list[Radio | None] = [None] * n
         self._node_at = np.full(n, -1, np.int64)
         self._joined_ns = np.zeros(n, np.int64)
@@ -114,8 +115,8 @@ class Medium:
         self._alive = np.zeros(n, bool)
         self._has_callback = np.zeros(n, bool)
         self._listeners = 0  # radios with an on_receive callback
-        self._free_slots = list(range(n - 1, -1, -1))
-        self._retiring: list[tuple[int, int]] = []  # (slot, first row serial it cannot appear in)
+        self._free_stations = list(range(n - 1, -1, -1))
+        self._retiring: list[tuple[int, int]] = []  # (station, first row serial it cannot appear in)
         self._past_nodes: list[tuple[int, int, int, int]] = []  # (node, joined, removed, busy), removed nodes
         self._timers: list[int] = []  # pending MAC timer times, latest first
         self._next_frame_id = 0
@@ -124,56 +125,56 @@ class Medium:
 
     def add_radio(self, node_id: int, xy_m: tuple[float, float] | None = None) -> Radio:
         """A radio for a new node (optionally at a position; otherwise set it with set_positions)."""
-        if node_id in self._slot_of:
+        if node_id in self._station_of:
             raise ValueError(f"node {node_id} already has a radio on this medium")
-        slot = self._take_slot()
-        radio = Radio(self, node_id, slot)
-        self._slot_of[node_id] = slot
-        self._radio_at[slot] = radio
-        self._node_at[slot] = node_id
-        self._joined_ns[slot] = self.env.now
-        self._alive[slot] = True
-        self._xy[slot] = np.nan if xy_m is None else _finite(xy_m)
+        station = self._take_station()
+        radio = Radio(self, node_id, station)
+        self._station_of[node_id] = station
+        self._radio_at[station] = radio
+        self._node_at[station] = node_id
+        self._joined_ns[station] = self.env.now
+        self._alive[station] = True
+        self._xy[station] = np.nan if xy_m is None else _finite(xy_m)
         self._grid_dirty = True
-        self.mac.reset(slot)
-        self.phy.join(slot)
+        self.mac.reset(station)
+        self.phy.join(station)
         return radio
 
     def remove_radio(self, node_id: int) -> None:
         """The node leaves: its queued frames are dropped, its frame on air (if any) completes, and the
         receptions not decided yet at it end with NODE_REMOVED (those in progress or still to come, and
         those that ended less than the delay spread ago: a frame is decided at its farthest receiver)."""
-        if node_id not in self._slot_of:
+        if node_id not in self._station_of:
             raise ValueError(f"node {node_id} has no radio on this medium")
-        slot = self._slot_of.pop(node_id)
+        station = self._station_of.pop(node_id)
         now = self.env.now
-        for frame in self.mac.reset(slot):
+        for frame in self.mac.reset(station):
             self.records.drop(frame, Reason.NODE_REMOVED, now)
-        self._past_nodes.append((node_id, int(self._joined_ns[slot]), now, self.phy.leave(slot, now)))
-        radio = self._radio_at[slot]
+        self._past_nodes.append((node_id, int(self._joined_ns[station]), now, self.phy.leave(station, now)))
+        radio = self._radio_at[station]
         assert radio is not None
         radio.removed = True
-        self._radio_at[slot] = None
-        self._alive[slot] = False
-        self._listen(slot, False)
+        self._radio_at[station] = None
+        self._alive[station] = False
+        self._listen(station, False)
         self._grid_dirty = True
-        self._retiring.append((slot, self.phy.next_serial()))
+        self._retiring.append((station, self.phy.next_serial()))
 
     def set_positions(self, node_ids: np.ndarray, xy_m: np.ndarray) -> None:
         """Positions (metres, shape (n, 2)) of these nodes, constant until the next update."""
         try:
-            slots = np.fromiter((self._slot_of[int(i)] for i in node_ids), np.int64, len(node_ids))
+            stations = np.fromiter((self._station_of[int(i)] for i in node_ids), np.int64, len(node_ids))
         except KeyError as exc:
             raise ValueError(f"node {exc.args[0]} has no radio on this medium") from None
-        self._xy[slots] = _finite(xy_m)
+        self._xy[stations] = _finite(xy_m)
         self._grid_dirty = True
 
-    def _listen(self, slot: int, on: bool) -> None:
-        self._listeners += int(on) - int(self._has_callback[slot])
-        self._has_callback[slot] = on
+    def _listen(self, station: int, on: bool) -> None:
+        self._listeners += int(on) - int(self._has_callback[station])
+        self._has_callback[station] = on
 
     def radio(self, node_id: int) -> Radio:
-        radio = self._radio_at[self._slot_of[node_id]]
+        radio = self._radio_at[self._station_of[node_id]]
         assert radio is not None
         return radio
 
@@ -182,8 +183,8 @@ class Medium:
     def channel_busy_ratio(self) -> dict[str, np.ndarray]:
         """Per node (present and past): time observed, time the medium was sensed busy, their ratio."""
         now = self.env.now
-        rows = self._past_nodes + [(node, int(self._joined_ns[slot]), now, self.phy.busy_ns(slot, now))
-                                   for node, slot in self._slot_of.items()]
+        rows = self._past_nodes + [(node, int(self._joined_ns[station]), now, self.phy.busy_ns(station, now))
+                                   for node, station in self._station_of.items()]
         node, joined, until, busy = np.array(rows, np.int64).reshape(-1, 4).T
         observed = until - joined
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -201,17 +202,17 @@ class Medium:
             raise RuntimeError(f"node {radio.node_id} was removed from the medium")
         if len(payload) > MAX_PAYLOAD_BYTES:
             raise ValueError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD_BYTES}-byte maximum")
-        if math.isnan(self._xy[radio._slot, 0]):
+        if math.isnan(self._xy[radio._station, 0]):
             raise RuntimeError(f"node {radio.node_id} sends but its position was never set")
         now = self.env.now
         frame = Frame(self._next_frame_id, radio.node_id, payload, ac, now, replace_key)
         self._next_frame_id += 1
-        slot = radio._slot
-        dropped = self.mac.enqueue(slot, frame, now)
+        station = radio._station
+        dropped = self.mac.enqueue(station, frame, now)
         if dropped is not None:
             self.records.drop(dropped[0], dropped[1], now)
-        elif self.mac.due_now(slot, ac, now):  # an idle medium: on air at once (no timer event needed)
-            self._transmit(slot, self.mac.begin_transmission(slot, now))
+        elif self.mac.due_now(station, ac, now):  # an idle medium: on air at once (no timer event needed)
+            self._transmit(station, self.mac.begin_transmission(station, now))
         self._schedule_timer()
         return frame
 
@@ -224,18 +225,18 @@ class Medium:
     def _on_timer(self, _event: simpy.Event) -> None:
         now = self.env.now
         self._timers.pop()
-        for slot in self.mac.due_slots(now):
-            self._transmit(slot, self.mac.begin_transmission(slot, now))
+        for station in self.mac.due_stations(now):
+            self._transmit(station, self.mac.begin_transmission(station, now))
         self._schedule_timer()
 
-    def _transmit(self, slot: int, frame: Frame) -> None:
+    def _transmit(self, station: int, frame: Frame) -> None:
         now = self.env.now
         airtime = airtime_ns(len(frame.payload), self._rate_mbps)
         frame.tx_start_ns = now
-        rx, ids, distance, delay, median_mw, max_delay = self._geometry(slot)
+        rx, ids, distance, delay, median_mw, max_delay = self._geometry(station)
         power = self._chain.apply_random(median_mw, distance, self._fading_rng, self._tx_mw)
         last_end = now + max_delay + airtime
-        on_air = self.phy.transmit(frame, slot, now, airtime, rx, ids, distance, delay, power, last_end)
+        on_air = self.phy.transmit(frame, station, now, airtime, rx, ids, distance, delay, power, last_end)
         self.records.transmission(frame, airtime)
         self.mac.on_busy(on_air.busy, now)
         if on_air.withdrawn.size:
@@ -244,12 +245,12 @@ class Medium:
         end = self.env.timeout(last_end - now)
         end.callbacks.append(lambda _event, row=on_air.row: self._end_of_frame(row))
 
-    def _geometry(self, slot: int) -> Geometry:
-        """The nodes within range of a sender (slots and ids), their distance, propagation delay (ns) and
+    def _geometry(self, station: int) -> Geometry:
+        """The nodes within range of a sender (stations and node ids), their distance, propagation delay (ns) and
         median received power (mW), and the longest delay; views into the all-pairs arrays."""
         if self._grid_dirty:
             self._rebuild_grid()
-        row = self._grid.row(slot)
+        row = self._grid.row(station)
         n = self._near_count[row]
         rx, ids, distance, delay, median_mw = self._near
         return rx[row, :n], ids[row, :n], distance[row, :n], delay[row, :n], median_mw[row, :n], \
@@ -258,16 +259,16 @@ class Medium:
     def _rebuild_grid(self) -> None:
         """All pairs at once: distances, propagation delays and median received powers (elementwise, so
         exactly the values a per-sender computation gives), each row put in its scan order."""
-        slots = np.flatnonzero(self._alive & ~np.isnan(self._xy[:, 0]))
+        stations = np.flatnonzero(self._alive & ~np.isnan(self._xy[:, 0]))
         grid = self._grid
-        grid.rebuild(slots, self._xy[slots])
+        grid.rebuild(stations, self._xy[stations])
         distance = grid.distance_m
         delay_ns = (distance * _NS_PER_M + 0.5).astype(np.int64)
         median_mw = self._tx_mw * self._chain.median_gain(distance)
-        rx, delay_ns = grid.in_scan_order(np.broadcast_to(slots, distance.shape)), grid.in_scan_order(delay_ns)
+        rx, delay_ns = grid.in_scan_order(np.broadcast_to(stations, distance.shape)), grid.in_scan_order(delay_ns)
         self._near = rx, self._node_at[rx], grid.in_scan_order(distance), delay_ns, grid.in_scan_order(median_mw)
         self._near_count = count = grid.counts()
-        near = np.arange(slots.size) < np.array(count, np.int64)[:, None]
+        near = np.arange(stations.size) < np.array(count, np.int64)[:, None]
         self._max_delay_ns = np.where(near, delay_ns, 0).max(axis=1, initial=0).tolist()
         self._grid_dirty = False
 
@@ -283,21 +284,21 @@ class Medium:
             self._deliver(frame, tx.receivers[decoded], ids[decoded], power[decoded],
                           tx.arrival_ns[decoded] + airtime)
 
-    def _deliver(self, frame: Frame, slots: np.ndarray, ids: np.ndarray, power_mw: np.ndarray,
+    def _deliver(self, frame: Frame, stations: np.ndarray, ids: np.ndarray, power_mw: np.ndarray,
                  rx_end_ns: np.ndarray) -> None:
         power_dbm = 10.0 * np.log10(power_mw)
         if self.on_delivery is not None:
             self.on_delivery(frame, ids, power_dbm, rx_end_ns)
         if not self._listeners:
             return
-        for i in self._has_callback[slots].nonzero()[0].tolist():
-            radio = self._radio_at[slots[i]]
+        for i in self._has_callback[stations].nonzero()[0].tolist():
+            radio = self._radio_at[stations[i]]
             assert radio is not None and radio.on_receive is not None
             radio.on_receive(frame, float(power_dbm[i]), int(rx_end_ns[i]))
 
-    # --- node slots --------------------------------------------------------------------------------
+    # --- stations -----------------------------------------------------------------------------------
 
-    def _take_slot(self) -> int:
+    def _take_station(self) -> int:
         if self._retiring:
             self.phy.release(self.env.now)
         oldest = self.phy.oldest_serial()
@@ -305,10 +306,10 @@ class Medium:
         if reusable:
             self._retiring = [(s, serial) for s, serial in self._retiring if serial > oldest]
             self._node_at[reusable] = -1
-            self._free_slots.extend(reusable)
-        if not self._free_slots:
+            self._free_stations.extend(reusable)
+        if not self._free_stations:
             self._grow(2 * self._node_at.size)
-        return self._free_slots.pop()
+        return self._free_stations.pop()
 
     def _grow(self, n: int) -> None:
         old = self._node_at.size
@@ -320,7 +321,7 @@ class Medium:
         self._xy = np.pad(self._xy, ((0, n - old), (0, 0)), constant_values=np.nan)
         self._alive = np.pad(self._alive, (0, n - old))
         self._has_callback = np.pad(self._has_callback, (0, n - old))
-        self._free_slots.extend(range(n - 1, old - 1, -1))
+        self._free_stations.extend(range(n - 1, old - 1, -1))
 
 
 def _finite(xy_m: object) -> np.ndarray:

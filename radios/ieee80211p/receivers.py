@@ -44,33 +44,33 @@ class Decoded(NamedTuple):
 
 
 class Receivers:
-    """Signals, reception decisions and carrier sense of every node slot."""
+    """Signals, reception decisions and carrier sense of every station."""
 
-    def __init__(self, n_slots: int, rate_mbps: float, sensitivity_mw: float, noise_mw: float,
+    def __init__(self, n_stations: int, rate_mbps: float, sensitivity_mw: float, noise_mw: float,
                  cca_threshold_mw: float, rng: DrawAhead) -> None:
-        self.table = SignalTable(n_slots)
+        self.table = SignalTable(n_stations)
         self.sensing = ChannelSensing(self.table, cca_threshold_mw)
         self.decider = Decider(self.table, rate_mbps, sensitivity_mw, noise_mw, rng)
 
-    def join(self, slot: int) -> None:
+    def join(self, station: int) -> None:
         """A node joins: no lock, idle, nothing sensed yet."""
-        self.decider.reset(slot)
-        self.sensing.start(slot)
+        self.decider.reset(station)
+        self.sensing.start(station)
 
-    def leave(self, slot: int, now_ns: int) -> int:
+    def leave(self, station: int, now_ns: int) -> int:
         """A node leaves: its receptions not decided yet end with NODE_REMOVED. Returns its busy time."""
-        busy_ns = self.sensing.busy_ns(slot, now_ns)
-        self.decider.abandon(slot, now_ns)
+        busy_ns = self.sensing.busy_ns(station, now_ns)
+        self.decider.abandon(station, now_ns)
         return busy_ns
 
-    def busy_ns(self, slot: int, now_ns: int) -> int:
+    def busy_ns(self, station: int, now_ns: int) -> int:
         """Busy time the node has sensed up to now."""
-        return self.sensing.busy_ns(slot, now_ns)
+        return self.sensing.busy_ns(station, now_ns)
 
     def transmit(self, frame: Frame, sender: int, now_ns: int, airtime_ns: int, rx: np.ndarray,
                  receiver_ids: np.ndarray, distance_m: np.ndarray, delay_ns: np.ndarray, power_mw: np.ndarray,
                  last_end_ns: int) -> OnAir:
-        """A frame goes on air now from `sender`, reaching the in-range slots `rx` with these delays and
+        """A frame goes on air now from `sender`, reaching the in-range stations `rx` with these delays and
         powers: lock the idle receivers on it and mark the medium busy where it is."""
         withdrawn = self.decider.transmit(sender, now_ns, airtime_ns)
         row = self.table.open(frame, sender, now_ns, airtime_ns, rx, receiver_ids, distance_m, delay_ns,
@@ -102,7 +102,7 @@ class Receivers:
         self.table.release_before(self.table.undecided_since_ns(now_ns))
 
     def oldest_serial(self) -> int:
-        """Serial of the oldest row in use (a slot whose node left can be reused once every row that may
+        """Serial of the oldest row in use (a station whose node left can be reused once every row that may
         hold it is released)."""
         return self.table.oldest_serial()
 
@@ -111,10 +111,10 @@ class Receivers:
         return self.table.next_serial()
 
     @property
-    def n_slots(self) -> int:
-        return self.table.n_slots
+    def n_stations(self) -> int:
+        return self.table.n_stations
 
-    def grow(self, n_slots: int) -> None:
-        self.table.grow_slots(n_slots)
-        self.sensing.grow(n_slots)
-        self.decider.grow(n_slots)
+    def grow(self, n_stations: int) -> None:
+        self.table.grow_stations(n_stations)
+        self.sensing.grow(n_stations)
+        self.decider.grow(n_stations)

@@ -1,9 +1,10 @@
 """Interference bookkeeping: the signal every recent frame puts at every node, as dense arrays.
 
-One row per frame on air (or recently so), one column per node slot: arrival time and received power
-at that node, and the node's status for that frame (a `Reason` once decided, or one of the internal
-LOCKED / SENDER markers). The signal lasts the frame's airtime at every node. Each row knows the rows
-it overlaps in time somewhere. A row is released once no undecided reception can overlap it, and reused.
+One row per frame on air (or recently so), one column per station (a node on the medium, by its index):
+arrival time and received power at that node, and the node's status for that frame (a `Reason` once
+decided, or one of the internal LOCKED / SENDER markers). The signal lasts the frame's airtime at every
+node. Each row knows the rows it overlaps in time somewhere. A row is released once no undecided
+reception can overlap it, and reused.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ class Transmission:
     airtime_ns: int
     last_end_ns: int  # the frame's end at its farthest receiver
     serial: int  # transmission counter: which rows are older
-    receivers: np.ndarray  # slots within range, sender excluded
+    receivers: np.ndarray  # stations within range, sender excluded
     receiver_ids: np.ndarray  # their node ids
     distance_m: np.ndarray
     delay_ns: np.ndarray
@@ -42,10 +43,10 @@ class Transmission:
 class SignalTable:
     """Rows of per-node signals for the frames on air; grows in rows and columns on demand."""
 
-    def __init__(self, n_slots: int, n_rows: int = 16) -> None:
-        self.arrival_ns = np.zeros((n_rows, n_slots), np.int64)
-        self.power_mw = np.zeros((n_rows, n_slots))
-        self.status = np.zeros((n_rows, n_slots), np.int8)
+    def __init__(self, n_stations: int, n_rows: int = 16) -> None:
+        self.arrival_ns = np.zeros((n_rows, n_stations), np.int64)
+        self.power_mw = np.zeros((n_rows, n_stations))
+        self.status = np.zeros((n_rows, n_stations), np.int8)
         self.airtime_ns = np.zeros(n_rows, np.int64)
         self.tx: list[Transmission | None] = [None] * n_rows
         self.active: list[int] = []  # rows in use, oldest first
@@ -54,7 +55,7 @@ class SignalTable:
         self._serial = 0
 
     @property
-    def n_slots(self) -> int:
+    def n_stations(self) -> int:
         return self.status.shape[1]
 
     def rows(self) -> np.ndarray:
@@ -117,8 +118,8 @@ class SignalTable:
     def next_serial(self) -> int:
         return self._serial
 
-    def grow_slots(self, n_slots: int) -> None:
-        extra = n_slots - self.n_slots
+    def grow_stations(self, n_stations: int) -> None:
+        extra = n_stations - self.n_stations
         for name in ("arrival_ns", "power_mw", "status"):
             setattr(self, name, np.pad(getattr(self, name), ((0, 0), (0, extra))))
 

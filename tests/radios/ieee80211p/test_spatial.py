@@ -11,9 +11,9 @@ def _grid(seed: int, range_m: float = 300.0) -> tuple[SpatialGrid, np.ndarray, n
     """A grid of N nodes scattered over 1.8 km x 1.8 km, and the column index of every pair in scan order."""
     rng = np.random.default_rng(seed)
     xy = rng.uniform(-900.0, 900.0, (N, 2))
-    slots = np.sort(rng.choice(4 * N, N, replace=False))
+    stations = np.sort(rng.choice(4 * N, N, replace=False))
     grid = SpatialGrid(range_m)
-    grid.rebuild(slots, xy)
+    grid.rebuild(stations, xy)
     return grid, xy, grid.in_scan_order(np.broadcast_to(np.arange(N), (N, N)))
 
 
@@ -28,16 +28,16 @@ def test_each_row_starts_with_exactly_the_other_nodes_within_range() -> None:
         assert sorted(column[row].tolist()) == list(range(N))  # every column once: the others follow
 
 
-def test_neighbours_come_cell_by_cell_then_by_slot() -> None:
+def test_neighbours_come_cell_by_cell_then_by_station() -> None:
     """The scan: the sender's cell and the eight around it row by row (cells as large as the range), and
-    within a cell by slot (the order the reception model's random draws are assigned in)."""
+    within a cell by station (the order the reception model's random draws are assigned in)."""
     grid, xy, column = _grid(seed=2)
     cell = np.floor(xy / grid.range_m).astype(int)
     for row, n in enumerate(grid.counts()):
         near = column[row, :n]
         dx, dy = (cell[near] - cell[row]).T
         assert np.all(np.abs(dx) <= 1) and np.all(np.abs(dy) <= 1)
-        key = ((dx + 1) * 3 + (dy + 1)) * N + near  # slots ascend with the row index
+        key = ((dx + 1) * 3 + (dy + 1)) * N + near  # stations ascend with the row index
         assert np.all(np.diff(key) > 0)
 
 
