@@ -101,7 +101,10 @@ class Kernel:
         return self._undecided is not None
 
     def advance(self, until_ns: int) -> None:
-        """Process every event (SUMO steps, radio events) due at or before `until_ns`, up to the last step.
+        """Process every event (SUMO steps, radio events) due at or before `until_ns` and the run's end.
+
+        So the state at a time T is the same whether the run ends at T or goes on: a result read at T
+        (`cosim.simulation.run_to`) is that of a run of length T.
 
         A controller may defer its decision (`accelerations` returns None, as an RL environment does to ask
         its caller): `advance` then returns right after that step's hooks, before any other event, and the
@@ -111,7 +114,8 @@ class Kernel:
             raise RuntimeError("advance() before start()")
         if self._undecided is not None and not self._drive(self._undecided):
             return
-        while not self.finished and self.env.peek() <= until_ns:
+        until_ns = min(until_ns, self.end_ns)
+        while self.env.peek() <= until_ns:
             self.env.step()
             if self._undecided is not None:
                 return

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -155,3 +156,27 @@ def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path
     start = time.perf_counter()
     simulation.kernel.run()
     return simulation.result(time.perf_counter() - start, save_q_table)
+
+
+def run_to(config: RunConfig, times_s: Sequence[float], controller: Controller | None = None,
+           cache_dir: Path | None = None) -> list[RunResult]:
+    """One run of `config` to the latest of `times_s` (its sim time), with its result at each of them, in
+    order: each is, bit for bit but for the wall time, the result of a run of that length (nothing up to
+    a time depends on when the run ends, and reading a result changes nothing in the run)."""
+    steps = [s_to_ns(t) / config.kernel.step_ns for t in times_s]
+    if not times_s or max(times_s) != config.kernel.sim_time_s or any(not n.is_integer() or n < 1 for n in steps):
+        raise ValueError(f"times_s must be whole SUMO steps, the latest the run's sim_time_s "
+                         f"({config.kernel.sim_time_s:g}), got {list(times_s)}")
+    simulation = assemble(config, controller, cache_dir)
+    kernel = simulation.kernel
+    start = time.perf_counter()
+    results = []
+    kernel.start()
+    try:
+        for t_s in sorted(times_s):
+            kernel.advance(s_to_ns(t_s))
+            result = simulation.result(time.perf_counter() - start)
+            results.append(replace(result, config=replace(config, kernel=replace(config.kernel, sim_time_s=t_s))))
+    finally:
+        kernel.close()
+    return results

@@ -30,7 +30,7 @@ class Timeline:
 
     def __init__(self, kernel: Kernel, app: FleetApplication) -> None:
         self.app = app
-        self.sim_time_ns = kernel.config.n_steps * kernel.config.step_ns
+        self.kernel = kernel
         self._totals: dict[int, tuple[int, int]] = {}  # second -> running (known, asked) at its last step
         kernel.hooks.stepped.append(self._on_step)
 
@@ -39,8 +39,8 @@ class Timeline:
         self._totals[(kin.time_ns - 1) // NS_PER_S] = (t.merge_gap_known, t.merge_gap_asked)
 
     def to_dict(self) -> dict[str, list[Any]]:
-        """Columns, one value per second: `t_s`, `connectivity_<path>` and `merge_gap_known_share`."""
-        seconds = pd.RangeIndex(-(-self.sim_time_ns // NS_PER_S), name="t_s")
+        """Columns, one value per second so far: `t_s`, `connectivity_<path>` and `merge_gap_known_share`."""
+        seconds = pd.RangeIndex(-(-self.kernel.now_ns // NS_PER_S), name="t_s")
         samples = pd.DataFrame(self.app.comm_metrics.connectivity_samples())
         table = pd.DataFrame({f"connectivity_{name}": np.nan for name in CONNECTIVITY}, index=seconds)
         if not samples.empty:

@@ -25,7 +25,7 @@ import traceback
 import warnings
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +35,7 @@ from tqdm import tqdm
 from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
-from cosim.simulation import run
+from cosim.simulation import run_to
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
 from experiments.models import DEFAULT_T_U_S
 from experiments.plot import SAFETY_FIGURE, figure_path, plot_safety, plot_sweep
@@ -56,14 +56,25 @@ COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "out
            "merge_gap_known_share", "safety_override_share", "wall_s", "error")
 
 
-def simulate(spec: RunSpec) -> dict[str, Any]:
-    """Run one spec (on a worker); a run that raises comes back as a failed record, not an exception."""
+def simulate(specs: list[RunSpec]) -> list[dict[str, Any]]:
+    """The records of one group of specs (on a worker; see `groups`): one run to the latest time, read at
+    each. A run that raises comes back as failed records, not an exception."""
     try:
-        result = run(spec.run_config())
+        results = run_to(specs[-1].run_config(), [spec.sim_time_s for spec in specs])
     except Exception as exc:
-        return {"status": "failed", "spec": asdict(spec), "seed": spec.seed,
-                "error": "".join(traceback.format_exception_only(exc)).strip()}
-    return {"status": "ok", "spec": asdict(spec), "seed": spec.seed, **result.to_record()}
+        error = "".join(traceback.format_exception_only(exc)).strip()
+        return [{"status": "failed", "spec": asdict(spec), "seed": spec.seed, "error": error} for spec in specs]
+    return [{"status": "ok", "spec": asdict(spec), "seed": spec.seed, **result.to_record()}
+            for spec, result in zip(specs, results, strict=True)]
+
+
+def groups(specs: list[RunSpec]) -> list[list[RunSpec]]:
+    """The specs as the runs that make them, each group by increasing time: the `one_run` specs that differ
+    in their time only are one run read at each time; every other spec is a run of its own."""
+    runs: dict[RunSpec, list[RunSpec]] = {}
+    for spec in specs:
+        runs.setdefault(replace(spec, x=0.0, sim_time_s=0.0) if spec.one_run else spec, []).append(spec)
+    return [sorted(group, key=lambda spec: spec.sim_time_s) for group in runs.values()]
 
 
 #: Upper bounds of --seeds and --workers: beyond them the plan or the cluster alone would exhaust the machine.
@@ -163,27 +174,30 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
             record = None
         if record is None or (retry_failed and record["status"] == "failed"):
             todo.append(spec)
-    todo.sort(key=expected_cost, reverse=True)  # longest first: the last runs to finish are short ones
+    runs = sorted(groups(todo), key=lambda group: expected_cost(group[-1]), reverse=True)  # longest first
     prov = provenance()
     done, failed = 0, []
     bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", disable=not progress,
                desc=specs[0].sweep if specs else "sweep", file=sys.stderr)
-    futures = {client.submit(simulate, spec, pure=False, key=f"{spec.sweep}-{spec.key}"): spec for spec in todo}
+    futures = {client.submit(simulate, group, pure=False, key=f"{group[-1].sweep}-{group[-1].key}"): group
+               for group in runs}
     try:
         for future in as_completed(futures):
-            spec = futures[future]
+            group = futures[future]
             try:
-                record = future.result()
+                records = future.result()
             except Exception as exc:
-                record = {"status": "failed", "spec": asdict(spec), "seed": spec.seed, "error": repr(exc)}
-            try:
-                write_record(record_path(out, spec), {**record, **prov})
-            except OSError as exc:  # reported with the failures; the other runs go on
-                record = {"status": "failed", "error": f"cannot write {record_path(out, spec)}: {exc}"}
-            done += 1
-            if record["status"] == "failed":
-                failed.append((spec, record["error"]))
-            bar.update()
+                records = [{"status": "failed", "spec": asdict(spec), "seed": spec.seed, "error": repr(exc)}
+                           for spec in group]
+            for spec, record in zip(group, records, strict=True):
+                try:
+                    write_record(record_path(out, spec), {**record, **prov})
+                except OSError as exc:  # reported with the failures; the other runs go on
+                    record = {"status": "failed", "error": f"cannot write {record_path(out, spec)}: {exc}"}
+                done += 1
+                if record["status"] == "failed":
+                    failed.append((spec, record["error"]))
+                bar.update()
             bar.set_postfix(finished=done, failed=len(failed))
     finally:
         bar.close()

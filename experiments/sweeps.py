@@ -80,6 +80,10 @@ class RunSpec:
     t_u_s: float = DEFAULT_T_U_S  # Algorithm 1's update interval (Flow's merge example steps its RL agents every 1 s)
     bs_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of every base station's outages
     server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
+    #: True: this seed index's runs at every simulated time of the sim_time sweep are one run, read at each
+    #: time (`cosim.simulation.run_to`, the same as a run of that length), so the seed does not depend on x.
+    #: (False in records made before, each time then a run of its own.)
+    one_run: bool = False
 
     def __post_init__(self) -> None:
         # A record's JSON holds lists: the spec read back from it is the same value as the one that ran.
@@ -93,8 +97,10 @@ class RunSpec:
 
     @property
     def seed(self) -> int:
-        """Deterministic in (sweep, x, seed index): the same traffic for every mode."""
-        return zlib.crc32(f"{self.sweep}|{self.x:g}|{self.seed_index}".encode()) & 0x7FFFFFFF
+        """Deterministic in (sweep, x, seed index): the same traffic for every mode (and, for `one_run`,
+        at every x)."""
+        x = "all" if self.one_run else f"{self.x:g}"
+        return zlib.crc32(f"{self.sweep}|{x}|{self.seed_index}".encode()) & 0x7FFFFFFF
 
     @property
     def key(self) -> str:
@@ -160,7 +166,8 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
             for fedavg in (("none",) if mode == "none" else fedavgs):
                 for i in range(seeds):
                     specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
-                                         reward, prior, t_u_s, bs_outages_s, server_outages_s))
+                                         reward, prior, t_u_s, bs_outages_s, server_outages_s,
+                                         one_run=sweep.parameter == "sim_time"))
     for spec in specs:
         config = spec.run_config()  # validates every value before anything runs
         if config.app.qlearning.prior_path is not None:

@@ -104,17 +104,18 @@ class LinkEngine:
         self._scheduler.forget(ue)
 
     def expire(self, now_ns: int) -> None:
-        """Apply the discard timer to every queued packet now (before the records are read)."""
+        """Apply the discard timer to every queued packet now (before the records are read). A UE left
+        with an empty queue keeps its place in the backlog until the scheduler next visits it, as it would
+        have without this call: reading the records changes nothing in the run."""
         if self._discard_ns is None:
             return
-        for ue in list(self._backlog):
-            queue = self._backlog[ue]
+        for queue in self._backlog.values():
             self._discard_expired(queue, now_ns)
-            if not queue:
-                del self._backlog[ue]
 
     def _discard_expired(self, queue: _Queue, now_ns: int) -> None:
         """Drop from `queue` (in place) the unsent packets whose discard timer has run out."""
+        if not queue:
+            return
         limit = now_ns - self._discard_ns  # type: ignore[operator]
         # packets of a UE are queued in arrival order, so the oldest unsent one is the first or second
         head = queue[0]

@@ -87,14 +87,14 @@ def test_a_killed_sweep_resumes_with_one_record_per_run_and_the_same_numbers(tmp
 def test_a_run_that_raises_is_recorded_as_failed_and_the_rest_complete(tmp_path, monkeypatch):
     specs = plan(SWEEPS["flow_rate"], seeds=2, modes=("none",), fedavgs=("scalars",), values=(1000.0,),
                  sim_time_s=20.0)
-    real_run = sweep_module.run
+    real_run = sweep_module.run_to
 
-    def flaky(config):
+    def flaky(config, times_s):
         if config.seed == specs[0].seed:
             raise RuntimeError("injected fault")
-        return real_run(config)
+        return real_run(config, times_s)
 
-    monkeypatch.setattr(sweep_module, "run", flaky)
+    monkeypatch.setattr(sweep_module, "run_to", flaky)
     with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
         done, failed = run_sweep(specs, tmp_path, client, progress=False)
         assert done == 2 and [s.key for s, _ in failed] == [specs[0].key] and "injected fault" in failed[0][1]
@@ -102,7 +102,7 @@ def test_a_run_that_raises_is_recorded_as_failed_and_the_rest_complete(tmp_path,
         assert table["status"].tolist() == ["failed", "ok"]
         done, failed = run_sweep(specs, tmp_path, client, progress=False)  # failed runs are not redone...
         assert done == 0
-        monkeypatch.setattr(sweep_module, "run", real_run)
+        monkeypatch.setattr(sweep_module, "run_to", real_run)
         done, failed = run_sweep(specs, tmp_path, client, retry_failed=True, progress=False)  # ...unless asked
         assert done == 1 and not failed
         assert aggregate(specs, tmp_path)["status"].tolist() == ["ok", "ok"]
@@ -330,6 +330,27 @@ def test_a_corrupt_record_of_another_run_is_left_out_of_the_table_and_reported(t
     table = aggregate([SPEC], tmp_path)  # OTHER is not asked for, so it cannot be redone: left out
     assert table["seed_index"].tolist() == [0]
     assert table.attrs["invalid"] == [f"{other}: its checksum does not match its content"]
+
+
+def test_the_sim_time_sweep_is_one_run_per_seed_read_at_each_time(tmp_path, client):
+    specs = plan(SWEEPS["sim_time"], seeds=2, modes=("none", "oracle"), fedavgs=("scalars",), values=(10.0, 20.0))
+    runs = sweep_module.groups(specs)
+    assert len(specs) == 8 and len(runs) == 4  # (mode, seed index), each read at 10 s and 20 s
+    assert all([s.sim_time_s for s in run] == [10.0, 20.0] and len({s.seed for s in run}) == 1 for run in runs)
+    assert len({run[0].seed for run in runs}) == 2  # the seed index pairs the modes, as in the other sweeps
+    mine = [s for s in specs if s.mode == "oracle" and s.seed_index == 1]
+    done, failed = run_sweep(mine, tmp_path, client, progress=False)
+    assert done == 2 and not failed
+    read = [json.loads(sweep_module.record_path(tmp_path, s).read_text()) for s in mine]
+    assert all(record_problem(record, s) is None for record, s in zip(read, mine, strict=True))
+    alone = sweep_module.simulate([mine[0]])[0]  # a run that ends at 10 s
+
+    def content(record: dict) -> str:  # but timings and provenance (as JSON: NaNs compare equal)
+        skip = ("wall_s", "real_time_factor", "package_version", "git_revision", "checksum")
+        return json.dumps({k: v for k, v in record.items() if k not in skip}, sort_keys=True)
+
+    assert content(read[0]) == content(alone)
+    assert read[1]["departed"] > read[0]["departed"]
 
 
 def test_every_committed_record_is_valid():
