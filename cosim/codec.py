@@ -151,7 +151,7 @@ def _split(payload: bytes) -> _Split:
     inner = payload[offset + 1:]
     if count == 0 or len(inner) != count * RECORD_SIZE:
         raise _fail(f"{len(payload)} bytes do not hold a record and {count} piggybacked records")
-    if any(inner[i * RECORD_SIZE] for i in range(count)):
+    if inner[::RECORD_SIZE] != bytes(count):  # every piggybacked record's flags byte is 0
         raise _fail("piggybacked records may carry neither Q-tables nor piggybacks")
     return _Split(head + inner, count + 1, q)
 
