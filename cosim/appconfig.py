@@ -6,8 +6,9 @@ from dataclasses import dataclass, field, replace
 
 from cosim.awareness import MAX_PIGGYBACK
 from cosim.fedavg import FEDAVG_MODES
+from cosim.learners import DEFAULT_LEARNER, learner_kind
+from cosim.learning_config import QLearningConfig
 from cosim.obu import RADIO_SCENARIOS, obu_shares
-from cosim.qlearning import QLearningConfig
 from cosim.reward import REWARD_FORMS
 from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
@@ -67,6 +68,7 @@ class AppConfig:
     collision_reward: float = -1.0
     penetration: float = 1.0
     qtable_max_entries: int = 256  # most-visited entries a `qtable` message carries
+    learner: str = DEFAULT_LEARNER  # a kind of `cosim.learners.LEARNERS`
     qlearning: QLearningConfig = field(default_factory=QLearningConfig)
     states: StateSpace = field(default_factory=StateSpace)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
@@ -76,6 +78,7 @@ class AppConfig:
         check_positive("freshness_s", self.freshness_s)
         check_choice("fedavg", self.fedavg, FEDAVG_MODES)
         check_choice("reward_form", self.reward_form, REWARD_FORMS)
+        learner_kind(self.learner)
         check_positive("t_min_s", self.t_min_s)
         check_finite("collision_reward", self.collision_reward)
         check_range("penetration", self.penetration, 0.0, 1.0)

@@ -17,16 +17,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.appconfig import AppConfig
-from cosim.awareness import MESSAGE, Frames, QTables
+from cosim.awareness import MESSAGE, Frames
 from cosim.channels import Channel, Deliveries
 from cosim.fedavg import FleetFederation
 from cosim.fleet import FleetRegistry
 from cosim.kernel import Kernel
 from cosim.kinematics import Kinematics
 from cosim.knowledge import FIELDS, NEVER, Knowledge
+from cosim.learners import learner_kind
 from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
 from cosim.metrics import CommMetrics
-from cosim.qlearning import FleetQLearner
 from cosim.reward import step_reward
 from cosim.safety import SafetyLayer
 from cosim.sumo_bridge import CollisionEvent
@@ -64,7 +64,7 @@ class Update:
 
 
 class FleetApplication:
-    """The learners of one run: their slots in a FleetQLearner, knowledge of each other, current actions."""
+    """The learners of one run: their slots in a `cosim.learner.Learner`, knowledge of each other, current actions."""
 
     def __init__(self, kernel: Kernel, config: AppConfig, geometry: MergeGeometry, channel: Channel,
                  rng: np.random.Generator, *, max_accel_m_s2: float, max_decel_m_s2: float,
@@ -83,12 +83,12 @@ class FleetApplication:
                                   min_gap_m=min_gap_m, max_speed_m_s=max_speed_m_s,
                                   freshness_ns=self.freshness_ns) \
             if config.safety.mode == "informed" else None
-        self.learner = FleetQLearner(config.qlearning, config.states.n_states)
+        self.learner = learner_kind(config.learner).make(config.qlearning, config.states.n_states)
         self.knowledge = Knowledge(self.learner.capacity)
         self.totals = AppTotals()
         self.comm_metrics = CommMetrics()
         self.fleet = FleetRegistry()
-        self.federation = FleetFederation(config.fedavg, frozen=config.qlearning.frozen, pooled=channel.ideal,
+        self.federation = FleetFederation(config.fedavg, frozen=self.learner.frozen, pooled=channel.ideal,
                                           freshness_ns=self.freshness_ns)
         self._grow_slot_arrays(self.learner.capacity)
         self._step = 0
@@ -173,9 +173,9 @@ class FleetApplication:
         learned = slots[self.prev_state[slots] >= 0]
         penalty = self.config.collision_reward
         if learned.size:
-            self.learner.update(learned, self.prev_state[learned], self.prev_action[learned],
-                                np.full(learned.size, penalty), self.prev_state[learned], terminal=True)
-            self.totals.updates += int(learned.size) if not self.config.qlearning.frozen else 0
+            self.totals.updates += self.learner.update(learned, self.prev_state[learned], self.prev_action[learned],
+                                                       np.full(learned.size, penalty), self.prev_state[learned],
+                                                       terminal=True)
         self.totals.cumulative_reward += penalty * slots.size
         self.totals.collided_learners += slots.size
         self._leave(crashed)
@@ -234,8 +234,7 @@ class FleetApplication:
         rec["road"] = obs["road"]
         if self.config.fedavg != "qtable":
             return Frames.own(rec)
-        e = self.learner.sparse_entries(slots, self.config.qtable_max_entries)
-        return Frames.own(rec, QTables(e.row, e.index, e.value, e.visits))
+        return Frames.own(rec, self.learner.shared(slots, self.config.qtable_max_entries))
 
     def _update(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
         now_ns = kin.time_ns
@@ -251,10 +250,9 @@ class FleetApplication:
         learned = self.prev_state[slots] >= 0
         if learned.any():
             s = slots[learned]
-            self.learner.update(s, self.prev_state[s], self.prev_action[s], fed_reward[learned],
-                                obs["state"][learned], terminal=False, alpha=fed_alpha[learned],
-                                gamma=fed_gamma[learned])
-            self.totals.updates += int(learned.sum()) if not self.config.qlearning.frozen else 0
+            self.totals.updates += self.learner.update(s, self.prev_state[s], self.prev_action[s], fed_reward[learned],
+                                                       obs["state"][learned], terminal=False,
+                                                       alpha=fed_alpha[learned], gamma=fed_gamma[learned])
         action = self.learner.act(slots, obs["state"], self.rng)
         self.accel[slots] = self.action_accel[action]
         self.prev_state[slots] = obs["state"]

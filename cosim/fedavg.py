@@ -26,7 +26,7 @@ import numpy as np
 
 from cosim.awareness import Frames, QTables
 from cosim.knowledge import DISCOUNT, LEARNING_RATE, REWARD, Knowledge
-from cosim.qlearning import FleetQLearner
+from cosim.learner import Learner
 from radios.config import check_choice
 
 FEDAVG_MODES = ("none", "scalars", "qtable")
@@ -234,7 +234,7 @@ class FleetFederation:
         if q is not None and self.averages_q and not self.pooled:
             self._inbox.append((receivers, row, q))
 
-    def federate(self, now_ns: int, slots: np.ndarray, own_reward: np.ndarray, learner: FleetQLearner,
+    def federate(self, now_ns: int, slots: np.ndarray, own_reward: np.ndarray, learner: Learner,
                  knowledge: Knowledge, last_update_ns: np.ndarray) -> Federated:
         """The values each learner of `slots` updates with (its Q-table averaged in place for ``qtable``)."""
         own_alpha = learner.learning_rates(slots)
@@ -252,12 +252,11 @@ class FleetFederation:
             self._average_q_tables(slots, learner)
         return fed
 
-    def _average_q_tables(self, slots: np.ndarray, learner: FleetQLearner) -> None:
+    def _average_q_tables(self, slots: np.ndarray, learner: Learner) -> None:
         """QAvg of the Q-tables received since the last update (pooled: everyone's)."""
         inbox, self._inbox = self._inbox, []
         if self.pooled:
-            merged, total = learner.merged_table(slots, include_removed=False)
-            learner.q[slots] = np.where(total > 0, merged, learner.q[slots])
+            learner.pool(slots)
             return
         parts: list[tuple[np.ndarray, ...]] = []
         base = 0
@@ -276,6 +275,4 @@ class FleetFederation:
         if not parts:
             return
         receiver, message, q_index, q_value, q_visits = (np.concatenate(c) for c in zip(*parts, strict=True))
-        zeros = np.zeros(receiver.size)
-        average_q_tables(learner.q, learner.visits, Received(receiver, zeros, zeros, zeros, message, q_index,
-                                                             q_value, q_visits))
+        learner.take(receiver, QTables(message, q_index, q_value, q_visits))

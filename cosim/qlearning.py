@@ -1,4 +1,4 @@
-"""Tabular Q-learning for a whole fleet at once: one row of arrays per vehicle "slot".
+"""Tabular Q-learning for a whole fleet at once: one row of arrays per vehicle "slot" (a `cosim.learner.Learner`).
 
 A vehicle takes a free slot on departure (`add`) and gives it back on arrival or collision
 (`remove`); capacity doubles when full. Acting and learning for all vehicles of a t_u step are a
@@ -11,68 +11,23 @@ A removed agent's experience is folded into a fleet archive, so `merged_table` c
 whole run learnt (visit-weighted) as the prior of a later run ("train 30 min, then freeze").
 
 The arrays (`q`, `visits`, ...) are reallocated when the fleet grows: index them afresh after `add`.
-`q` is writeable (federated averaging writes into it; a frozen learner's table should not be
+`q` is writeable (QAvg writes into it through `take` and `pool`; a frozen learner's table should not be
 federated); `visits` is a read-only view, because the learner keeps a sorted index of every visited
 (slot, entry) so that `sparse_entries` costs O(visited entries), not a scan of all tables.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from radios.config import ConfigError, check_int, check_range
-
-TABLE_FORMAT_VERSION = 1
-
-
-@dataclass(frozen=True)
-class QLearningConfig:
-    """Hyper-parameters of every agent; ranges are (low, high) of a uniform draw per agent."""
-
-    n_actions: int = 3  # 0 decelerate, 1 keep speed, 2 accelerate
-    alpha_range: tuple[float, float] = (0.1, 0.5)
-    gamma_range: tuple[float, float] = (0.8, 0.99)
-    alpha_decay_updates: float = 2000.0  # alpha halves after this many updates; inf = constant
-    epsilon_start: float = 0.2  # vehicles live ~600 updates: a higher start spends their life exploring
-    epsilon_end: float = 0.05
-    epsilon_decay: float = 0.999  # multiplicative, per update of the agent
-    frozen: bool = False  # greedy actions, no learning (evaluation of a trained prior)
-    initial_q: float = 0.0  # every entry of a fresh table without prior; > 0 is optimistic (Sutton & Barto, 2.6)
-    prior_path: str | None = None  # .npz from `save_q_table`: the Q-table fresh agents start from
-
-    def __post_init__(self) -> None:
-        check_int("n_actions", self.n_actions, low=2)
-        _check_pair("alpha_range", self.alpha_range, 0.0, 1.0, low_open=True)
-        _check_pair("gamma_range", self.gamma_range, 0.0, 1.0)
-        d = self.alpha_decay_updates
-        if isinstance(d, bool) or not isinstance(d, int | float) or not d > 0:
-            raise ConfigError("alpha_decay_updates", d, "a number > 0 (inf for no decay)")
-        check_range("epsilon_start", self.epsilon_start, 0.0, 1.0)
-        check_range("epsilon_end", self.epsilon_end, 0.0, float(self.epsilon_start))
-        check_range("epsilon_decay", self.epsilon_decay, 0.0, 1.0)
-        if self.epsilon_decay == 0.0:
-            raise ConfigError("epsilon_decay", self.epsilon_decay, "a number in (0, 1]")
-        if not isinstance(self.frozen, bool):
-            raise ConfigError("frozen", self.frozen, "True or False")
-        check_range("initial_q", self.initial_q, -1e6, 1e6)
-        if self.prior_path is not None and (not isinstance(self.prior_path, str) or not self.prior_path):
-            raise ConfigError("prior_path", self.prior_path, "None or a path to a .npz Q-table")
-
-
-def _check_pair(field: str, pair: object, low: float, high: float, *, low_open: bool = False) -> None:
-    accepted = f"(low, high) with {low:g} {'<' if low_open else '<='} low <= high <= {high:g}"
-    if not isinstance(pair, tuple | list) or len(pair) != 2:
-        raise ConfigError(field, pair, accepted)
-    lo, hi = pair
-    for v in (lo, hi):
-        if isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v):
-            raise ConfigError(field, pair, accepted)
-    if not (lo > low if low_open else lo >= low) or not lo <= hi <= high:
-        raise ConfigError(field, pair, accepted)
+from cosim.awareness import QTables
+from cosim.fedavg import Received, average_q_tables
+from cosim.learning_config import QLearningConfig
+from cosim.qtable_file import load_prior, save_q_table
+from radios.config import ConfigError, check_int
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,7 +55,7 @@ class FleetQLearner:
         self.n_states = n_states
         self.n_actions = config.n_actions
         if prior is None and config.prior_path is not None:
-            prior = _load_prior(config.prior_path, n_states, config.n_actions)
+            prior = load_prior(config.prior_path, n_states, config.n_actions)
         if prior is not None:
             prior = np.asarray(prior, dtype=np.float64)
             if prior.shape != (n_states, self.n_actions) or not np.isfinite(prior).all():
@@ -124,6 +79,11 @@ class FleetQLearner:
         view = self._visits.view()
         view.flags.writeable = False
         return view
+
+    @property
+    def frozen(self) -> bool:
+        """Greedy actions and no learning (`QLearningConfig.frozen`)."""
+        return self.config.frozen
 
     @property
     def n_entries(self) -> int:
@@ -216,15 +176,15 @@ class FleetQLearner:
 
     def update(self, slots: np.ndarray, states: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
                next_states: np.ndarray, terminal: np.ndarray, alpha: np.ndarray | None = None,
-               gamma: np.ndarray | None = None) -> None:
+               gamma: np.ndarray | None = None) -> int:
         """One Q-learning step per agent: Q(s,a) += alpha (r + gamma max_a' Q(s',a') - Q(s,a)).
 
         `alpha`/`gamma` (one per slot) override the agents' own, e.g. with Algorithm 2's averages.
         Terminal transitions (collision, arrival) bootstrap nothing; their `next_states` are ignored.
-        Slots must be distinct. A frozen learner does nothing.
+        Slots must be distinct. A frozen learner does nothing. Returns the number of agents that learnt.
         """
         if self.config.frozen:
-            return
+            return 0
         slots = self._slots(slots)
         if np.unique(slots).size != slots.size:
             raise ValueError("update: slots must be distinct (one transition per agent)")
@@ -248,6 +208,7 @@ class FleetQLearner:
             new = np.sort(slots[first] * self.n_entries + states[first] * self.n_actions + actions[first])
             self._visited = np.insert(self._visited, np.searchsorted(self._visited, new), new)
         self.updates[slots] += 1
+        return n
 
     # --- export -----------------------------------------------------------------------------------
 
@@ -296,6 +257,22 @@ class FleetQLearner:
         values = self.q.reshape(self.capacity, e)[owner, index]
         return QEntries(rows, owner, index, values, counts)
 
+    def shared(self, slots: np.ndarray, max_entries: int) -> QTables:
+        """The most visited entries of each slot's table, for its message (`qtable` federation)."""
+        e = self.sparse_entries(slots, max_entries)
+        return QTables(e.row, e.index, e.value, e.visits)
+
+    def take(self, receivers: np.ndarray, entries: QTables) -> None:
+        """QAvg of received entries into the receivers' tables; entry j came with message `entries.row[j]`,
+        received by slot `receivers[entries.row[j]]`."""
+        zeros = np.zeros(receivers.size)
+        average_q_tables(self.q, self.visits, Received(receivers, zeros, zeros, zeros, *entries))
+
+    def pool(self, slots: np.ndarray) -> None:
+        """QAvg over everyone's table at hand: each visited entry of `slots` becomes their visit-weighted mean."""
+        merged, total = self.merged_table(slots, include_removed=False)
+        self.q[slots] = np.where(total > 0, merged, self.q[slots])
+
     def save(self, path: str | Path, slots: np.ndarray | None = None) -> None:
         """Save `merged_table(slots)` (incl. removed agents) as a prior for a later run."""
         q, visits = self.merged_table(slots)
@@ -327,30 +304,3 @@ def _one_per_agent(values: np.ndarray, n: int) -> np.ndarray:
     """`values` as n values, one per agent (a scalar is repeated); as given when it has that shape
     already (broadcast_to costs more than the update it serves)."""
     return values if values.shape == (n,) else np.broadcast_to(values, (n,))
-
-
-def save_q_table(path: str | Path, q: np.ndarray, visits: np.ndarray) -> None:
-    """Write a Q-table and its visit counts to an .npz file."""
-    q = np.asarray(q, dtype=np.float64)
-    visits = np.asarray(visits, dtype=np.int64)
-    if q.ndim != 2 or visits.shape != q.shape:
-        raise ValueError("save_q_table: q and visits must be equal (n_states, n_actions) arrays")
-    np.savez(path, q=q, visits=visits, format_version=np.int64(TABLE_FORMAT_VERSION))
-
-
-def load_q_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a Q-table and its visit counts written by `save_q_table`."""
-    with np.load(path, allow_pickle=False) as data:
-        if "format_version" not in data or int(data["format_version"]) != TABLE_FORMAT_VERSION:
-            raise ValueError(f"{path}: not a Q-table file of format version {TABLE_FORMAT_VERSION}")
-        return data["q"].astype(np.float64), data["visits"].astype(np.int64)
-
-
-def _load_prior(path: str, n_states: int, n_actions: int) -> np.ndarray:
-    try:
-        q, _ = load_q_table(path)
-    except (OSError, ValueError, KeyError) as exc:
-        raise ConfigError("prior_path", path, f"a readable Q-table .npz ({exc})") from None
-    if q.shape != (n_states, n_actions):
-        raise ConfigError("prior_path", path, f"a ({n_states}, {n_actions}) Q-table, not {q.shape}")
-    return q

@@ -125,14 +125,14 @@ class Simulation:
     road: RoadLog
     timeline: Timeline | None
 
-    def result(self, wall_s: float, save_q_table: Path | None = None) -> RunResult:
-        """The run's result so far (at its end: the whole run), optionally saving the fleet's merged Q-table."""
+    def result(self, wall_s: float, save_model: Path | None = None) -> RunResult:
+        """The run's result so far (at its end: the whole run), optionally saving the fleet's model file."""
         kernel, app = self.kernel, self.app
         metrics: dict[str, Any] = {}
         if app is not None:
             metrics = app.metrics()
-            if save_q_table is not None:
-                app.learner.save(save_q_table)
+            if save_model is not None:
+                app.learner.save(save_model)
         return RunResult(self.config, len(kernel.loaded), len(kernel.departed), len(kernel.arrived),
                          tuple(kernel.collisions), ns_to_s(kernel.now_ns), wall_s, metrics, tuple(self.road.causes),
                          self.road.mean_speed_m_s, self.timeline.to_dict() if self.timeline is not None else {})
@@ -149,9 +149,9 @@ def assemble(config: RunConfig, controller: Controller | None = None, cache_dir:
 
 
 def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None,
-        save_q_table: Path | None = None) -> RunResult:
-    """Run `config` to its end and return the result (optionally saving the fleet's merged Q-table)."""
+        save_model: Path | None = None) -> RunResult:
+    """Run `config` to its end and return the result (optionally saving what the fleet learnt as a model file)."""
     simulation = assemble(config, controller, cache_dir)
     start = time.perf_counter()
     simulation.kernel.run()
-    return simulation.result(time.perf_counter() - start, save_q_table)
+    return simulation.result(time.perf_counter() - start, save_model)

@@ -1,7 +1,8 @@
 """Trained models (Algorithm 1's getTrainedModel): where they live and how a run checks one before using it.
 
-A model is a Q-table `.npz` (`cosim.qlearning.save_q_table`) beside a JSON sidecar holding the SHA-256 of
-the table file, the state space it was trained for, the training settings and the learning curve.
+A model is the file a learner saves (`cosim.learner.Learner.save`; for the tabular one a Q-table `.npz`,
+`cosim.qtable_file`) beside a JSON sidecar holding the SHA-256 of the model file, the state space it was
+trained for, the training settings and the learning curve.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.appconfig import AppConfig
-from cosim.qlearning import load_q_table
+from cosim.learners import learner_kind
 from cosim.state import StateSpace
 from experiments.cli import UsageError
 
@@ -62,8 +63,8 @@ def train_command(mode: str, app: AppConfig) -> str:
 
 
 def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:
-    """`model` if it is a whole Q-table trained for the state space of `app`; else UsageError naming `option`
-    (and, for a missing model, the command that trains it)."""
+    """`model` if it is a whole model of `app`'s learner trained for its state space; else UsageError naming
+    `option` (and, for a missing model, the command that trains it)."""
     states = app.states
     if not model.is_file():
         raise UsageError(f"argument {option}: no trained model {model}: train it with `{train_command(mode, app)}`")
@@ -77,10 +78,13 @@ def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:
         raise UsageError(f"argument {option}: {model} does not match its sidecar's digest (truncated or changed)")
     if {k: list(v) for k, v in space.items()} != {k: list(v) for k, v in asdict(states).items()}:
         raise UsageError(f"argument {option}: {model} was trained for another state space")
+    model_states = learner_kind(app.learner).model_states
+    if model_states is None:
+        raise UsageError(f"argument {option}: the {app.learner} learner has no model files")
     try:
-        q, _ = load_q_table(model)
+        n_states = model_states(model)
     except (OSError, ValueError, KeyError) as exc:
-        raise UsageError(f"argument {option}: {model} is not a Q-table ({exc})") from None
-    if q.shape[0] != states.n_states:
-        raise UsageError(f"argument {option}: {model} has {q.shape[0]} states, not {states.n_states}")
+        raise UsageError(f"argument {option}: {model} is not a {app.learner} model ({exc})") from None
+    if n_states != states.n_states:
+        raise UsageError(f"argument {option}: {model} has {n_states} states, not {states.n_states}")
     return model

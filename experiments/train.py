@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
-import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -34,12 +33,12 @@ import matplotlib.pyplot as plt
 from cosim.appconfig import MODES, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.kernel import KernelConfig
-from cosim.qlearning import load_q_table, save_q_table
+from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
-from experiments.cli import ArgumentParser, check_output, number, run_cli
+from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.models import DEFAULT_T_U_S, model_name, model_path, sidecar, sidecar_path, t_u_tag
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
@@ -98,15 +97,18 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     model = model_path(args.mode, first.app, args.out / "models")
     for path in (model, sidecar_path(model), curves_path(args.out, args.safety, args.t_u)):
         check_output("--out", path)
+    accumulate = learner_kind(first.app.learner).accumulate
+    if args.pooling == "cumulative" and accumulate is None:
+        raise UsageError(f"argument --pooling: the {first.app.learner} learner cannot pool models: use last")
     revision = provenance()  # of the code that runs, taken before it runs
     curve: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix=f"train-{name}-") as scratch:
         prior: Path | None = None
         for episode in range(int(args.episodes)):
             pooled = Path(scratch) / f"episode{episode}.npz"
-            result = run(episode_config(args, episode, prior), save_q_table=pooled)
+            result = run(episode_config(args, episode, prior), save_model=pooled)
             if args.pooling == "cumulative" and prior is not None:
-                save_q_table(pooled, *visit_weighted(load_q_table(prior), load_q_table(pooled)))
+                accumulate(prior, pooled)
             m = result.metrics
             curve.append({"episode": episode, "seed": result.config.seed, "departed": result.departed,
                           "arrived": result.arrived, "accidents": result.accidents,
@@ -124,14 +126,6 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
                 "seed": int(args.seed), "run_config": first.to_dict()}
     write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), **revision})
     return model, curve
-
-
-def visit_weighted(*tables: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The visit-weighted average of (q, visits) tables and their summed visits; an entry nobody
-    visited keeps the first table's value."""
-    visits = sum(v for _, v in tables)
-    weighted = sum(v * q for q, v in tables)
-    return np.where(visits > 0, weighted / np.maximum(visits, 1), tables[0][0]), visits
 
 
 def curves_path(out: Path, safety: str, t_u_s: float) -> Path:

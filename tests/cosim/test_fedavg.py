@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from cosim.awareness import MESSAGE, Frames, QTables, RoadCode
 from cosim.codec import decode, encode
 from cosim.fedavg import Received, average_q_tables, average_scalars, federate, freshest_per_sender
-from cosim.qlearning import FleetQLearner, QLearningConfig
+from cosim.learning_config import QLearningConfig
+from cosim.qlearning import FleetQLearner
 from cosim.reward import headway_reward
 from cosim.state import StateSpace
 from radios.config import ConfigError

@@ -10,7 +10,8 @@ import numpy as np
 
 from cosim.appconfig import mode_preset
 from cosim.kernel import KernelConfig
-from cosim.qlearning import QLearningConfig, load_q_table
+from cosim.learning_config import QLearningConfig
+from cosim.qtable_file import load_q_table
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
 from cosim.simulation import run
@@ -21,7 +22,7 @@ def test_a_trained_frozen_policy_causes_clearly_fewer_accidents(scenario_cache, 
     app = replace(app, safety=SafetyConfig(mode="off"))
     table = tmp_path / "trained.npz"
     training = run(RunConfig(kernel=KernelConfig(sim_time_s=1800), seed=1000, comm=comm, app=app),
-                   cache_dir=scenario_cache, save_q_table=table)
+                   cache_dir=scenario_cache, save_model=table)
     _, visits = load_q_table(table)
     assert training.metrics["q_updates"] == int(visits.sum()) > 100_000
     trained = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=str(table)))

@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.qlearning import FleetQLearner, QLearningConfig, load_q_table, save_q_table
+from cosim.learning_config import QLearningConfig
+from cosim.qlearning import FleetQLearner
+from cosim.qtable_file import load_q_table, save_q_table
 from radios.config import ConfigError
 
 LEFT, STAY, RIGHT = 0, 1, 2

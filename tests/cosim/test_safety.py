@@ -12,8 +12,9 @@ from cosim.appconfig import mode_preset
 from cosim.awareness import RoadCode
 from cosim.kernel import KernelConfig
 from cosim.knowledge import FIELDS, Knowledge, Route
+from cosim.learning_config import QLearningConfig
 from cosim.merge_gap import MergeGeometry
-from cosim.qlearning import QLearningConfig, save_q_table
+from cosim.qtable_file import save_q_table
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig, SafetyLayer, krauss_safe_speed
 from cosim.simulation import make_application, make_kernel, run

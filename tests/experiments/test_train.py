@@ -14,11 +14,10 @@ import numpy as np
 import pytest
 
 from cosim.appconfig import mode_preset
-from cosim.qlearning import load_q_table
+from cosim.qtable_file import load_q_table, visit_weighted
 from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
 from experiments.models import checked_prior, model_path
-from experiments.train import visit_weighted
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
