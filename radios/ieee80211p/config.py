@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 from radios.config import (
@@ -16,7 +17,14 @@ from radios.config import (
 from radios.ieee80211p import constants as k
 from radios.ieee80211p import propagation as prop
 
-PATHLOSS_MODELS = ("freespace", "logdistance", "tworay")
+#: Path-loss models by name (`ChannelConfig.pathloss`), each made from the channel's settings; a new model is
+#: one more entry, e.g. `PATHLOSS_MODELS["obstacles"] = lambda channel: Obstacles(...)`.
+PATHLOSS_MODELS: dict[str, Callable[[ChannelConfig], prop.PropagationModel]] = {
+    "freespace": lambda c: prop.FreeSpace(c.carrier_hz, c.exponent),
+    "logdistance": lambda c: prop.LogDistance(c.exponent, c.ref_loss_db),
+    "tworay": lambda c: prop.TwoRayInterference(c.carrier_hz, c.antenna_height_m, c.antenna_height_m,
+                                                c.permittivity),
+}
 
 
 @dataclass(frozen=True)
@@ -41,7 +49,8 @@ class PhyConfig:
 
 @dataclass(frozen=True)
 class ChannelConfig:
-    """Propagation: a path-loss model by name, then optional Nakagami fading and log-normal shadowing."""
+    """Propagation: a path-loss model by name (`PATHLOSS_MODELS`), then optional Nakagami fading and log-normal
+    shadowing."""
 
     pathloss: str = "logdistance"
     carrier_hz: float = k.CARRIER_HZ
@@ -68,14 +77,7 @@ class ChannelConfig:
 
     def chain(self) -> prop.Chain:
         """The propagation chain these settings describe."""
-        models: list[prop.PropagationModel] = []
-        if self.pathloss == "freespace":
-            models.append(prop.FreeSpace(self.carrier_hz, self.exponent))
-        elif self.pathloss == "logdistance":
-            models.append(prop.LogDistance(self.exponent, self.ref_loss_db))
-        else:
-            h = self.antenna_height_m
-            models.append(prop.TwoRayInterference(self.carrier_hz, h, h, self.permittivity))
+        models = [PATHLOSS_MODELS[self.pathloss](self)]
         if self.nakagami_by_distance:
             models.append(prop.NakagamiFading(m_by_distance=True))
         elif self.nakagami_m > 0:
