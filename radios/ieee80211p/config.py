@@ -15,15 +15,16 @@ from radios.config import (
     check_range,
 )
 from radios.ieee80211p import constants as k
-from radios.ieee80211p import propagation as prop
+from radios.propagation.chain import Chain, PropagationModel
+from radios.propagation.fading import LogNormalShadowing, NakagamiFading
+from radios.propagation.pathloss import FreeSpace, LogDistance, TwoRayInterference
 
 #: Path-loss models by name (`ChannelConfig.pathloss`), each made from the channel's settings; a new model is
 #: one more entry, e.g. `PATHLOSS_MODELS["obstacles"] = lambda channel: Obstacles(...)`.
-PATHLOSS_MODELS: dict[str, Callable[[ChannelConfig], prop.PropagationModel]] = {
-    "freespace": lambda c: prop.FreeSpace(c.carrier_hz, c.exponent),
-    "logdistance": lambda c: prop.LogDistance(c.exponent, c.ref_loss_db),
-    "tworay": lambda c: prop.TwoRayInterference(c.carrier_hz, c.antenna_height_m, c.antenna_height_m,
-                                                c.permittivity),
+PATHLOSS_MODELS: dict[str, Callable[[ChannelConfig], PropagationModel]] = {
+    "freespace": lambda c: FreeSpace(c.carrier_hz, c.exponent),
+    "logdistance": lambda c: LogDistance(c.exponent, c.ref_loss_db),
+    "tworay": lambda c: TwoRayInterference(c.carrier_hz, c.antenna_height_m, c.antenna_height_m, c.permittivity),
 }
 
 
@@ -75,16 +76,16 @@ class ChannelConfig:
         check_choice("nakagami_by_distance", self.nakagami_by_distance, (False, True))
         check_range("shadowing_sigma_db", self.shadowing_sigma_db, 0.0, 20.0)
 
-    def chain(self) -> prop.Chain:
+    def chain(self) -> Chain:
         """The propagation chain these settings describe."""
         models = [PATHLOSS_MODELS[self.pathloss](self)]
         if self.nakagami_by_distance:
-            models.append(prop.NakagamiFading(m_by_distance=True))
+            models.append(NakagamiFading(m_by_distance=True))
         elif self.nakagami_m > 0:
-            models.append(prop.NakagamiFading(self.nakagami_m))
+            models.append(NakagamiFading(self.nakagami_m))
         if self.shadowing_sigma_db > 0:
-            models.append(prop.LogNormalShadowing(self.shadowing_sigma_db))
-        return prop.Chain(models)
+            models.append(LogNormalShadowing(self.shadowing_sigma_db))
+        return Chain(models)
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,9 @@ import json
 import pytest
 
 from radios.config import ConfigError
-from radios.ieee80211p import propagation as prop
 from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig, MacConfig, PhyConfig
+from radios.propagation.fading import LogNormalShadowing, NakagamiFading
+from radios.propagation.pathloss import FreeSpace, LogDistance, TwoRayInterference
 
 
 def test_defaults_are_the_issue_settings() -> None:
@@ -22,13 +23,13 @@ def test_defaults_are_the_issue_settings() -> None:
 
 
 def test_channel_chains() -> None:
-    assert [type(m) for m in ChannelConfig(pathloss="freespace").chain().models] == [prop.FreeSpace]
-    assert [type(m) for m in ChannelConfig(pathloss="tworay").chain().models] == [prop.TwoRayInterference]
+    assert [type(m) for m in ChannelConfig(pathloss="freespace").chain().models] == [FreeSpace]
+    assert [type(m) for m in ChannelConfig(pathloss="tworay").chain().models] == [TwoRayInterference]
     chain = ChannelConfig(nakagami_m=3.0, shadowing_sigma_db=4.0).chain()
-    assert [type(m) for m in chain.models] == [prop.LogDistance, prop.NakagamiFading, prop.LogNormalShadowing]
-    assert chain.models[1] == prop.NakagamiFading(3.0)
+    assert [type(m) for m in chain.models] == [LogDistance, NakagamiFading, LogNormalShadowing]
+    assert chain.models[1] == NakagamiFading(3.0)
     by_distance = ChannelConfig(nakagami_by_distance=True).chain().models[1]
-    assert by_distance == prop.NakagamiFading(m_by_distance=True)
+    assert by_distance == NakagamiFading(m_by_distance=True)
 
 
 @pytest.mark.parametrize(("factory", "field"), [

@@ -1,0 +1,42 @@
+"""Random propagation factors (`random = True`), unit-mean or zero-median in dB: Nakagami-m fading and
+log-normal shadowing."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class NakagamiFading:
+    """Mean-preserving Nakagami-m fading: the faded power is Gamma(m, P/m) (Nakagami 1960). With
+    `m_by_distance`, m = 1.5 below 80 m and 0.75 beyond (Veins' NakagamiFading defaults)."""
+
+    m: float = 1.0
+    m_by_distance: bool = False
+    random: ClassVar[bool] = True
+    NEAR_M: ClassVar[float] = 1.5
+    FAR_M: ClassVar[float] = 0.75
+    NEAR_LIMIT_M: ClassVar[float] = 80.0
+
+    def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        if not self.m_by_distance:
+            return rng.gamma(self.m, 1.0 / self.m, distance_m.size)
+        m = np.where(distance_m < self.NEAR_LIMIT_M, self.NEAR_M, self.FAR_M)
+        # Gamma(m, 1/m) as numpy defines it, scale times a standard gamma draw: the same draws, without
+        # the cost of broadcasting a second parameter array
+        return rng.standard_gamma(m) * (1.0 / m)
+
+
+@dataclass(frozen=True)
+class LogNormalShadowing:
+    """Log-normal shadowing: a zero-mean Gaussian of sigma_db added to the loss in dB
+    (Rappaport eq. 4.69a)."""
+
+    sigma_db: float
+    random: ClassVar[bool] = True
+
+    def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        return 10.0 ** (rng.standard_normal(distance_m.size) * (self.sigma_db / 10.0))
