@@ -175,7 +175,7 @@ class FleetQLearner:
         return np.where(explore, rng.integers(0, self.n_actions, slots.size), greedy)
 
     def update(self, slots: np.ndarray, states: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
-               next_states: np.ndarray, terminal: np.ndarray, alpha: np.ndarray | None = None,
+               next_states: np.ndarray, terminal: np.ndarray | bool, alpha: np.ndarray | None = None,
                gamma: np.ndarray | None = None) -> int:
         """One Q-learning step per agent: Q(s,a) += alpha (r + gamma max_a' Q(s',a') - Q(s,a)).
 
