@@ -284,23 +284,23 @@ class FleetApplication:
         vehicle's own message coming back to it (through a relay); each such pair is counted with its
         reason (`CommMetrics.dropped`), the kept ones with their latency.
         """
-        records, q, record, arrival_ns, path = d.messages.rows, d.messages.q, d.row, d.arrival_ns, d.path
+        messages, q, message, arrival_ns, path = d.messages.rows, d.messages.q, d.row, d.arrival_ns, d.path
         receivers = self.fleet.slots_of(d.receiver)
-        senders = self.fleet.slots_of(records["sender_id"])[record]
+        senders = self.fleet.slots_of(messages["sender_id"])[message]
         keep = (receivers >= 0) & (senders >= 0) & (receivers != senders)
         if not keep.all():
             lost = ~keep
-            self.comm_metrics.dropped(path[record[lost]], receivers[lost] < 0, senders[lost] < 0)
+            self.comm_metrics.dropped(path[message[lost]], receivers[lost] < 0, senders[lost] < 0)
         if not keep.any():
             return
-        receivers, senders, record, arrival_ns = receivers[keep], senders[keep], record[keep], arrival_ns[keep]
-        # Columns are read once per record and then spread to the pairs (a frame has many receivers).
-        timestamp_ns = records["timestamp_ns"][record]
-        path = path[record]
+        receivers, senders, message, arrival_ns = receivers[keep], senders[keep], message[keep], arrival_ns[keep]
+        # Columns are read once per message and then spread to the pairs (a frame has many receivers).
+        timestamp_ns = messages["timestamp_ns"][message]
+        path = path[message]
         self.comm_metrics.delivered(arrival_ns - timestamp_ns, path)
-        values = np.stack([records[name] for name in FIELDS])[:, record]
-        self.knowledge.store(receivers, senders, timestamp_ns, arrival_ns, records["road"][record], path, values)
-        self.federation.received(receivers, record, q)
+        values = np.stack([messages[name] for name in FIELDS])[:, message]
+        self.knowledge.store(receivers, senders, timestamp_ns, arrival_ns, messages["road"][message], path, values)
+        self.federation.received(receivers, message, q)
 
     def message_age_ns(self, receiver: str, sender: str, now_ns: int) -> int | None:
         """Age of the latest message `receiver` holds from `sender` (None: never heard, or not learners)."""
