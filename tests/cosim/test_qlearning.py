@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.awareness import QTables
 from cosim.learning_config import QLearningConfig
 from cosim.qlearning import FleetQLearner
 from cosim.qtable_file import load_q_table, save_q_table
@@ -205,6 +206,22 @@ def test_merged_table_is_visit_weighted_and_includes_removed_agents() -> None:
     assert merged[1, 1] == 0.0 and visits[1, 1] == 0
     merged_active, _ = learner.merged_table(include_removed=False)
     assert merged_active[0, 0] == pytest.approx(1.0)
+
+
+def test_take_folds_received_entries_in_by_visits_and_pool_shares_the_slots_mean() -> None:
+    learner = FleetQLearner(QLearningConfig(n_actions=2), 2)
+    slots = learner.add(2, np.random.default_rng(0))
+    visit(learner, slots[0], [[1, 0], [0, 0]])
+    visit(learner, slots[1], [[3, 0], [0, 0]])
+    learner.q[slots, 0, 0] = [1.0, 5.0]
+    learner.q[slots, 1, 1] = [7.0, -7.0]  # visited by nobody
+    # message 0 brings entry 0 (4.0, 3 visits) to slot 0: (1 * 1.0 + 3 * 4.0) / 4
+    learner.take(slots[:1], QTables(np.array([0]), np.array([0]), np.array([4.0]), np.array([3])))
+    assert learner.q[slots[0], 0, 0] == pytest.approx(3.25) and learner.q[slots[1], 0, 0] == 5.0
+    assert learner.visits[slots[0], 0, 0] == 1  # the received visits are not the receiver's experience
+    learner.pool(slots)
+    np.testing.assert_allclose(learner.q[slots, 0, 0], (1 * 3.25 + 3 * 5.0) / 4)
+    np.testing.assert_array_equal(learner.q[slots, 1, 1], [7.0, -7.0])  # unvisited entries keep their own
 
 
 def test_save_and_load_round_trip(tmp_path: Path) -> None:
