@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 from radios.config import (
@@ -14,9 +15,17 @@ from radios.config import (
     check_range,
 )
 from radios.ieee80211p import constants as k
-from radios.ieee80211p import propagation as prop
+from radios.propagation.chain import Chain, PropagationModel
+from radios.propagation.fading import LogNormalShadowing, NakagamiFading
+from radios.propagation.pathloss import FreeSpace, LogDistance, TwoRayInterference
 
-PATHLOSS_MODELS = ("freespace", "logdistance", "tworay")
+#: Path-loss models by name (`ChannelConfig.pathloss`), each made from the channel's settings; a new model is
+#: one more entry, e.g. `PATHLOSS_MODELS["obstacles"] = lambda channel: Obstacles(...)`.
+PATHLOSS_MODELS: dict[str, Callable[[ChannelConfig], PropagationModel]] = {
+    "freespace": lambda c: FreeSpace(c.carrier_hz, c.exponent),
+    "logdistance": lambda c: LogDistance(c.exponent, c.ref_loss_db),
+    "tworay": lambda c: TwoRayInterference(c.carrier_hz, c.antenna_height_m, c.antenna_height_m, c.permittivity),
+}
 
 
 @dataclass(frozen=True)
@@ -41,7 +50,8 @@ class PhyConfig:
 
 @dataclass(frozen=True)
 class ChannelConfig:
-    """Propagation: a path-loss model by name, then optional Nakagami fading and log-normal shadowing."""
+    """Propagation: a path-loss model by name (`PATHLOSS_MODELS`), then optional Nakagami fading and log-normal
+    shadowing."""
 
     pathloss: str = "logdistance"
     carrier_hz: float = k.CARRIER_HZ
@@ -66,23 +76,16 @@ class ChannelConfig:
         check_choice("nakagami_by_distance", self.nakagami_by_distance, (False, True))
         check_range("shadowing_sigma_db", self.shadowing_sigma_db, 0.0, 20.0)
 
-    def chain(self) -> prop.Chain:
+    def chain(self) -> Chain:
         """The propagation chain these settings describe."""
-        models: list[prop.PropagationModel] = []
-        if self.pathloss == "freespace":
-            models.append(prop.FreeSpace(self.carrier_hz, self.exponent))
-        elif self.pathloss == "logdistance":
-            models.append(prop.LogDistance(self.exponent, self.ref_loss_db))
-        else:
-            h = self.antenna_height_m
-            models.append(prop.TwoRayInterference(self.carrier_hz, h, h, self.permittivity))
+        models = [PATHLOSS_MODELS[self.pathloss](self)]
         if self.nakagami_by_distance:
-            models.append(prop.NakagamiFading(m_by_distance=True))
+            models.append(NakagamiFading(m_by_distance=True))
         elif self.nakagami_m > 0:
-            models.append(prop.NakagamiFading(self.nakagami_m))
+            models.append(NakagamiFading(self.nakagami_m))
         if self.shadowing_sigma_db > 0:
-            models.append(prop.LogNormalShadowing(self.shadowing_sigma_db))
-        return prop.Chain(models)
+            models.append(LogNormalShadowing(self.shadowing_sigma_db))
+        return Chain(models)
 
 
 @dataclass(frozen=True)
