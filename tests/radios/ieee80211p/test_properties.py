@@ -167,7 +167,8 @@ def check_node(medium, node, rx, tx, tx_of, own_tx, removed_at, frames, sensitiv
         decided_at[f] = max(decided_at.get(f, end), end)
     mine = rx["receiver"] == node
     senders = [sender_of[f] for f in rx["frame_id"][mine].tolist()]
-    signals = sorted(zip(rx["rx_start_ns"][mine].tolist(), rx["tx_start_ns"][mine].tolist(), senders,
+    on_air = [tx_of[f] for f in rx["frame_id"][mine].tolist()]  # ties in arrival: who went on air first
+    signals = sorted(zip(rx["rx_start_ns"][mine].tolist(), on_air, senders,
                          rx["rx_end_ns"][mine].tolist(),
                          rx["rx_power_dbm"][mine].tolist(), rx["reason"][mine].tolist(),
                          rx["sinr_db"][mine].tolist(), rx["frame_id"][mine].tolist(), strict=True))
