@@ -161,8 +161,8 @@ def run(config: RunConfig, controller: Controller | None = None, cache_dir: Path
 def run_to(config: RunConfig, times_s: Sequence[float], controller: Controller | None = None,
            cache_dir: Path | None = None) -> list[RunResult]:
     """One run of `config` to the latest of `times_s` (its sim time), with its result at each of them, in
-    order: each is, bit for bit but for the wall time, the result of a run of that length (nothing up to
-    a time depends on when the run ends, and reading a result changes nothing in the run)."""
+    time order: each is, bit for bit but for the wall time, the result of a run of that length (nothing up
+    to a time depends on when the run ends, and reading a result changes nothing in the run)."""
     steps = [s_to_ns(t) / config.kernel.step_ns for t in times_s]
     if not times_s or max(times_s) != config.kernel.sim_time_s or any(not n.is_integer() or n < 1 for n in steps):
         raise ValueError(f"times_s must be whole SUMO steps, the latest the run's sim_time_s "
