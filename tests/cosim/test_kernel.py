@@ -231,12 +231,12 @@ def test_sumo_driven_default_is_safe(scenario_cache):
     assert result.accidents == 0 and result.departed > 30
 
 
-def test_sumo_start_failure_names_sumo_reason(tmp_path):
+def test_sumo_start_failure_names_sumo_reason(tmp_path, scenario_cache):
     bridge = SumoBridge(tmp_path / "missing.net.xml", tmp_path / "missing.rou.xml", step_ns=100_000_000, seed=1,
                         min_gap_m=2.5, leader_lookahead_m=100.0)
     with pytest.raises(SumoError, match=r"SUMO refused to start: .*missing\.net\.xml.*not accessible"):
         bridge.start()
-    assert SumoBridge._active is None  # a later simulation can still start
+    assert run(_config(1.0), cache_dir=scenario_cache).sim_time_s == 1.0  # a later simulation can still start
 
 
 @pytest.mark.parametrize(("field", "value"), [("step_s", 0.0), ("sim_time_s", -1.0), ("step_s", "0.1")])
