@@ -60,9 +60,9 @@ def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
               PENDING: channel.medium.queued_frames()}
     transport = {"ieee80211p_frames": frames,
                  "lte_pushes": {"sent": channel.sent["lte_push"],
-                                **_lte_outcomes(channel.lte.push_table()["outcome"])},
+                                **_lte_outcomes(channel.v2n.push_table()["outcome"])},
                  "lte_pulls": {"sent": channel.sent["lte_pull"],
-                               **_lte_outcomes(channel.lte.pull_table()["outcome"])},
+                               **_lte_outcomes(channel.v2n.pull_table()["outcome"])},
                  "relay_server": relay_server_fates(channel)}
     relays = {}
     for name, counts in channel.relay_counts.items():
@@ -85,13 +85,13 @@ def relay_server_fates(channel: RadioChannel) -> dict[str, int]:
     """What became of each message the relay server stored: delivered to some receiver, or why to none. A
     message leaves the store when the sender's next one arrives, when its TTL runs out or when an outage
     starts (the server restarts empty), whichever comes first."""
-    pushes = pd.DataFrame(channel.lte.push_table())
+    pushes = pd.DataFrame(channel.v2n.push_table())
     stored = pushes.loc[pushes["outcome"] == Outcome.DELIVERED.label, ["node", "push_ns", "server_ns"]]
     stored = stored.sort_values(["node", "server_ns"], kind="stable", ignore_index=True)
-    got = pd.DataFrame(channel.lte.delivery_table())[["sender", "push_ns"]].drop_duplicates()
+    got = pd.DataFrame(channel.v2n.delivery_table())[["sender", "push_ns"]].drop_duplicates()
     got = got.rename(columns={"sender": "node"}).assign(reached=True)
     reached = stored.merge(got, on=["node", "push_ns"], how="left")["reached"].eq(True).to_numpy()
-    config = channel.server.config
+    config = channel.v2n.server.config
     never = 1 << 62  # later than any run (and exact as a float, which the shift below makes of it)
     replaced = stored.groupby("node")["server_ns"].shift(-1).fillna(never).to_numpy(dtype=np.int64)
     expired = stored["push_ns"].to_numpy() + s_to_ns(config.ttl_s)

@@ -36,8 +36,8 @@ from cosim.obu import Obu, draw_obus
 from cosim.seeding import component_rng, component_seed
 from radios.ieee80211p.frames import AccessCategory, Frame
 from radios.ieee80211p.medium import Medium
-from radios.lte.network import LteNetwork, PullDelivery
-from radios.relay import RelayServer
+from radios.lte.network import LteNetwork
+from radios.relay import PullDelivery, RelayServer, V2nRelay
 
 # The OBU types are bit sets (DUAL = DSRC | CELLULAR), so "has this radio" is one AND.
 _HAS_80211P, _HAS_LTE = int(Obu.DSRC), int(Obu.CELLULAR)
@@ -69,9 +69,9 @@ class RadioChannel:
         self._obu_rng = component_rng(seed, "obu")
         self.medium = Medium(env, component_seed(seed, "ieee80211p"), config.ieee80211p)
         self.medium.on_delivery = self._on_frame
-        self.server = RelayServer(config.relay_server)
-        self.lte = LteNetwork(env, config.lte, self.server, component_seed(seed, "lte"))
-        self.lte.on_deliveries = self._on_pulls
+        self.lte = LteNetwork(env, config.lte, component_seed(seed, "lte"))
+        self.v2n = V2nRelay(self.lte, RelayServer(config.relay_server))
+        self.v2n.on_deliveries = self._on_pulls
         self._ac = AccessCategory[config.access_category]
         self._decoded: dict = {}  # the decode memo: one parse per distinct payload
         self._frames: list[tuple[bytes, np.ndarray, np.ndarray]] = []  # received since the last drain
@@ -199,8 +199,8 @@ class RadioChannel:
             self.sent["80211p"] += 1
         if obu & _HAS_LTE:
             ue = self.lte.ue(node)
-            ue.push(self._with_relayed(frame, messages, k, self._to_lte.get(slot), slot, "relayed_to_lte"))
-            ue.pull()
+            self.v2n.push(ue, self._with_relayed(frame, messages, k, self._to_lte.get(slot), slot, "relayed_to_lte"))
+            self.v2n.pull(ue)
             self.sent["lte_push"] += 1
             self.sent["lte_pull"] += 1
 
@@ -347,6 +347,6 @@ class RadioChannel:
         from cosim.accounting import accounting
         from cosim.radio_metrics import radio_metrics
 
-        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.lte),
+        return {"sent": dict(self.sent), **radio_metrics(self.medium, self.v2n),
                 "accounting": accounting(self, outcomes)}
 

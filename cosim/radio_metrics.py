@@ -8,8 +8,8 @@ import pandas as pd
 from cosim.metrics import summary_ms
 from radios.ieee80211p.frames import Reason
 from radios.ieee80211p.medium import Medium
-from radios.lte.network import LteNetwork
 from radios.outcomes import Outcome
+from radios.relay import V2nRelay
 
 
 def _counts(column: np.ndarray) -> dict[object, int]:
@@ -38,11 +38,11 @@ def ieee80211p_metrics(medium: Medium) -> dict[str, object]:
     }
 
 
-def lte_metrics(lte: LteNetwork) -> dict[str, object]:
+def lte_metrics(v2n: V2nRelay) -> dict[str, object]:
     """Push and pull outcomes by reason, uplink latency, pull round trip, message age through the server."""
-    pushes = lte.push_table()
-    pulls = lte.pull_table()
-    deliveries = lte.delivery_table()
+    pushes = v2n.push_table()
+    pulls = v2n.pull_table()
+    deliveries = v2n.delivery_table()
     ok = Outcome.DELIVERED.label
     return {
         "pushes": {str(k): v for k, v in _counts(pushes["outcome"]).items()},
@@ -53,5 +53,5 @@ def lte_metrics(lte: LteNetwork) -> dict[str, object]:
     }
 
 
-def radio_metrics(medium: Medium, lte: LteNetwork) -> dict[str, object]:
-    return {"ieee80211p": ieee80211p_metrics(medium), "lte": lte_metrics(lte)}
+def radio_metrics(medium: Medium, v2n: V2nRelay) -> dict[str, object]:
+    return {"ieee80211p": ieee80211p_metrics(medium), "lte": lte_metrics(v2n)}

@@ -19,19 +19,20 @@ from experiments.bench import MAX_BENCH_S, MAX_BYTES, MAX_REPEATS, MAX_UES, medi
 from experiments.cli import ArgumentParser, number
 from radios.config import MIN_TIME_S
 from radios.lte import LteConfig, LteNetwork, expected_downlink_ms, expected_uplink_ms
-from radios.relay import RelayServer
+from radios.relay import RelayServer, V2nRelay
 from radios.units import NS_PER_MS, s_to_ns
 
 TARGET_WALL_S = 10.0
 
 
-def run(n_ues: int, seconds: float, rate_hz: float, message_bytes: int, seed: int) -> LteNetwork:
-    """Simulate the load and return the network with its records."""
+def run(n_ues: int, seconds: float, rate_hz: float, message_bytes: int, seed: int) -> V2nRelay:
+    """Simulate the load and return the relay protocol with its records."""
     env = simpy.Environment()
     config = LteConfig()
     root = np.random.SeedSequence(seed)
     net_seed, drop_seed = root.spawn(2)
-    net = LteNetwork(env, config, RelayServer(), net_seed)
+    net = LteNetwork(env, config, net_seed)
+    v2n = V2nRelay(net, RelayServer())
     rng = np.random.default_rng(drop_seed)
     radius = config.cell_radius_m * np.sqrt(rng.random(n_ues))
     angle = rng.random(n_ues) * 2 * np.pi
@@ -46,14 +47,14 @@ def run(n_ues: int, seconds: float, rate_hz: float, message_bytes: int, seed: in
     def vehicle(ue, phase_ns: int):
         yield env.timeout(phase_ns)
         while env.now < end_ns:
-            ue.push(message)
-            ue.pull()
+            v2n.push(ue, message)
+            v2n.pull(ue)
             yield env.timeout(period_ns)
 
     for ue, phase in zip(ues, phases, strict=True):
         env.process(vehicle(ue, phase))
     env.run(until=end_ns + s_to_ns(0.2))
-    return net
+    return v2n
 
 
 def _ms(values_ns: np.ndarray) -> str:
@@ -63,9 +64,9 @@ def _ms(values_ns: np.ndarray) -> str:
     return f"mean {mean_ms:6.2f} ms, p95 {p95_ms:6.2f} ms"
 
 
-def report(net: LteNetwork) -> list[str]:
+def report(v2n: V2nRelay) -> list[str]:
     """Latency and delivery lines of one finished run."""
-    pushes, pulls, got = net.push_table(), net.pull_table(), net.delivery_table()
+    pushes, pulls, got = v2n.push_table(), v2n.pull_table(), v2n.delivery_table()
     ok = pushes["outcome"] == "delivered"
     answered = pulls["outcome"] == "delivered"
     lines = [
@@ -93,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="timed runs (3)")
     parser.add_argument("--seed", type=number(0, integer=True), default=1, help="root seed (1)")
     args = parser.parse_args(argv)
-    last: list[LteNetwork] = []  # only the last run's records are kept for the report
+    last: list[V2nRelay] = []  # only the last run's records are kept for the report
 
     def once() -> None:
         last[:] = [run(args.ues, args.seconds, args.rate_hz, args.bytes, args.seed)]

@@ -25,8 +25,8 @@ import simpy
 from experiments.bench.lte import run as run_static
 from experiments.bench.lte_vehicles import VehicleLoad, frame, run_vehicles
 from experiments.cli import ArgumentParser, UsageError, check_output
-from radios.lte import LteConfig, LteInterface, LteNetwork, PullDelivery
-from radios.relay import RelayConfig
+from radios.lte import LteConfig, LteInterface
+from radios.relay import PullDelivery, RelayConfig, V2nRelay
 from radios.units import s_to_ns
 
 
@@ -54,10 +54,10 @@ class Digest:
             self._ints(m.sender, m.push_ns, m.server_ns, len(m.payload))
             self._h.update(m.payload)
 
-    def tables(self, net: LteNetwork) -> None:
+    def tables(self, v2n: V2nRelay) -> None:
         """The push, pull and delivery tables, column by column."""
-        for name, table in (("push", net.push_table()), ("pull", net.pull_table()),
-                            ("delivery", net.delivery_table())):
+        for name, table in (("push", v2n.push_table()), ("pull", v2n.pull_table()),
+                            ("delivery", v2n.delivery_table())):
             self._h.update(f"T{name}".encode())
             for column, values in table.items():
                 self._h.update(f"{column}:{values.dtype}:{values.shape}".encode())
@@ -75,21 +75,21 @@ def _at(env: simpy.Environment, t_ns: int, action: Callable[[], None]) -> None:
 
 
 def _vehicles(load: VehicleLoad, seed: int = 7,
-              setup: Callable[[simpy.Environment, LteNetwork], None] | None = None) -> str:
+              setup: Callable[[simpy.Environment, V2nRelay], None] | None = None) -> str:
     digest = Digest()
     done = run_vehicles(load, seed, setup, on_batch=digest.batch)
-    digest.tables(done.net)
+    digest.tables(done.v2n)
     return digest.hexdigest()
 
 
-def _echo(digest: Digest) -> Callable[[LteNetwork, LteInterface], None]:
+def _echo(digest: Digest) -> Callable[[V2nRelay, LteInterface], None]:
     """Per-UE callbacks that are hashed and, for even nodes, push again from inside the callback."""
-    def on_join(net: LteNetwork, ue: LteInterface) -> None:
+    def on_join(v2n: V2nRelay, ue: LteInterface) -> None:
         def got(d: PullDelivery) -> None:
-            digest.delivery(net.env.now, d)
+            digest.delivery(v2n.lte.env.now, d)
             if ue.node_id % 2 == 0 and len(d.messages) % 3 == 0:
-                ue.push(frame(ue.node_id, -1, 60))
-        ue.on_delivery = got
+                v2n.push(ue, frame(ue.node_id, -1, 60))
+        v2n.on_delivery[ue] = got
     return on_join
 
 
@@ -98,15 +98,15 @@ def _faults(full: bool) -> str:
     lte = LteConfig(sites_xy_m=((400.0, 0.0),), access="preallocated", ul_bler=0.3, dl_bler=0.3, max_retx=1,
                     backhaul_jitter="none", base_station_outages_s=((3.0, 3.3), (4.0, 4.1)))
 
-    def setup(env: simpy.Environment, net: LteNetwork) -> None:
-        _at(env, s_to_ns(5.0), lambda: net.server.add_outage(s_to_ns(6.0), s_to_ns(6.5)))
-        _at(env, s_to_ns(8.0), lambda: net.add_base_station_outage(s_to_ns(9.0), s_to_ns(9.2), site=0))
-        _at(env, s_to_ns(10.0), lambda: net.server.add_outage(s_to_ns(10.0), s_to_ns(10.05)))
+    def setup(env: simpy.Environment, v2n: V2nRelay) -> None:
+        _at(env, s_to_ns(5.0), lambda: v2n.server.add_outage(s_to_ns(6.0), s_to_ns(6.5)))
+        _at(env, s_to_ns(8.0), lambda: v2n.lte.add_base_station_outage(s_to_ns(9.0), s_to_ns(9.2), site=0))
+        _at(env, s_to_ns(10.0), lambda: v2n.server.add_outage(s_to_ns(10.0), s_to_ns(10.05)))
 
     load = VehicleLoad(vehicles=40, sim_time_s=20.0 if full else 12.0, frame_bytes=120, lte=lte,
                        on_join=_echo(digest))
     done = run_vehicles(load, 11, setup, on_batch=digest.batch)
-    digest.tables(done.net)
+    digest.tables(done.v2n)
     return digest.hexdigest()
 
 

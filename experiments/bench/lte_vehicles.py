@@ -16,7 +16,7 @@ from __future__ import annotations
 import cProfile
 import pstats
 import struct
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,8 +25,8 @@ import simpy
 from experiments.bench import MAX_BENCH_S, MAX_BYTES, MAX_REPEATS, MAX_UES, median_wall_s
 from experiments.cli import ArgumentParser, number
 from radios.config import MIN_TIME_S
-from radios.lte import LteConfig, LteInterface, LteNetwork, PullDelivery
-from radios.relay import RelayConfig, RelayServer
+from radios.lte import LteConfig, LteInterface, LteNetwork
+from radios.relay import PullDelivery, RelayConfig, RelayServer, V2nRelay
 from radios.units import NS_PER_MS, s_to_ns
 
 
@@ -43,15 +43,15 @@ class VehicleLoad:
     speed_m_s: tuple[float, float] = (20.0, 30.0)
     lte: LteConfig = field(default_factory=lambda: LteConfig(sites_xy_m=((400.0, 0.0),)))
     relay: RelayConfig = field(default_factory=RelayConfig)
-    #: called when a vehicle joins with (network, its interface); e.g. to set `on_delivery` or outages
-    on_join: Callable[[LteNetwork, LteInterface], None] | None = None
+    #: called when a vehicle joins with (relay protocol, its interface); e.g. to set `on_delivery` or outages
+    on_join: Callable[[V2nRelay, LteInterface], None] | None = None
 
 
 @dataclass
 class VehicleRun:
-    """A finished run: the network (with its records) and how many vehicles took part."""
+    """A finished run: the relay protocol (with its records and `.lte`) and how many vehicles took part."""
 
-    net: LteNetwork
+    v2n: V2nRelay
     joined: int
 
 
@@ -61,17 +61,72 @@ def frame(node: int, step: int, size: int) -> bytes:
     return head[:size] + bytes(max(0, size - len(head)))
 
 
+class _Road:
+    """The vehicles on the road: positions, speeds, ids, send offsets; they leave at the end and as many
+    enter at the start, with new ids."""
+
+    def __init__(self, load: VehicleLoad, v2n: V2nRelay, rng: np.random.Generator, step_ns: int) -> None:
+        self.load, self.v2n, self.rng, self.step_ns = load, v2n, rng, step_ns
+        lo, hi = load.speed_m_s
+        self.x = rng.random(load.vehicles) * load.road_m
+        self.y = rng.integers(0, load.lanes, load.vehicles) * 3.2
+        self.speed = lo + (hi - lo) * rng.random(load.vehicles)
+        self.node = np.arange(load.vehicles)
+        self.offset = rng.integers(0, step_ns, load.vehicles)
+        self.present: set[int] = set()
+        self.joined = load.vehicles
+
+    def join(self, ids: Sequence[int]) -> None:
+        for n in ids:
+            ue = self.v2n.lte.add_ue(n)
+            self.present.add(n)
+            if self.load.on_join is not None:
+                self.load.on_join(self.v2n, ue)
+
+    def advance(self) -> None:
+        """One step on: the vehicles past the end leave (`remove_ue`), as many join at the start."""
+        self.x = self.x + self.speed * (self.step_ns / 1e9)
+        gone = np.flatnonzero(self.x >= self.load.road_m)
+        for n in self.node[gone].tolist():
+            self.v2n.lte.remove_ue(n)
+            self.present.discard(n)
+        self.node[gone] = self.joined + np.arange(gone.size)
+        self.joined += gone.size
+        self.x[gone] -= self.load.road_m
+        self.offset[gone] = self.rng.integers(0, self.step_ns, gone.size)
+        self.join(self.node[gone].tolist())
+
+    def send(self, n: int, k: int) -> None:
+        """Vehicle `n`'s push and pull of step `k`, if it is still on the road at its send time."""
+        if n in self.present:
+            ue = self.v2n.lte.ue(n)
+            self.v2n.push(ue, frame(n, k, self.load.frame_bytes))
+            self.v2n.pull(ue)
+
+
+def _steps(env: simpy.Environment, road: _Road, inbox: list[PullDelivery], end_ns: int) -> Generator:
+    """The kernel's order each step: leave and join, positions, the application's drain, the sends."""
+    road.join(road.node.tolist())
+    k = 0
+    while env.now < end_ns:
+        if k:
+            road.advance()
+        road.v2n.lte.set_positions(road.node, np.column_stack([road.x, road.y]))
+        inbox.clear()  # the application's drain
+        for n, off in zip(road.node.tolist(), road.offset.tolist(), strict=True):
+            env.timeout(off).callbacks.append(lambda _e, n=n, k=k: road.send(n, k))
+        k += 1
+        yield env.timeout(road.step_ns)
+
+
 def run_vehicles(load: VehicleLoad, seed: int,
-                 setup: Callable[[simpy.Environment, LteNetwork], None] | None = None,
+                 setup: Callable[[simpy.Environment, V2nRelay], None] | None = None,
                  on_batch: Callable[[int, list[PullDelivery]], None] | None = None) -> VehicleRun:
     """Simulate `load` with root seed `seed`; `setup` may add outages or processes before the run,
     `on_batch(now_ns, deliveries)` sees every batch `on_deliveries` receives."""
     env = simpy.Environment()
     net_seed, road_seed = np.random.SeedSequence(seed).spawn(2)
-    net = LteNetwork(env, load.lte, RelayServer(load.relay), net_seed)
-    rng = np.random.default_rng(road_seed)
-    step_ns = load.interval_ms * NS_PER_MS
-    end_ns = s_to_ns(load.sim_time_s)
+    v2n = V2nRelay(LteNetwork(env, load.lte, net_seed), RelayServer(load.relay))
     inbox: list[PullDelivery] = []
 
     def received(got: list[PullDelivery]) -> None:
@@ -79,66 +134,24 @@ def run_vehicles(load: VehicleLoad, seed: int,
         if on_batch is not None:
             on_batch(env.now, got)
 
-    net.on_deliveries = received
-    lo, hi = load.speed_m_s
-    x = rng.random(load.vehicles) * load.road_m
-    y = rng.integers(0, load.lanes, load.vehicles) * 3.2
-    speed = lo + (hi - lo) * rng.random(load.vehicles)
-    node = np.arange(load.vehicles)
-    offset = rng.integers(0, step_ns, load.vehicles)
-    present: set[int] = set()
-    joined = load.vehicles
+    v2n.on_deliveries = received
+    step_ns = load.interval_ms * NS_PER_MS
+    end_ns = s_to_ns(load.sim_time_s)
+    road = _Road(load, v2n, np.random.default_rng(road_seed), step_ns)
     if setup is not None:
-        setup(env, net)
-
-    def join(ids: Sequence[int]) -> None:
-        for n in ids:
-            ue = net.add_ue(n)
-            present.add(n)
-            if load.on_join is not None:
-                load.on_join(net, ue)
-
-    def send(n: int, k: int) -> None:
-        if n in present:  # still on the road at its send time
-            ue = net.ue(n)
-            ue.push(frame(n, k, load.frame_bytes))
-            ue.pull()
-
-    def steps():
-        nonlocal x, joined
-        join(node.tolist())
-        k = 0
-        while env.now < end_ns:
-            if k:
-                x = x + speed * (step_ns / 1e9)
-                gone = np.flatnonzero(x >= load.road_m)
-                for n in node[gone].tolist():
-                    net.remove_ue(n)
-                    present.discard(n)
-                node[gone] = joined + np.arange(gone.size)
-                joined += gone.size
-                x[gone] -= load.road_m
-                offset[gone] = rng.integers(0, step_ns, gone.size)
-                join(node[gone].tolist())
-            net.set_positions(node, np.column_stack([x, y]))
-            inbox.clear()  # the application's drain
-            for n, off in zip(node.tolist(), offset.tolist(), strict=True):
-                env.timeout(off).callbacks.append(lambda _e, n=n, k=k: send(n, k))
-            k += 1
-            yield env.timeout(step_ns)
-
-    env.process(steps())
+        setup(env, v2n)
+    env.process(_steps(env, road, inbox, end_ns))
     env.run(until=end_ns + s_to_ns(0.2))
-    return VehicleRun(net, joined)
+    return VehicleRun(v2n, road.joined)
 
 
-def outcome_lines(net: LteNetwork) -> list[str]:
+def outcome_lines(v2n: V2nRelay) -> list[str]:
     """Counts of push and pull outcomes and of delivered messages."""
     lines = []
-    for name, table in (("push", net.push_table()), ("pull", net.pull_table())):
+    for name, table in (("push", v2n.push_table()), ("pull", v2n.pull_table())):
         labels, counts = np.unique(table["outcome"], return_counts=True)
         lines.append(f"  {name} outcomes: " + ", ".join(f"{a} {b}" for a, b in zip(labels, counts, strict=True)))
-    lines.append(f"  messages delivered: {len(net.deliveries)}")
+    lines.append(f"  messages delivered: {len(v2n.deliveries)}")
     return lines
 
 
@@ -152,9 +165,9 @@ GROUPS = (
 def run_and_read(load: VehicleLoad, seed: int) -> VehicleRun:
     """One run, then its push, pull and delivery tables (the timed unit of the benchmark)."""
     done = run_vehicles(load, seed)
-    done.net.push_table()
-    done.net.pull_table()
-    done.net.delivery_table()
+    done.v2n.push_table()
+    done.v2n.pull_table()
+    done.v2n.delivery_table()
     return done
 
 
@@ -194,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"LTE vehicle load: {load.vehicles} vehicles on {load.road_m:g} m, {load.frame_bytes} B push + pull "
           f"every {load.interval_ms} ms, {load.sim_time_s:g} s ({last[0].joined} joined)")
     print(f"wall: median {wall_s:.2f} s of {len(samples)} ({', '.join(f'{s:.2f}' for s in samples)})")
-    print("\n".join(outcome_lines(last[0].net)))
+    print("\n".join(outcome_lines(last[0].v2n)))
     if args.profile:
         split = profile_split(load, int(args.seed))
         total = sum(split.values())

@@ -30,21 +30,25 @@ from radios.outcomes import Outcome
 
 
 class Sdu:
-    """A packet on one link: its owner's record id, UE, cell, size on air and HARQ-resolved fate."""
+    """A packet on one link: its sender's tag, UE, cell, size on air and HARQ-resolved fate."""
 
-    __slots__ = ("cell", "created_ns", "data", "done_tti", "left", "lost", "rec", "retx", "size", "ue")
+    __slots__ = ("cell", "created_ns", "done_tti", "left", "lost", "retx", "size", "tag", "ue")
 
-    def __init__(self, rec: int, ue: Hashable, cell: int, size: int, created_ns: int, data: object) -> None:
-        self.rec = rec
+    def __init__(self, tag: object, ue: Hashable, cell: int, size: int, created_ns: int) -> None:
+        self.tag = tag
         self.ue = ue
         self.cell = cell
         self.size = size
         self.left = size
         self.created_ns = created_ns
-        self.data = data
         self.done_tti = 0
         self.retx = 0
         self.lost = False
+
+    @property
+    def decoded_ns(self) -> int:
+        """When its last transmission was decoded (uplink: at the eNB; downlink: before the UE's decode)."""
+        return self.done_tti * TTI_NS
 
 
 class _Queue(deque):

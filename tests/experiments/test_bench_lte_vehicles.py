@@ -17,14 +17,14 @@ SMALL = VehicleLoad(vehicles=8, sim_time_s=3.0, road_m=200.0)
 def test_vehicles_come_and_go_and_every_message_ends_somewhere():
     done = run_vehicles(SMALL, seed=2)
     assert done.joined > SMALL.vehicles  # 3 s at >= 20 m/s on 200 m: some left and were replaced
-    pushes, pulls = done.net.push_table(), done.net.pull_table()
+    pushes, pulls = done.v2n.push_table(), done.v2n.pull_table()
     assert pushes["outcome"].size == pulls["outcome"].size > 0
     assert set(pushes["outcome"]) <= {"delivered", "ue removed", "harq exhausted"}
     assert (pulls["outcome"] == "delivered").mean() > 0.9
 
 
 def test_sends_keep_each_vehicles_offset_within_the_step():
-    pulls = run_vehicles(SMALL, seed=2).net.pull_table()
+    pulls = run_vehicles(SMALL, seed=2).v2n.pull_table()
     step = SMALL.interval_ms * 1_000_000
     for node in np.unique(pulls["node"]):
         phase = pulls["pull_ns"][pulls["node"] == node] % step
@@ -34,7 +34,7 @@ def test_sends_keep_each_vehicles_offset_within_the_step():
 def _digest(seed: int) -> str:
     digest = Digest()
     done = run_vehicles(SMALL, seed, on_batch=digest.batch)
-    digest.tables(done.net)
+    digest.tables(done.v2n)
     return digest.hexdigest()
 
 

@@ -23,7 +23,7 @@ def test_ues_beyond_one_ttis_rbs_wait_whole_ttis(env, scheduler):
     net = build(env, scheduler=scheduler, **EXACT)
     ues = place(net, [(0.0, 0.0)] * 12, offsets=[0] * 12)
     for ue in ues:
-        ue.push(b"m" * 300)
+        net.push(ue, b"m" * 300)
     env.run(until=100 * MS)
     server_ms = (net.push_table()["server_ns"] // MS).tolist()
     assert sorted(server_ms) == [10] * 5 + [11] * 5 + [12] * 2
@@ -31,9 +31,9 @@ def test_ues_beyond_one_ttis_rbs_wait_whole_ttis(env, scheduler):
 
 def test_a_message_larger_than_a_ttis_rbs_is_segmented_over_ttis(env, exact_net):
     small, large = place(exact_net, [(0.0, 0.0)] * 2, offsets=[0, 0])
-    small.push(b"m" * 300)
+    exact_net.push(small, b"m" * 300)
     env.run(until=50 * MS)
-    large.push(b"m" * 3000)  # 3035 B: 50 RBs carry 1715 B, the rest needs a second TTI
+    exact_net.push(large, b"m" * 3000)  # 3035 B: 50 RBs carry 1715 B, the rest needs a second TTI
     env.run(until=100 * MS)
     assert exact_net.push_table()["uplink_ns"].tolist() == [10 * MS, 11 * MS]
 
@@ -42,8 +42,8 @@ def test_round_robin_serves_the_least_recently_served_first(env, exact_net):
     # two UEs with ~5 TTIs of data each alternate TTIs (a served until drained would end ~5 TTIs early)
     a, b = place(exact_net, [(0.0, 0.0)] * 2, offsets=[0, 0])
     for _ in range(3):
-        a.push(b"a" * 2700)
-        b.push(b"b" * 2700)
+        exact_net.push(a, b"a" * 2700)
+        exact_net.push(b, b"b" * 2700)
     env.run(until=200 * MS)
     done = exact_net.push_table()["server_ns"].tolist()
     assert abs(max(done[0::2]) - max(done[1::2])) <= MS
@@ -56,7 +56,7 @@ def _mean_uplink_ms(n_ues: int, message_bytes: int) -> float:
     rng = np.random.default_rng(4)
     for ue, phase in zip(ues, rng.integers(0, 100 * MS, n_ues).tolist(), strict=True):
         for k in range(20):
-            at(env, phase + k * 100 * MS, lambda ue=ue: ue.push(b"m" * message_bytes))
+            at(env, phase + k * 100 * MS, lambda ue=ue: net.push(ue, b"m" * message_bytes))
     env.run(until=2500 * MS)
     table = net.push_table()
     return float(table["uplink_ns"][table["outcome"] == "delivered"].mean() / MS)
@@ -71,7 +71,7 @@ def test_backlogged_cell_keeps_every_rb_busy(env, exact_net):
     # far more data than capacity: from the first PUSCH TTI on, each TTI carries 50 RBs until drained
     ues = place(exact_net, [(0.0, 0.0)] * 50, offsets=[0] * 50)
     for ue in ues:
-        ue.push(b"m" * 300)  # 10 RBs each: 5 UEs per TTI, 10 TTIs
+        exact_net.push(ue, b"m" * 300)  # 10 RBs each: 5 UEs per TTI, 10 TTIs
     env.run(until=200 * MS)
     server_ms = exact_net.push_table()["server_ns"] // MS
     assert np.bincount(server_ms).tolist()[10:] == [5] * 10

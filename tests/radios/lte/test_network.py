@@ -17,8 +17,8 @@ def test_a_vehicle_outside_every_cell_cannot_push_or_pull(env, exact_net):
     (ue,) = place(exact_net, [(1500.0, 0.0)])
     assert ue.cell == NO_CELL
     env.run(until=1)
-    ue.push(b"m")
-    ue.pull()
+    exact_net.push(ue, b"m")
+    exact_net.pull(ue)
     env.run(until=100 * MS)
     for table in (exact_net.push_table(), exact_net.pull_table()):
         assert table["outcome"].tolist() == ["no coverage"]
@@ -29,13 +29,13 @@ def test_attachment_follows_positions_to_the_nearest_site_in_range(env):
     net = build(env, sites_xy_m=((0.0, 0.0), (1500.0, 0.0)), **EXACT)
     (ue,) = place(net, [(100.0, 0.0)])
     assert ue.cell == 0
-    net.set_positions(np.array([0]), np.array([[1000.0, 0.0]]))
+    net.lte.set_positions(np.array([0]), np.array([[1000.0, 0.0]]))
     assert ue.cell == 1
-    net.set_positions(np.array([0, 99]), np.array([[750.0, 3000.0], [0.0, 0.0]]))  # 99 is not a UE
+    net.lte.set_positions(np.array([0, 99]), np.array([[750.0, 3000.0], [0.0, 0.0]]))  # 99 is not a UE
     assert ue.cell == NO_CELL
-    net.set_positions(np.array([], dtype=int), np.empty((0, 2)))  # no vehicle on the road: a no-op
+    net.lte.set_positions(np.array([], dtype=int), np.empty((0, 2)))  # no vehicle on the road: a no-op
     with pytest.raises(ValueError, match="1 node ids but 2 positions"):
-        net.set_positions(np.array([0]), np.zeros((2, 2)))
+        net.lte.set_positions(np.array([0]), np.zeros((2, 2)))
 
 
 def test_hexagonal_sites_are_one_isd_apart():
@@ -48,8 +48,8 @@ def test_hexagonal_sites_are_one_isd_apart():
 def test_distance_band_cqi_changes_the_rbs_a_message_needs(env):
     net = build(env, ul_cqi_by_distance=((200.0, 15), (1000.0, 1)), **EXACT)
     near, far = place(net, [(100.0, 0.0), (900.0, 0.0)], offsets=[0, 0])
-    near.push(b"m" * 300)
-    far.push(b"m" * 300)  # 21 bits/RB at CQI 1: 129 RBs, 3 TTIs
+    net.push(near, b"m" * 300)
+    net.push(far, b"m" * 300)  # 21 bits/RB at CQI 1: 129 RBs, 3 TTIs
     env.run(until=100 * MS)
     assert (near.bits_per_rb[0], far.bits_per_rb[0]) == (799, 21)
     assert (net.push_table()["server_ns"] // MS).tolist() == [10, 12]
@@ -58,9 +58,9 @@ def test_distance_band_cqi_changes_the_rbs_a_message_needs(env):
 def test_base_station_outage_drops_new_and_in_flight_messages(env):
     net = build(env, base_station_outages_s=((0.1, 0.2),), **EXACT)
     (ue,) = place(net, [(0.0, 0.0)], offsets=[0])
-    at(env, 95 * MS, lambda: ue.push(b"in flight"))  # would reach the eNB at 113 ms
-    at(env, 150 * MS, lambda: ue.push(b"during"))
-    at(env, 250 * MS, lambda: ue.push(b"after"))
+    at(env, 95 * MS, lambda: net.push(ue, b"in flight"))  # would reach the eNB at 113 ms
+    at(env, 150 * MS, lambda: net.push(ue, b"during"))
+    at(env, 250 * MS, lambda: net.push(ue, b"after"))
     env.run(until=400 * MS)
     table = net.push_table()
     assert table["outcome"].tolist() == ["base station down", "base station down", "delivered"]
@@ -69,9 +69,9 @@ def test_base_station_outage_drops_new_and_in_flight_messages(env):
 
 def test_base_station_outage_added_at_run_time_drops_a_queued_response(env, exact_net):
     a, b = place(exact_net, [(0.0, 0.0)] * 2, offsets=[0, 0])
-    a.push(b"x")
-    at(env, 40 * MS, b.pull)  # response reaches the eNB at 54 ms, would be delivered at 59 ms
-    at(env, 52 * MS, lambda: exact_net.add_base_station_outage(54 * MS + 500_000, 60 * MS))
+    exact_net.push(a, b"x")
+    at(env, 40 * MS, lambda: exact_net.pull(b))  # response reaches the eNB at 54 ms, would be delivered at 59 ms
+    at(env, 52 * MS, lambda: exact_net.lte.add_base_station_outage(54 * MS + 500_000, 60 * MS))
     env.run(until=200 * MS)
     pulls = exact_net.pull_table()
     assert pulls["outcome"].tolist() == ["base station down"]
@@ -81,10 +81,10 @@ def test_base_station_outage_added_at_run_time_drops_a_queued_response(env, exac
 def test_server_outage_fails_pushes_and_pulls_and_forgets_what_it_had(env):
     net = build(env, relay=RelayConfig(outages_s=((0.1, 0.2),)), **EXACT)
     a, b = place(net, [(0.0, 0.0)] * 2, offsets=[0, 0])
-    a.push(b"before")  # at the server at 10 ms
-    at(env, 95 * MS, b.pull)  # at the server at 110 ms
-    at(env, 150 * MS, lambda: a.push(b"during"))
-    at(env, 250 * MS, b.pull)  # the server restarted empty: "before" is not served as fresh
+    net.push(a, b"before")  # at the server at 10 ms
+    at(env, 95 * MS, lambda: net.pull(b))  # at the server at 110 ms
+    at(env, 150 * MS, lambda: net.push(a, b"during"))
+    at(env, 250 * MS, lambda: net.pull(b))  # the server restarted empty: "before" is not served as fresh
     env.run(until=500 * MS)
     assert net.push_table()["outcome"].tolist() == ["delivered", "server down"]
     pulls = net.pull_table()
@@ -95,28 +95,28 @@ def test_server_outage_fails_pushes_and_pulls_and_forgets_what_it_had(env):
 
 def test_removing_a_ue_ends_its_messages_with_ue_removed(env, exact_net):
     a, b = place(exact_net, [(0.0, 0.0)] * 2, offsets=[0, 0])
-    a.push(b"x")
-    at(env, 20 * MS, b.pull)  # response would reach b at 39 ms
-    at(env, 41 * MS, lambda: (b.push(b"queued"), b.pull()))  # waiting for the SR at 50 ms
-    at(env, 42 * MS, lambda: exact_net.remove_ue(1))
+    exact_net.push(a, b"x")
+    at(env, 20 * MS, lambda: exact_net.pull(b))  # response would reach b at 39 ms
+    at(env, 41 * MS, lambda: (exact_net.push(b, b"queued"), exact_net.pull(b)))  # waiting for the SR at 50 ms
+    at(env, 42 * MS, lambda: exact_net.lte.remove_ue(1))
     env.run(until=200 * MS)
     pushes, pulls = exact_net.push_table(), exact_net.pull_table()
     assert pushes["outcome"].tolist() == ["delivered", "ue removed"]
     assert pulls["outcome"].tolist() == ["delivered", "ue removed"]
     assert pulls["end_ns"][1] == 42 * MS
     with pytest.raises(ValueError, match="removed"):
-        b.push(b"late")
-    again = exact_net.add_ue(1)  # the id may come back as a new vehicle
+        exact_net.push(b, b"late")
+    again = exact_net.lte.add_ue(1)  # the id may come back as a new vehicle
     assert again is not b
 
 
 def test_a_response_for_a_departed_ue_is_dropped(env, exact_net):
     a, b = place(exact_net, [(0.0, 0.0)] * 2, offsets=[0, 0])
-    a.push(b"x")
+    exact_net.push(a, b"x")
     got = []
-    b.on_delivery = got.append
-    at(env, 20 * MS, b.pull)  # served at 30 ms, delivered at 39 ms
-    at(env, 35 * MS, lambda: exact_net.remove_ue(1))
+    exact_net.on_delivery[b] = got.append
+    at(env, 20 * MS, lambda: exact_net.pull(b))  # served at 30 ms, delivered at 39 ms
+    at(env, 35 * MS, lambda: exact_net.lte.remove_ue(1))
     env.run(until=200 * MS)
     assert got == []
     assert exact_net.pull_table()["outcome"].tolist() == ["ue removed"]
@@ -134,14 +134,14 @@ def _scenario(seed: int, actions: list[tuple[int, int, str]], n_ues: int = 6) ->
     def act(ue_id: int, what: str) -> None:
         if what == "leave":
             if ue_id in present:
-                net.remove_ue(ue_id)
+                net.lte.remove_ue(ue_id)
                 present.discard(ue_id)
         elif what == "move":
-            net.set_positions(np.array([ue_id]), rng.uniform(-1200, 1200, (1, 2)))
+            net.lte.set_positions(np.array([ue_id]), rng.uniform(-1200, 1200, (1, 2)))
         elif ue_id in present and what == "push":
-            net.ue(ue_id).push(b"p" * 250)
+            net.push(net.lte.ue(ue_id), b"p" * 250)
         elif ue_id in present:
-            net.ue(ue_id).pull()
+            net.pull(net.lte.ue(ue_id))
 
     for t_ms, ue_id, what in sorted(actions):
         at(env, t_ms * MS, lambda u=ue_id % n_ues, w=what: act(u, w))

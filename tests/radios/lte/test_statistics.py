@@ -34,15 +34,15 @@ def _load(n_ues: int, period_ms: int, seconds: float, relay: RelayConfig | None,
     net = build(env, seed=seed, relay=relay)
     rng = np.random.default_rng(seed + 100)
     radius, angle = 1000.0 * np.sqrt(rng.random(n_ues)), 2 * np.pi * rng.random(n_ues)
-    ues = [net.add_ue(i) for i in range(n_ues)]
-    net.set_positions(np.arange(n_ues), np.column_stack([radius * np.cos(angle), radius * np.sin(angle)]))
+    ues = [net.lte.add_ue(i) for i in range(n_ues)]
+    net.lte.set_positions(np.arange(n_ues), np.column_stack([radius * np.cos(angle), radius * np.sin(angle)]))
     period_ns, end_ns = period_ms * MS, int(seconds * 1000) * MS
 
     def vehicle(ue, instants_ns: list[int]):
         for period_start, instant in zip(range(0, end_ns, period_ns), instants_ns, strict=False):
             yield env.timeout(period_start + instant - env.now)
-            ue.push(b"m" * 100)
-            ue.pull()
+            net.push(ue, b"m" * 100)
+            net.pull(ue)
 
     for ue in ues:
         env.process(vehicle(ue, rng.integers(0, period_ns, end_ns // period_ns).tolist()))
@@ -90,14 +90,14 @@ def test_latency_and_harq_shares_follow_the_unloaded_laws(n_ues, period_ms, seco
     assert ok.sum() >= 5900
     uplink_ms = pushes["uplink_ns"][ok] / MS
     uplink_law, downlink_law = _analytic_laws_ms()
-    assert uplink_ms.mean() == pytest.approx(expected_uplink_ms(net.config), rel=0.02)
+    assert uplink_ms.mean() == pytest.approx(expected_uplink_ms(net.lte.config), rel=0.02)
     _assert_p95_matches(uplink_ms, uplink_law)
     _within_binomial(pushes["ul_retx"], pushes["outcome"] == "harq exhausted")
 
     answered = pulls["outcome"] == "delivered"
     downlink_ms = (pulls["delivered_ns"] - pulls["served_ns"])[answered] / MS
     assert answered.sum() >= 0.99 * ok.sum()
-    assert downlink_ms.mean() == pytest.approx(expected_downlink_ms(net.config), rel=0.02)
+    assert downlink_ms.mean() == pytest.approx(expected_downlink_ms(net.lte.config), rel=0.02)
     _assert_p95_matches(downlink_ms, downlink_law)
     served = pulls["served_ns"] >= 0
     _within_binomial(pulls["dl_retx"][served], (pulls["outcome"] == "harq exhausted")[served])

@@ -16,7 +16,7 @@ def test_unloaded_push_reaches_the_server_at_the_modelled_instant(env, exact_net
     # push at 2.5 ms; SR offset 7 of period 10: SR in subframe 7, grant in 10, PUSCH in 14,
     # decoded at the end of subframe 14 = 15 ms, backhaul 2 ms -> server at 17 ms.
     (ue,) = place(exact_net, [(0.0, 0.0)], offsets=[7])
-    at(env, 2_500_000, lambda: ue.push(b"m" * 300))
+    at(env, 2_500_000, lambda: exact_net.push(ue, b"m" * 300))
     env.run(until=100 * MS)
     row = exact_net.push_table()
     assert row["outcome"].tolist() == ["delivered"]
@@ -26,7 +26,7 @@ def test_unloaded_push_reaches_the_server_at_the_modelled_instant(env, exact_net
 
 def test_push_exactly_at_an_sr_occasion_uses_it(env, exact_net):
     (ue,) = place(exact_net, [(0.0, 0.0)], offsets=[0])
-    ue.push(b"m")
+    exact_net.push(ue, b"m")
     env.run(until=100 * MS)
     assert exact_net.push_table()["server_ns"][0] == (0 + 3 + 4 + 1 + 2) * MS
 
@@ -34,7 +34,7 @@ def test_push_exactly_at_an_sr_occasion_uses_it(env, exact_net):
 def test_preallocated_access_skips_sr_and_grant(env):
     net = build(env, access="preallocated", **EXACT)
     (ue,) = place(net, [(0.0, 0.0)], offsets=[7])
-    at(env, 2_500_000, lambda: ue.push(b"m" * 300))
+    at(env, 2_500_000, lambda: net.push(ue, b"m" * 300))
     env.run(until=100 * MS)
     assert net.push_table()["server_ns"][0] == (3 + 1 + 2) * MS
 
@@ -45,7 +45,7 @@ def test_sr_wait_is_the_time_to_the_next_occasion(offset, push_ns):
     env = simpy.Environment()
     net = build(env, **EXACT)
     (ue,) = place(net, [(0.0, 0.0)], offsets=[offset])
-    at(env, push_ns, lambda: ue.push(b"m" * 100))
+    at(env, push_ns, lambda: net.push(ue, b"m" * 100))
     env.run(until=200 * MS)
     sr_ms = next(n for n in range(-(-push_ns // MS), 10**6) if n % 10 == offset)
     assert net.push_table()["server_ns"][0] == (sr_ms + 3 + 4 + 1 + 2) * MS
@@ -57,13 +57,13 @@ def test_mean_over_random_offsets_matches_the_analytic_mean(env):
     p = 0.1
     e_k = sum(k * (1 - p) * p**k for k in range(4)) / (1 - p**4)
     analytic_ms = 5 + 3 + 4 + 1 + 8 * e_k + 2.0 + 0.25
-    assert analytic_ms == pytest.approx(expected_uplink_ms(build(env).config))
+    assert analytic_ms == pytest.approx(expected_uplink_ms(build(env).lte.config))
     net = build(env, seed=3)
     n = 2000
     ues = place(net, [(0.0, 0.0)] * n)
     rng = np.random.default_rng(11)
     for i, ue in enumerate(ues):
-        at(env, i * 20 * MS + int(rng.integers(0, 20 * MS)), lambda ue=ue: ue.push(b"m" * 300))
+        at(env, i * 20 * MS + int(rng.integers(0, 20 * MS)), lambda ue=ue: net.push(ue, b"m" * 300))
     env.run(until=(n * 20 + 200) * MS)
     table = net.push_table()
     ok = table["outcome"] == "delivered"
@@ -75,7 +75,7 @@ def test_each_retransmission_adds_exactly_one_harq_round_trip(env):
     net = build(env, seed=5, ul_bler=0.5, backhaul_jitter="none")
     ues = place(net, [(0.0, 0.0)] * 200, offsets=[0] * 200)
     for i, ue in enumerate(ues):
-        at(env, i * 40 * MS, lambda ue=ue: ue.push(b"m" * 200))
+        at(env, i * 40 * MS, lambda ue=ue: net.push(ue, b"m" * 200))
     env.run(until=10_000 * MS)
     table = net.push_table()
     ok = table["outcome"] == "delivered"
@@ -89,7 +89,7 @@ def test_retransmission_counts_follow_the_truncated_geometric_law(env):
     ues = place(net, [(0.0, 0.0)] * 40)
     for step in range(n // 40):
         for ue in ues:
-            at(env, step * 100 * MS + ue.node_id * MS, lambda ue=ue: ue.push(b"m" * 100))
+            at(env, step * 100 * MS + ue.node_id * MS, lambda ue=ue: net.push(ue, b"m" * 100))
     env.run(until=(n // 40 * 100 + 200) * MS)
     table = net.push_table()
     lost = table["outcome"] == "harq exhausted"
@@ -104,8 +104,8 @@ def test_bler_one_loses_every_message_as_harq_exhausted(env):
     net = build(env, ul_bler=1.0, backhaul_jitter="none")
     ues = place(net, [(0.0, 0.0)] * 8, offsets=[0] * 8)  # 8 x 6 RBs: one TTI
     for ue in ues:
-        ue.push(b"m" * 100)
-        ue.pull()
+        net.push(ue, b"m" * 100)
+        net.pull(ue)
     env.run(until=1000 * MS)
     for table in (net.push_table(), net.pull_table()):
         assert set(table["outcome"].tolist()) == {"harq exhausted"}

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from radios.lte import deliveries
-from radios.lte.deliveries import COLUMNS, DeliveryRows
 from radios.records import Table
-from radios.relay import StoredMessage
+from radios.relay import StoredMessage, deliveries
+from radios.relay.deliveries import COLUMNS, DeliveryRows
 
 
 def _messages(k: int, n: int) -> tuple[StoredMessage, ...]:

@@ -17,7 +17,7 @@ from operator import itemgetter
 
 import numpy as np
 
-from radios.relay import StoredMessage
+from radios.relay.server import StoredMessage
 
 BLOCK_MESSAGES = 1 << 16
 

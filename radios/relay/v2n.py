@@ -1,0 +1,164 @@
+"""The relay's V2N protocol over LTE: a vehicle pushes its message to the relay server and pulls its area.
+
+Algorithm 1's PushMessageToCloud and PullCellularVehicle. A push carries the message's bytes uplink as
+one payload of its size; at the server it is stored under the tile of the position it was sent from
+(`RelayServer.store`). A pull carries a request of `RelayConfig.request_bytes` uplink; the server
+answers it at once with the fresh messages of the puller's area (`RelayServer.serve`) and the response
+(`PullResponse.size_bytes`: header, messages and their headers) goes back downlink. The LTE layer
+(`radios.lte.network`) only carries the payloads and reports when each arrived or why it was lost;
+this module turns those reports into one record per push and per pull (exact times, an `Outcome`)
+and one row per delivered message.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from radios.lte.link import Sdu
+from radios.lte.network import LteInterface, LteNetwork
+from radios.outcomes import Outcome
+from radios.records import UNSET, Table
+from radios.relay import deliveries
+from radios.relay.server import PullResponse, RelayServer, StoredMessage
+
+_PUSH, _PULL = 0, 1
+
+# Pushes and pulls share their uplink columns, so the uplink reports write either table alike.
+_COMMON = ("node", "cell", "outcome", "end_ns", "enb_ns", "ul_retx")
+PUSH_COLUMNS = (*_COMMON, "push_ns", "size_bytes", "server_ns")
+PULL_COLUMNS = (*_COMMON, "pull_ns", "served_ns", "dl_enb_ns", "delivered_ns", "dl_retx", "n_messages",
+                "response_bytes")
+DELIVERY_COLUMNS = deliveries.COLUMNS
+
+
+class PullDelivery(NamedTuple):
+    """A pull response as the vehicle receives it: the carried messages and the pull's times."""
+
+    receiver: int
+    pull_id: int
+    pull_ns: int
+    served_ns: int
+    delivered_ns: int
+    messages: list[StoredMessage]
+
+
+class V2nRelay:
+    """Push and pull between the UEs of one LTE network and one relay server; the network's endpoint.
+
+    `on_deliveries(list[PullDelivery])` gets every response delivered at one instant;
+    `on_delivery[ue](PullDelivery)` (per interface) gets each of that UE's, before the batch.
+    """
+
+    def __init__(self, lte: LteNetwork, server: RelayServer) -> None:
+        self.lte = lte
+        self.server = server
+        lte.endpoint = self
+        self.on_deliveries: Callable[[list[PullDelivery]], None] | None = None
+        self.on_delivery: dict[LteInterface, Callable[[PullDelivery], None]] = {}
+        self._request_bytes = server.config.request_bytes
+        self.pushes = Table(*PUSH_COLUMNS)
+        self.pulls = Table(*PULL_COLUMNS)
+        self._delivered = deliveries.DeliveryRows()
+        self._tables = (self.pushes, self.pulls)
+
+    # -- the vehicle's side -----------------------------------------------------------------------
+    def push(self, ue: LteInterface, message: bytes) -> int:
+        """Send `message` (the latest awareness message) to the relay server; returns the push id."""
+        now = self.lte.env.now
+        size = len(message)
+        rec = self.pushes.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, size, UNSET))
+        tile = self.server.tile_of(ue.x_m, ue.y_m)
+        self.lte.send_up(ue, size, (_PUSH, rec, tile, message))
+        return rec
+
+    def pull(self, ue: LteInterface) -> int:
+        """Ask the server for the fresh messages of `ue`'s area; returns the pull id."""
+        now = self.lte.env.now
+        rec = self.pulls.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, UNSET, UNSET, UNSET,
+                              0, 0, 0))
+        tile = self.server.tile_of(ue.x_m, ue.y_m)
+        self.lte.send_up(ue, self._request_bytes, (_PULL, rec, tile, b""))
+        return rec
+
+    # -- the LTE network's reports (radios.lte.network.Endpoint) ----------------------------------
+    def uplink_lost(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
+        kind, rec = sdu.tag[0], sdu.tag[1]  # type: ignore[index]
+        self._tables[kind].set(rec, outcome=outcome, end_ns=t_ns, ul_retx=sdu.retx)
+
+    def uplink_arrived(self, sdu: Sdu, arrival_ns: int) -> None:
+        """At the server: a push is stored, a pull served."""
+        kind, rec, tile, message = sdu.tag  # type: ignore[misc]
+        ue: LteInterface = sdu.ue  # type: ignore[assignment]
+        if kind == _PUSH:
+            outcome = self.server.store(ue.node_id, tile, sdu.created_ns, arrival_ns, message)
+            server_ns = UNSET if outcome == Outcome.SERVER_DOWN else arrival_ns
+            self.pushes.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, server_ns=server_ns, outcome=outcome,
+                            end_ns=arrival_ns)
+            return
+        self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx)
+        response = self.server.serve(ue.node_id, tile, arrival_ns)
+        if response is None:
+            self.pulls.set(rec, outcome=Outcome.SERVER_DOWN, end_ns=arrival_ns)
+            return
+        self.pulls.set(rec, served_ns=arrival_ns)
+        t_enb = self.lte.send_down(ue, response.size_bytes, (rec, response), arrival_ns)
+        if t_enb is not None:
+            self.pulls.set(rec, dl_enb_ns=t_enb, n_messages=response.count, response_bytes=response.size_bytes)
+
+    def downlink_lost(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
+        self.pulls.set(sdu.tag[0], dl_retx=sdu.retx, outcome=outcome, end_ns=t_ns)  # type: ignore[index]
+
+    def downlink_arrived(self, sdus: list[Sdu], now_ns: int) -> None:
+        """The responses the UEs decoded at `now_ns`: recorded, then handed to the callbacks."""
+        delivered = []
+        for sdu in sdus:
+            rec, response = sdu.tag  # type: ignore[misc]
+            ue: LteInterface = sdu.ue  # type: ignore[assignment]
+            delivery = self._delivery(rec, ue.node_id, response, sdu.retx, now_ns)
+            callback = self.on_delivery.get(ue)
+            if callback is not None:
+                callback(delivery)
+            delivered.append(delivery)
+        if self.on_deliveries is not None:
+            self.on_deliveries(delivered)
+
+    def _delivery(self, rec: int, node: int, response: PullResponse, dl_retx: int, now_ns: int) -> PullDelivery:
+        """Record pull `rec` as delivered at `now_ns`, with a row per carried message."""
+        self.pulls.set(rec, dl_retx=dl_retx, delivered_ns=now_ns, outcome=Outcome.DELIVERED, end_ns=now_ns)
+        pull_ns, served_ns = self.pulls.get(rec, "pull_ns"), self.pulls.get(rec, "served_ns")
+        messages = response.messages()
+        self._delivered.add(node, rec, served_ns, pull_ns, now_ns, tuple(messages))
+        return PullDelivery(node, rec, pull_ns, served_ns, now_ns, messages)
+
+    # -- records ----------------------------------------------------------------------------------
+    @property
+    def deliveries(self) -> deliveries.DeliveryRows:
+        """One row per delivered message (`DELIVERY_COLUMNS`), read like a `Table`."""
+        return self._delivered
+
+    def push_table(self) -> dict[str, np.ndarray]:
+        """One row per push (columns for `pandas.DataFrame`); adds `uplink_ns` = server - push."""
+        self.lte.expire()
+        table = self.pushes.to_columns()
+        table["uplink_ns"] = np.where(table["server_ns"] >= 0, table["server_ns"] - table["push_ns"], UNSET)
+        return table
+
+    def pull_table(self) -> dict[str, np.ndarray]:
+        """One row per pull; adds `round_trip_ns` = delivered - pull."""
+        self.lte.expire()
+        table = self.pulls.to_columns()
+        done = table["delivered_ns"] >= 0
+        table["round_trip_ns"] = np.where(done, table["delivered_ns"] - table["pull_ns"], UNSET)
+        return table
+
+    def delivery_table(self) -> dict[str, np.ndarray]:
+        """One row per delivered message: its times, plus uplink, server wait, downlink and age (ns)."""
+        table = self._delivered.to_columns()
+        table["uplink_ns"] = table["server_ns"] - table["push_ns"]
+        table["server_wait_ns"] = table["served_ns"] - table["server_ns"]
+        table["downlink_ns"] = table["delivered_ns"] - table["served_ns"]
+        table["age_ns"] = table["delivered_ns"] - table["push_ns"]
+        return table
