@@ -18,6 +18,9 @@ from radios.lte.config import LteConfig
 from radios.relay import RelayConfig
 
 COMM_KINDS = ("none", "radio", "oracle")
+#: Where the LTE eNB stands: "merge", one site at the scenario's merge point (set when the run is assembled,
+#: `cosim.simulation.enb_at_merge`), or "config", `lte.sites_xy_m` as given.
+ENB_SITES = ("merge", "config")
 #: The vehicles' 802.11p channel: two-ray interference path loss with Nakagami fading (m = 1.5 below
 #: 80 m, 0.75 beyond), the combination Veins uses for highway studies (Sommer et al., IEEE TVT 2011;
 #: Nakagami parameters from Taliwal et al., VANET 2004); only per-reason counts are kept of receptions.
@@ -37,10 +40,12 @@ class CommConfig:
     access_category: str = "BE"  # EDCA access category of awareness messages
     ieee80211p: Ieee80211pConfig = field(default_factory=lambda: VEHICULAR_80211P)
     lte: LteConfig = field(default_factory=LteConfig)
+    enb_site: str = "merge"  # ENB_SITES: "merge" replaces `lte.sites_xy_m` by the merge point
     relay_server: RelayConfig = field(default_factory=RelayConfig)
 
     def __post_init__(self) -> None:
         check_choice("comm", self.kind, COMM_KINDS)
+        check_choice("enb_site", self.enb_site, ENB_SITES)
         check_choice("scenario", self.scenario, RADIO_SCENARIOS)
         check_choice("relay", self.relay, (True, False))
         check_int("relay_max_messages", self.relay_max_messages, 0)

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from cosim.appconfig import CommConfig
 from cosim.application import FleetApplication
 from cosim.channels import NoChannel, OracleChannel
 from cosim.controllers import Controller
 from cosim.kernel import Kernel
-from cosim.merge_gap import geometry_from_net
+from cosim.merge_gap import MergeGeometry, geometry_from_net
 from cosim.road_log import AccidentCause, RoadLog, count_by_cause
 from cosim.runconfig import RunConfig
 from cosim.seeding import component_rng, sumo_seed
@@ -87,7 +88,14 @@ def make_kernel(config: RunConfig, controller: Controller | None = None, cache_d
     return Kernel(bridge, config.kernel, controller)
 
 
-def make_channel(config: RunConfig, kernel: Kernel):
+def enb_at_merge(comm: CommConfig, geometry: MergeGeometry) -> CommConfig:
+    """`comm` with its eNB where the scenario puts it: with `enb_site` "merge", one site at the merge point."""
+    if comm.kind != "radio" or comm.enb_site != "merge":
+        return comm
+    return replace(comm, lte=replace(comm.lte, sites_xy_m=((geometry.merge_x_m, geometry.merge_y_m),)))
+
+
+def make_channel(config: RunConfig, kernel: Kernel, geometry: MergeGeometry):
     """The channel of `config.comm`: none, oracle, or the modelled radios on the kernel's clock."""
     kind = config.comm.kind
     if kind == "none":
@@ -97,15 +105,17 @@ def make_channel(config: RunConfig, kernel: Kernel):
     from cosim.radio_channel import RadioChannel
 
     freshness_ns = s_to_ns(config.app.freshness_s) if config.app is not None else 0
-    return RadioChannel(kernel.env, config.comm, config.seed, kernel.config.step_ns, freshness_ns)
+    return RadioChannel(kernel.env, enb_at_merge(config.comm, geometry), config.seed, kernel.config.step_ns,
+                        freshness_ns)
 
 
 def make_application(config: RunConfig, kernel: Kernel) -> FleetApplication | None:
     """The learners of `config.app` on `kernel` (None: SUMO drives everyone)."""
     if config.app is None:
         return None
-    return FleetApplication(kernel, config.app, geometry_from_net(kernel.bridge.net_file),
-                            make_channel(config, kernel), component_rng(config.seed, "agents"),
+    geometry = geometry_from_net(kernel.bridge.net_file)
+    return FleetApplication(kernel, config.app, geometry, make_channel(config, kernel, geometry),
+                            component_rng(config.seed, "agents"),
                             max_accel_m_s2=config.traffic.max_accel_m_s2,
                             max_decel_m_s2=config.traffic.max_decel_m_s2,
                             vehicle_length_m=config.traffic.vehicle_length_m, min_gap_m=config.traffic.min_gap_m,
@@ -139,8 +149,9 @@ class Simulation:
 
 
 def assemble(config: RunConfig, controller: Controller | None = None, cache_dir: Path | None = None) -> Simulation:
-    """Kernel (not yet started), learners, road log and timeline of `config`."""
+    """Kernel (not yet started), learners, road log and timeline of `config` (recorded with its eNB site)."""
     kernel = make_kernel(config, controller, cache_dir)
+    config = replace(config, comm=enb_at_merge(config.comm, geometry_from_net(kernel.bridge.net_file)))
     app = make_application(config, kernel)
     freshness_ns = s_to_ns(config.app.freshness_s) if config.app is not None else 0
     road = RoadLog(kernel, freshness_ns, app.message_age_ns if app is not None else None)

@@ -1,7 +1,8 @@
 """Base-station sites and attachment: each UE attaches to the nearest site within the cell radius.
 
-The default layout is one site (the issue: at the merge point); `hex_sites` lays a hexagonal grid of
-a given inter-site distance for larger maps (the 3GPP macro layout of TR 36.942 §4.2, one cell per site).
+The default layout is one site (`LteConfig`: a co-simulation run puts it at the merge point);
+`hex_sites` lays a hexagonal grid of a given inter-site distance for larger maps (the 3GPP macro layout
+of TR 36.942 §4.2, one cell per site).
 """
 
 from __future__ import annotations

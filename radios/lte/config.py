@@ -1,25 +1,29 @@
 """LTE access configuration: one frozen dataclass, validated on construction.
 
 Defaults and where they come from
-- one site at (0, 0) with a 1000 m coverage radius: the issue (one eNB at the merge point; the caller
-  passes the merge point's coordinates, or `hex_sites(...)` for larger maps);
+- one site with a 1000 m coverage radius: an assumption, one macro cell covering the whole merge road
+  (600 m + 200 m of highway, a 300 m ramp) from the merge point; the site is at (0, 0) for the radio
+  alone, a co-simulation run puts it at the scenario's merge point (`cosim.appconfig.ENB_SITES`), and
+  `hex_sites(...)` lays out larger maps;
 - 10 MHz = 50 resource blocks per TTI in each direction (TS 36.101 Table 5.6-1);
 - CQI 8 uplink (16QAM, rate 490/1024, 1.91 bit/RE) and CQI 10 downlink (64QAM, rate 466/1024,
   2.73 bit/RE) (TS 36.213 Table 7.2.3-1): an assumption for a mid-cell vehicle, the middle of the
   CQI range LTE macro cells report; `*_cqi_by_distance` replaces it with a distance-band table;
 - SR period 10 ms with a uniformly random per-UE offset (TS 36.213 Table 10.1.5-1 allows 1-80 ms;
-  10 ms is the issue's and a common operator setting), grant 3 ms after the SR (eNB processing, the
-  issue; the user-plane latency budget of Holma & Toskala, "LTE for UMTS"), PUSCH 4 TTIs after the grant
+  10 ms, I_SR 15-34, is a common operator setting), grant 3 ms after the SR (eNB processing, from the
+  user-plane latency budget of Holma & Toskala, "LTE for UMTS"), PUSCH 4 TTIs after the grant
   (TS 36.213 §8.0); `access="preallocated"` skips SR and grant (a grant every TTI, as Simu5G's
   pre-allocated access);
-- round-robin scheduling (the issue), proportional fair as an option with a 100-TTI averaging window
-  (an assumption; Jalali et al., "Data throughput of CDMA-HDR", VTC 2000, use about 1.7 s);
+- round-robin scheduling (an assumption: the paper names no scheduler, and round robin is the
+  baseline of LTE scheduling studies: Capozzi et al., "Downlink packet scheduling in LTE cellular
+  networks: key design issues and a survey", IEEE COMST 2013), proportional fair as an option with
+  a 100-TTI averaging window (an assumption; Jalali et al., "Data throughput of CDMA-HDR", VTC 2000, use about 1.7 s);
 - BLER 0.1 per transmission, the usual LTE link-adaptation target (Holma & Toskala), at most 3
   retransmissions 8 ms apart (TS 36.321 §5.4.2, maxHARQ-Tx = 4 of TS 36.331);
-- eNB <-> edge server one-way delay 2 ms (the issue) plus a uniform jitter in [0, 0.5 ms): an
-  assumption for a short edge link (MEC co-located with the aggregation site);
-- downlink: 4 TTIs after the transmission TTI before the application sees the data (the issue; the
-  UE's HARQ ACK is due in n + 4, TS 36.213 §10.1);
+- eNB <-> edge server one-way delay 2 ms plus a uniform jitter in [0, 0.5 ms): an assumption for a
+  short edge link (MEC co-located with the aggregation site);
+- downlink: 4 TTIs after the transmission TTI before the application sees the data (the UE's HARQ
+  ACK is due in n + 4, TS 36.213 §10.1);
 - PDCP discard timer 100 ms (TS 36.331 discardTimer ms100): an awareness message older than one
   10 Hz period has been superseded by the next, so it is dropped ("discarded") instead of queued;
 - 35 bytes of IP/UDP/PDCP/RLC/MAC overhead per packet (see `constants`).

@@ -7,11 +7,11 @@ PullCellularVehicle). Fresh means generated (pushed) at most `ttl_s` ago. During
 answers nothing ("server down"); it restarts empty, so nothing stored before an outage is served
 afterwards as if fresh.
 
-Defaults (assumptions where no standard applies): 250 m tiles and one ring of neighbours (the
-issue); 1 s TTL (the issue; ETSI EN 302 637-2 keeps CAM information valid for about 1 s at most);
-a 16-byte pull request (requester id, tile, sequence number), an 8-byte response header and an
-8-byte header per carried message (sender id and generation time), sized like a compact binary
-(not JSON) protocol.
+Defaults (assumptions where no standard applies): 250 m tiles and one ring of neighbours, so a pull
+covers at least one tile (250 m) around the puller in every direction; 1 s TTL (ETSI EN 302 637-2
+keeps CAM information valid for about 1 s at most); a 16-byte pull request (requester id, tile,
+sequence number), an 8-byte response header and an 8-byte header per carried message (sender id and
+generation time), sized like a compact binary (not JSON) protocol.
 
 Speed: each tile caches an immutable snapshot of its entries (rebuilt only after a store into it),
 with its payload bytes and oldest generation time, so a pull costs O(tiles), not O(messages): the
