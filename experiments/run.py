@@ -9,12 +9,10 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 
 from cosim.appconfig import COMM_KINDS, MODES, mode_preset
 from cosim.fedavg import FEDAVG_MODES
-from cosim.kernel import KernelConfig
 from cosim.obu import RADIO_SCENARIOS
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
@@ -23,10 +21,11 @@ from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
 from cosim.timeline import around
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.models import checked_prior, model_path
+from experiments.configs import build_config
+from experiments.models import checked_prior
 from experiments.records import provenance, write_record
 from experiments.sweeps import outage_name
-from scenarios.registry import DEFAULT_SCENARIO, make
+from radios.config import check_choice
 
 
 def parser() -> ArgumentParser:
@@ -103,29 +102,25 @@ def _shares(text: str | None) -> tuple[float, ...] | None:
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     """The RunConfig of the command line (ConfigError names any bad field)."""
-    traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed)
-    comm, app = mode_preset(args.mode)
-    comm = replace(comm, kind=args.comm or comm.kind, scenario=args.scenario or comm.scenario,
-                   shares=_shares(args.shares))
+    comm_kind = args.comm or mode_preset(args.mode)[0].kind
+    check_choice("comm", comm_kind, COMM_KINDS)  # before the outages that need radios
     for option, name, _ in OUTAGE_OPTIONS:
         intervals = getattr(args, name)
-        if intervals and comm.kind != "radio":
-            raise UsageError(f"argument {option}: the {comm.kind!r} communication has no radios to take down "
+        if intervals and comm_kind != "radio":
+            raise UsageError(f"argument {option}: the {comm_kind!r} communication has no radios to take down "
                              f"(use --mode v2n or v2x, or --comm radio)")
         check_intervals(option, intervals, args.sim_time)
-    comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=tuple(args.bs_outage)),
-                   relay_server=replace(comm.relay_server, outages_s=tuple(args.server_outage)))
     safety = SafetyConfig(mode=args.safety, emergency_decel_m_s2=args.emergency_decel,
                           sensor_range_m=args.sensor_range)
-    app = replace(app, fedavg=args.fedavg or app.fedavg, penetration=args.penetration, t_u_s=args.t_u, safety=safety,
-                  reward_form=args.reward, qlearning=replace(app.qlearning, initial_q=args.initial_q))
-    if args.prior != "none":
-        trained = model_path(args.mode, app)
-        model = trained if args.prior == "trained" else Path(args.prior)
-        checked_prior("--prior", model, args.mode, app)
-        app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
-    return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.sim_time), seed=int(args.seed),
-                     app=app, comm=comm)
+    cfg = build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
+                       sim_time_s=args.sim_time, seed=int(args.seed), fedavg=args.fedavg, safety=safety,
+                       reward_form=args.reward, t_u_s=args.t_u, penetration=args.penetration,
+                       initial_q=args.initial_q, prior=args.prior, comm_kind=args.comm,
+                       radio_scenario=args.scenario, shares=_shares(args.shares),
+                       bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
+    if cfg.app.qlearning.prior_path is not None:
+        checked_prior("--prior", Path(cfg.app.qlearning.prior_path), args.mode, cfg.app)
+    return cfg
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -12,17 +12,16 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.appconfig import MODES, mode_preset
+from cosim.appconfig import MODES
 from cosim.fedavg import FEDAVG_MODES
-from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
-from experiments.models import DEFAULT_T_U_S, checked_prior, model_path, t_u_tag
+from experiments.configs import build_config
+from experiments.models import DEFAULT_T_U_S, checked_prior, t_u_tag
 from radios.config import ConfigError, check_choice
-from scenarios.registry import DEFAULT_SCENARIO, make
 
 
 @dataclass(frozen=True)
@@ -106,21 +105,12 @@ class RunSpec:
                 f"{outages}")
 
     def run_config(self) -> RunConfig:
-        traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=self.flow_rate_veh_h,
-                       departure_speed_m_s=self.departure_speed_m_s)
-        comm, app = mode_preset(self.mode)
-        if self.mode != "none":  # "none" has no federation by definition
-            app = replace(app, fedavg=self.fedavg)
-        app = replace(app, safety=SafetyConfig(mode=self.safety), reward_form=self.reward, t_u_s=self.t_u_s)
         check_choice("prior", self.prior, PRIORS)
-        if self.prior == "trained":
-            model = model_path(self.mode, app)
-            app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
-        if comm.kind == "radio" and self.outages != "none":  # the reference modes have no radios to take down
-            comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=self.bs_outages_s),
-                           relay_server=replace(comm.relay_server, outages_s=self.server_outages_s))
-        return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=self.sim_time_s), seed=self.seed,
-                         app=app, comm=comm)
+        return build_config(self.mode, flow_rate_veh_h=self.flow_rate_veh_h,
+                            departure_speed_m_s=self.departure_speed_m_s, sim_time_s=self.sim_time_s,
+                            seed=self.seed, fedavg=None if self.mode == "none" else self.fedavg,  # none: no FL
+                            safety=SafetyConfig(mode=self.safety), reward_form=self.reward, t_u_s=self.t_u_s,
+                            prior=self.prior, bs_outages_s=self.bs_outages_s, server_outages_s=self.server_outages_s)
 
 
 def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: Sequence[tuple[float, float]]) -> str:

@@ -21,7 +21,6 @@ import sys
 import tempfile
 import zlib
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -31,19 +30,18 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from cosim.appconfig import MODES, mode_preset
+from cosim.appconfig import MODES
 from cosim.fedavg import FEDAVG_MODES
-from cosim.kernel import KernelConfig
 from cosim.qlearning import load_q_table, save_q_table
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, check_output, number, run_cli
+from experiments.configs import build_config
 from experiments.models import DEFAULT_T_U_S, model_name, model_path, sidecar, sidecar_path, t_u_tag
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
-from scenarios.registry import DEFAULT_SCENARIO, make
 
 MAX_EPISODES = 10_000
 POOLINGS = ("cumulative", "last")
@@ -80,15 +78,11 @@ def episode_seed(seed: int, episode: int) -> int:
 
 def episode_config(args: Any, episode: int, prior: Path | None) -> RunConfig:
     """The run of one episode: the mode's preset with the options, starting from `prior`."""
-    comm, app = mode_preset(args.mode)
-    if args.fedavg is not None and args.mode != "none":
-        app = replace(app, fedavg=args.fedavg)
-    qlearning = replace(app.qlearning, initial_q=args.initial_q, prior_path=None if prior is None else str(prior))
-    app = replace(app, safety=SafetyConfig(mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
-                  qlearning=qlearning)
-    traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed)
-    return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=args.episode_time),
-                     seed=episode_seed(int(args.seed), episode), app=app, comm=comm)
+    return build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
+                        sim_time_s=args.episode_time, seed=episode_seed(int(args.seed), episode),
+                        fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
+                        safety=SafetyConfig(mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
+                        initial_q=args.initial_q, prior=prior)
 
 
 def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:

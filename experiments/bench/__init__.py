@@ -7,15 +7,12 @@ import pkgutil
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import replace
 
-from cosim.appconfig import mode_preset
-from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from experiments.cli import number
+from experiments.configs import build_config
 from radios.config import MAX_TIME_S, MIN_TIME_S
-from scenarios.merge import MergeConfig
 
 #: Upper bounds of the benchmarks' options (their lower bounds are in their parsers): a day simulated, ten
 #: thousand UEs or vehicles, 1 MB messages, a thousand repeats.
@@ -50,6 +47,5 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
 
 def run_config(args: argparse.Namespace) -> RunConfig:
     """The benchmarked run: the mode's preset at 1400 veh/h with the chosen safety layer."""
-    comm, app = mode_preset(args.mode)
-    return RunConfig(traffic=MergeConfig(flow_rate_veh_h=1400.0), kernel=KernelConfig(sim_time_s=args.sim_time),
-                     comm=comm, app=replace(app, safety=SafetyConfig(mode=args.safety)))
+    return build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
+                        safety=SafetyConfig(mode=args.safety))

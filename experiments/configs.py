@@ -1,0 +1,48 @@
+"""The one builder of a run's configuration from a mode and the options the command lines offer.
+
+`experiments.run` (and `train_env`), the sweeps' `RunSpec`, `experiments.train`'s episodes and the
+benchmarks all call `build_config`; each keeps only its own policy (which options it offers, how it
+names a prior, how it checks one). An option left at None keeps the mode's preset (`mode_preset`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from cosim.appconfig import mode_preset
+from cosim.kernel import KernelConfig
+from cosim.runconfig import RunConfig
+from cosim.safety import SafetyConfig
+from experiments.models import DEFAULT_T_U_S, model_path
+from scenarios.registry import DEFAULT_SCENARIO, make
+
+
+def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_m_s: float = 7.5,
+                 sim_time_s: float = 300.0, seed: int = 0, fedavg: str | None = None,
+                 safety: SafetyConfig | None = None, reward_form: str = "capped", t_u_s: float = DEFAULT_T_U_S,
+                 penetration: float | None = None, initial_q: float | None = None, prior: str | Path | None = None,
+                 comm_kind: str | None = None, radio_scenario: str | None = None,
+                 shares: tuple[float, ...] | None = None, bs_outages_s: tuple[tuple[float, float], ...] = (),
+                 server_outages_s: tuple[tuple[float, float], ...] = ()) -> RunConfig:
+    """The RunConfig of `mode` on the default scenario with these options (ConfigError names a bad field).
+
+    `prior`: None or "none" (an empty table), "trained" (`experiments.train`'s model of this mode and
+    application) or a model's path. Outages apply to the radios: a communication without any has none
+    to take down, and they are left out.
+    """
+    traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=flow_rate_veh_h, departure_speed_m_s=departure_speed_m_s)
+    comm, app = mode_preset(mode)
+    comm = replace(comm, kind=comm_kind or comm.kind, scenario=radio_scenario or comm.scenario,
+                   shares=shares if shares is not None else comm.shares)
+    if comm.kind == "radio" and (bs_outages_s or server_outages_s):
+        comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=tuple(bs_outages_s)),
+                       relay_server=replace(comm.relay_server, outages_s=tuple(server_outages_s)))
+    qlearning = app.qlearning if initial_q is None else replace(app.qlearning, initial_q=initial_q)
+    app = replace(app, fedavg=fedavg or app.fedavg, safety=safety or SafetyConfig(), reward_form=reward_form,
+                  t_u_s=t_u_s, penetration=app.penetration if penetration is None else penetration,
+                  qlearning=qlearning)
+    if prior is not None and prior != "none":
+        model = model_path(mode, app) if prior == "trained" else Path(prior)
+        app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
+    return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), seed=seed, app=app, comm=comm)
