@@ -1,0 +1,48 @@
+"""The one RunConfig builder: options left out keep the mode's preset; outages only where radios are."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cosim.appconfig import mode_preset
+from cosim.safety import SafetyConfig
+from experiments.configs import build_config
+from experiments.models import model_path
+from radios.config import ConfigError
+
+
+def test_options_left_out_keep_the_mode_preset():
+    comm, app = mode_preset("v2n")
+    cfg = build_config("v2n", safety=app.safety)
+    assert cfg.comm == comm and cfg.app == app
+    assert (cfg.traffic.flow_rate_veh_h, cfg.kernel.sim_time_s, cfg.seed) == (1400.0, 300.0, 0)
+
+
+def test_options_given_reach_their_fields():
+    cfg = build_config("v2x", flow_rate_veh_h=1000.0, sim_time_s=60.0, seed=5, fedavg="qtable",
+                       safety=SafetyConfig(mode="off"), t_u_s=1.0, penetration=0.5, initial_q=2.0, comm_kind="oracle")
+    assert (cfg.traffic.flow_rate_veh_h, cfg.kernel.sim_time_s, cfg.seed) == (1000.0, 60.0, 5)
+    assert (cfg.app.fedavg, cfg.app.safety.mode, cfg.app.t_u_s, cfg.app.penetration) == ("qtable", "off", 1.0, 0.5)
+    assert cfg.app.qlearning.initial_q == 2.0 and cfg.comm.kind == "oracle"
+
+
+def test_outages_go_to_the_radios_and_are_left_out_without_them():
+    outages = {"bs_outages_s": ((10.0, 20.0),), "server_outages_s": ((30.0, 40.0),)}
+    radio = build_config("v2x", **outages)
+    assert radio.comm.lte.base_station_outages_s == ((10.0, 20.0),)
+    assert radio.comm.relay_server.outages_s == ((30.0, 40.0),)
+    assert build_config("none", **outages).comm == build_config("none").comm
+
+
+def test_a_trained_prior_is_the_model_of_this_mode_and_application():
+    cfg = build_config("v2x", prior="trained", t_u_s=1.0)
+    assert cfg.app.qlearning.prior_path == str(model_path("v2x", cfg.app))
+    assert build_config("v2x", prior=Path("/m.npz")).app.qlearning.prior_path == "/m.npz"
+    assert build_config("v2x", prior="none").app.qlearning.prior_path is None
+
+
+def test_a_bad_value_is_named():
+    with pytest.raises(ConfigError, match="mode"):
+        build_config("v3x")
