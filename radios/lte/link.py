@@ -7,8 +7,8 @@ scheduler orders the backlogged UEs, each gets the RBs its whole buffer needs (a
 until the RBs left after HARQ retransmissions run out, and a transport block's HARQ fate is drawn at
 once: its retransmissions reserve the same RBs 8, 16, ... TTIs later (synchronous non-adaptive HARQ,
 TS 36.321 §5.4.2), and it is decoded at the end of its last attempt. When the last segment of a packet
-is scheduled its fate is known: the owner's `on_sent` receives it with `done_tti` (decoded at the
-start of that TTI), `retx` and `lost`.
+is scheduled its fate is known: the owner's `on_sent` receives it with `done_tti` and `decoded_ns`
+(decoded at the start of that TTI), `retx` and `lost`.
 
 Drops: the PDCP discard timer (TS 36.323 §5.4) for a packet none of whose segments was sent (RLC
 discards only those, TS 36.322 §5.3), checked when its UE comes up in the scheduling order and
@@ -32,7 +32,7 @@ from radios.outcomes import Outcome
 class Sdu:
     """A packet on one link: its sender's tag, UE, cell, size on air and HARQ-resolved fate."""
 
-    __slots__ = ("cell", "created_ns", "done_tti", "left", "lost", "retx", "size", "tag", "ue")
+    __slots__ = ("cell", "created_ns", "decoded_ns", "done_tti", "left", "lost", "retx", "size", "tag", "ue")
 
     def __init__(self, tag: object, ue: Hashable, cell: int, size: int, created_ns: int) -> None:
         self.tag = tag
@@ -42,13 +42,9 @@ class Sdu:
         self.left = size
         self.created_ns = created_ns
         self.done_tti = 0
+        self.decoded_ns = 0  # done_tti in ns, once the last segment is scheduled
         self.retx = 0
         self.lost = False
-
-    @property
-    def decoded_ns(self) -> int:
-        """When its last transmission was decoded (uplink: at the eNB; downlink: before the UE's decode)."""
-        return self.done_tti * TTI_NS
 
 
 class _Queue(deque):
@@ -212,6 +208,7 @@ class LinkEngine:
             if sdu.left:
                 break
             queue.popleft()
+            sdu.decoded_ns = sdu.done_tti * TTI_NS
             self._on_sent(sdu)
 
     def _reserve(self, n: int, retx: int, rbs: int) -> None:

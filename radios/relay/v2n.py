@@ -103,10 +103,12 @@ class V2nRelay:
         if response is None:
             self.pulls.set(rec, outcome=Outcome.SERVER_DOWN, end_ns=arrival_ns)
             return
-        self.pulls.set(rec, served_ns=arrival_ns)
         t_enb = self.lte.send_down(ue, response.size_bytes, (rec, response), arrival_ns)
-        if t_enb is not None:
-            self.pulls.set(rec, dl_enb_ns=t_enb, n_messages=response.count, response_bytes=response.size_bytes)
+        if t_enb is None:  # lost at once (reported to downlink_lost)
+            self.pulls.set(rec, served_ns=arrival_ns)
+        else:
+            self.pulls.set(rec, served_ns=arrival_ns, dl_enb_ns=t_enb, n_messages=response.count,
+                           response_bytes=response.size_bytes)
 
     def downlink_lost(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
         self.pulls.set(sdu.tag[0], dl_retx=sdu.retx, outcome=outcome, end_ns=t_ns)  # type: ignore[index]
