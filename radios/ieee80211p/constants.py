@@ -25,7 +25,7 @@ CW_MAX = 1023  # aCWmax
 BANDWIDTH_HZ = 10e6  # 10 MHz channel spacing (17.1.1)
 CCA_THRESHOLD_DBM = -65.0  # 17.3.10.6 CCA sensitivity at 10 MHz: energy detect threshold
 
-# --- MPDU overhead added to the payload (the L = payload + 36 octets) ---
+# --- MPDU overhead added to the payload: L = payload + 36 octets (MAC header, LLC/SNAP and FCS below) ---
 MAC_HEADER_BYTES = 24  # 9.3.2.1 data frame header without QoS Control / HT Control
 LLC_SNAP_BYTES = 8  # IEEE 802.2 LLC + SNAP header (RFC 1042 encapsulation)
 FCS_BYTES = 4  # 9.2.4.8 FCS field
