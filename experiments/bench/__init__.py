@@ -7,12 +7,16 @@ import pkgutil
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
+from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from experiments.cli import number
 from experiments.configs import build_config
-from radios.config import MAX_TIME_S, MIN_TIME_S
+from experiments.models import checked_prior
+from experiments.sweeps import PRIORS
+from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
 
 #: Upper bounds of the benchmarks' options (their lower bounds are in their parsers): a day simulated, ten
 #: thousand UEs or vehicles, 1 MB messages, a thousand repeats.
@@ -38,14 +42,25 @@ def median_wall_s(fn: Callable[[], object], repeats: int) -> tuple[float, list[f
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
-    """The options of the benchmarks that time a whole run: repeats, simulated time, mode, safety layer."""
+    """The options of the benchmarks that time a whole run: repeats, simulated time, mode, safety layer,
+    reward and prior."""
     p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs of each (median)")
     p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
     p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
+    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped)")
+    p.add_argument("--prior", default="none",
+                   help="none (an empty table: the fleet barely moves behind `informed`) or trained (the "
+                        "committed model of the mode, safety and reward, as the sweeps run; with --reward "
+                        "flow_merge)")
 
 
 def run_config(args: argparse.Namespace) -> RunConfig:
-    """The benchmarked run: the mode's preset at 1400 veh/h with the chosen safety layer."""
-    return build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
-                        safety=SafetyConfig(mode=args.safety))
+    """The benchmarked run: the mode's preset at 1400 veh/h with the chosen safety layer, reward and prior
+    (a missing or mismatched model is a one-line error naming --prior)."""
+    check_choice("prior", args.prior, PRIORS)
+    config = build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
+                          safety=SafetyConfig(mode=args.safety), reward_form=args.reward, prior=args.prior)
+    if config.app.qlearning.prior_path is not None:
+        checked_prior("--prior", Path(config.app.qlearning.prior_path), args.mode, config.app)
+    return config

@@ -1,7 +1,9 @@
 """`python -m experiments.bench run`: a whole 300 s `--mode v2x` run at flow 1400, against bare SUMO.
 
-Under the default `informed` safety layer the untrained fleet stands still and keeps ~50 learners on the
-road (a V2X sweep run took ~110 s against ~22 s under `off`, the workload measured before the layer).
+Under the default `informed` safety layer the untrained fleet (`--prior none`, the default) barely moves
+and keeps ~50 learners on the road (a V2X sweep run took ~110 s against ~22 s under `off`, the workload
+measured before the layer); `--prior trained --reward flow_merge` times the committed model's moving
+fleet instead, the sweeps' workload.
 
 Prints the wall time of the run (median of `--repeats`; the whole call: start, run and metrics), its
 ratio to a bare SUMO run of the same scenario (the kernel benchmark's, median of 3) and the split of the
@@ -87,7 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     shares = split(pstats.Stats(profiler))
     total = sum(shares.values())
     runs = ", ".join(f"{w:.2f}" for w in walls)
-    print(f"{args.mode} run of {args.sim_time:g} s, safety {args.safety}: median wall {wall:.2f} s ({runs})"
+    print(f"{args.mode} run of {args.sim_time:g} s, safety {args.safety}, reward {args.reward}, prior {args.prior}: "
+          f"median wall {wall:.2f} s ({runs})"
           f"; bare SUMO {bare:.2f} s; ratio {wall / bare:.1f}x")
     print("split (cProfile): " + ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in shares.items()))
     print(f"target: <= {TARGET_RATIO:g}x bare SUMO: {'met' if wall / bare <= TARGET_RATIO else 'missed'}")
