@@ -173,28 +173,29 @@ class RadioChannel:
         for slot, frame, t_ns, k in zip(slots, frames, send_ns, rows, strict=True):
             if t_ns > self.env.now:
                 yield self.env.timeout(t_ns - self.env.now)
-            self._send(slot, frame, {counter: p.get(k) for counter, p in piggybacks.items()})
+            self._send(slot, frame, k, piggybacks)
 
-    def _send(self, slot: int, frame: bytes, piggybacks: dict[str, Piggyback | None]) -> None:
+    def _send(self, slot: int, frame: bytes, k: int, piggybacks: dict[str, dict[int, Piggyback]]) -> None:
         if self.node[slot] < 0:  # left the road before its send time
             self.sender_left += 1
             return
         self.to_radios += 1
         node, obu = int(self.node[slot]), int(self.obu[slot])
         if obu & _HAS_80211P:
-            payload = self._relayed(slot, frame, piggybacks, "relayed_to_80211p")
+            payload = self._relayed(slot, frame, piggybacks, k, "relayed_to_80211p")
             self.medium.radio(node).send(payload, self._ac, replace_key="awareness")
             self._sent["80211p"] += 1
         if obu & _HAS_LTE:
             ue = self.lte.ue(node)
-            self.v2n.push(ue, self._relayed(slot, frame, piggybacks, "relayed_to_lte"))
+            self.v2n.push(ue, self._relayed(slot, frame, piggybacks, k, "relayed_to_lte"))
             self.v2n.pull(ue)
             self._sent["lte_push"] += 1
             self._sent["lte_pull"] += 1
 
-    def _relayed(self, slot: int, frame: bytes, piggybacks: dict[str, Piggyback | None], name: str) -> bytes:
-        """The frame towards one technology, with what the relay (if it is one) forwards on it."""
-        return self.relays[name].forward(slot, frame, piggybacks[name], self._forwarded[slot])
+    def _relayed(self, slot: int, frame: bytes, piggybacks: dict[str, dict[int, Piggyback]], k: int,
+                 name: str) -> bytes:
+        """Row `k`'s frame towards one technology, with what the relay (if it is one) forwards on it."""
+        return self.relays[name].forward(slot, frame, piggybacks[name].get(k), self._forwarded[slot])
 
     # --- receiving --------------------------------------------------------------------------------
 
