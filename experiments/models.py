@@ -15,6 +15,7 @@ from typing import Any
 
 from cosim.appconfig import AppConfig
 from cosim.learners import learner_kind
+from cosim.runconfig import RunConfig
 from cosim.state import StateSpace
 from experiments.cli import UsageError
 
@@ -88,3 +89,9 @@ def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:
     if n_states != states.n_states:
         raise UsageError(f"argument {option}: {model} has {n_states} states, not {states.n_states}")
     return model
+
+
+def check_run_prior(config: RunConfig, mode: str) -> None:
+    """`checked_prior` of the model a run of `mode` starts from, if it starts from one (naming --prior)."""
+    if config.app is not None and config.app.qlearning.prior_path is not None:
+        checked_prior("--prior", Path(config.app.qlearning.prior_path), mode, config.app)

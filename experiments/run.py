@@ -22,7 +22,7 @@ from cosim.sumo_bridge import SumoError
 from cosim.timeline import around
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
 from experiments.configs import build_config
-from experiments.models import checked_prior
+from experiments.models import check_run_prior
 from experiments.records import provenance, write_record
 from experiments.sweeps import outage_name
 from radios.config import check_choice
@@ -118,8 +118,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                        initial_q=args.initial_q, prior=args.prior, comm_kind=args.comm,
                        radio_scenario=args.scenario, shares=_shares(args.shares),
                        bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
-    if cfg.app.qlearning.prior_path is not None:
-        checked_prior("--prior", Path(cfg.app.qlearning.prior_path), args.mode, cfg.app)
+    check_run_prior(cfg, args.mode)
     return cfg
 
 

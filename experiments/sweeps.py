@@ -13,14 +13,13 @@ from __future__ import annotations
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 from cosim.appconfig import MODES
 from cosim.fedavg import FEDAVG_MODES
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
 from experiments.configs import build_config
-from experiments.models import DEFAULT_T_U_S, checked_prior, t_u_tag
+from experiments.models import DEFAULT_T_U_S, check_run_prior, t_u_tag
 from radios.config import ConfigError, check_choice
 
 
@@ -159,7 +158,5 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
                                          reward, prior, t_u_s, bs_outages_s, server_outages_s,
                                          one_run=sweep.parameter == "sim_time"))
     for spec in specs:
-        config = spec.run_config()  # validates every value before anything runs
-        if config.app.qlearning.prior_path is not None:
-            checked_prior("--prior", Path(config.app.qlearning.prior_path), spec.mode, config.app)
+        check_run_prior(spec.run_config(), spec.mode)  # validates every value before anything runs
     return specs

@@ -7,14 +7,13 @@ import pkgutil
 import statistics
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from experiments.cli import number
 from experiments.configs import build_config
-from experiments.models import checked_prior
+from experiments.models import check_run_prior
 from experiments.sweeps import PRIORS
 from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
 
@@ -61,6 +60,5 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     check_choice("prior", args.prior, PRIORS)
     config = build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
                           safety=SafetyConfig(mode=args.safety), reward_form=args.reward, prior=args.prior)
-    if config.app.qlearning.prior_path is not None:
-        checked_prior("--prior", Path(config.app.qlearning.prior_path), args.mode, config.app)
+    check_run_prior(config, args.mode)
     return config
