@@ -11,12 +11,17 @@ visits, so the model settles instead of following the last episode's traffic); `
 last episode's table alone (the models trained before this option existed). Writes
 `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>].npz` with a JSON sidecar (digest, state space,
 settings, curve) and `<out>/train_<safety>[_tu<t_u>].png`, the learning curves of every model of that
-safety layer and t_u.
+safety layer and t_u. `--seeds 0,1,2,3` trains one model per training seed (each its own episodes' traffic),
+kept under `<out>/models/seeds/` and reused when asked again with the same settings, and pools them,
+visit-weighted, into the model (the same sample average over all their episodes); its curve is the mean
+over the seeds, drawn with its 95 % confidence interval.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import shutil
 import sys
 import tempfile
 import zlib
@@ -28,6 +33,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
 from cosim.appconfig import MODES
 from cosim.fedavg import FEDAVG_MODES
@@ -38,12 +45,15 @@ from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.configs import build_config
-from experiments.models import DEFAULT_T_U_S, model_name, model_path, sidecar, sidecar_path, t_u_tag
+from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, t_u_tag
+from experiments.plot import ci95
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
 
 MAX_EPISODES = 10_000
+MAX_SEEDS = 100
 POOLINGS = ("cumulative", "last")
+CURVE_METRICS = ("departed", "arrived", "accidents", "cumulative_reward", "mean_reward", "mean_speed_m_s")
 
 
 def parser() -> ArgumentParser:
@@ -65,9 +75,19 @@ def parser() -> ArgumentParser:
     p.add_argument("--pooling", default="cumulative", choices=POOLINGS,
                    help="the next model: the visit-weighted average of every episode so far (cumulative, default) "
                    "or the last episode's table (last)")
-    p.add_argument("--seed", type=number(0, integer=True), default=0, help="training seed (integer >= 0)")
+    p.add_argument("--seeds", "--seed", type=seed_list, default=(0,),
+                   help="training seed, or comma-separated seeds whose models are pooled (integers >= 0; default 0)")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (models/ and the figure)")
     return p
+
+
+def seed_list(text: str) -> tuple[int, ...]:
+    """An argparse type: distinct integers >= 0, comma-separated, at most MAX_SEEDS of them."""
+    parse = number(0, integer=True)
+    seeds = tuple(int(parse(part)) for part in text.split(","))
+    if len(set(seeds)) != len(seeds) or len(seeds) > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"{text!r} is not up to {MAX_SEEDS} distinct integers >= 0")
+    return seeds
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -75,32 +95,74 @@ def episode_seed(seed: int, episode: int) -> int:
     return zlib.crc32(f"train|{seed}|{episode}".encode()) & 0x7FFFFFFF
 
 
-def episode_config(args: Any, episode: int, prior: Path | None) -> RunConfig:
-    """The run of one episode: the mode's preset with the options, starting from `prior`."""
+def episode_config(args: Any, seed: int, episode: int, prior: Path | None) -> RunConfig:
+    """The run of one episode of training seed `seed`: the mode's preset with the options, from `prior`."""
     return build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
-                        sim_time_s=args.episode_time, seed=episode_seed(int(args.seed), episode),
+                        sim_time_s=args.episode_time, seed=episode_seed(seed, episode),
                         fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
                         safety=SafetyConfig(mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
                         initial_q=args.initial_q, prior=prior)
 
 
+def training_settings(args: Any, seed: int) -> dict[str, Any]:
+    """How one seed's model is trained, as its sidecar stores it (JSON values: a stored one compares equal)."""
+    first = episode_config(args, seed, 0, None)
+    settings = {"mode": args.mode, "fedavg": first.app.fedavg, "safety": args.safety, "reward": args.reward,
+                "t_u_s": args.t_u, "initial_q": args.initial_q, "pooling": args.pooling,
+                "episodes": int(args.episodes), "episode_time_s": args.episode_time,
+                "flow_rate_veh_h": args.flow_rate, "departure_speed_m_s": args.departure_speed,
+                "seed": seed, "run_config": first.to_dict()}
+    return json.loads(json.dumps(settings))
+
+
 def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
-    """Run the episodes; return the model's path and the learning curve (one row per episode)."""
-    first = episode_config(args, 0, None)  # every value is checked before anything runs or is written
-    name = model_name(args.mode, first.app)
+    """Train (or reuse) each seed's model, pool them; return the model's path and its curve."""
+    first = episode_config(args, args.seeds[0], 0, None)  # every value is checked before anything runs or is written
     model = model_path(args.mode, first.app, args.out / "models")
-    for path in (model, sidecar_path(model), curves_path(args.out, args.safety, args.t_u)):
+    seed_models = [model] if len(args.seeds) == 1 else [seed_model_path(model, seed) for seed in args.seeds]
+    for path in (*seed_models, model, *map(sidecar_path, (*seed_models, model)),
+                 curves_path(args.out, args.safety, args.t_u)):
         check_output("--out", path)
     accumulate = learner_kind(first.app.learner).accumulate
-    if args.pooling == "cumulative" and accumulate is None:
-        raise UsageError(f"argument --pooling: the {first.app.learner} learner cannot pool models: use last")
+    if accumulate is None and (args.pooling == "cumulative" or len(args.seeds) > 1):
+        raise UsageError(f"argument --pooling: the {first.app.learner} learner cannot pool models: use last "
+                         "and one seed")
+    curves = [train_seed(args, seed, path, accumulate) for seed, path in zip(args.seeds, seed_models, strict=True)]
+    if len(args.seeds) == 1:
+        return model, curves[0]
+    pool_seeds(seed_models, model, accumulate)  # type: ignore[arg-type]
+    seeds = [{"seed": seed, "model": str(path.relative_to(model.parent)), "sha256": file_sha256(path),
+              "git_revision": json.loads(sidecar_path(path).read_text()).get("git_revision")}
+             for seed, path in zip(args.seeds, seed_models, strict=True)]
+    training = {**training_settings(args, args.seeds[0]), "seed": None, "seeds": list(args.seeds),
+                "seed_models": seeds}
+    curve = mean_curve(curves)
+    write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), "seed_curves": curves,
+                                       **provenance()})
+    return model, curve
+
+
+def seed_model_path(model: Path, seed: int) -> Path:
+    """Where the model of one training seed of a pooled model lives: `seeds/<name>_seed<seed>.npz`."""
+    return model.parent / "seeds" / f"{model.stem}_seed{seed}{model.suffix}"
+
+
+def train_seed(args: Any, seed: int, model: Path, accumulate: Any) -> list[dict[str, Any]]:
+    """Train the model of one training seed into `model` (or reuse the one there, trained with the same
+    settings and whole); return its curve."""
+    settings = training_settings(args, seed)
+    name = model.stem
+    reused = reusable_curve(model, settings)
+    if reused is not None:
+        print(f"{name}: reusing {model} (trained with the same settings)", file=sys.stderr)
+        return reused
     revision = provenance()  # of the code that runs, taken before it runs
     curve: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix=f"train-{name}-") as scratch:
         prior: Path | None = None
         for episode in range(int(args.episodes)):
             pooled = Path(scratch) / f"episode{episode}.npz"
-            result = run(episode_config(args, episode, prior), save_model=pooled)
+            result = run(episode_config(args, seed, episode, prior), save_model=pooled)
             if args.pooling == "cumulative" and prior is not None:
                 accumulate(prior, pooled)
             m = result.metrics
@@ -113,13 +175,45 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
             prior = pooled
         model.parent.mkdir(parents=True, exist_ok=True)
         model.write_bytes(prior.read_bytes())  # type: ignore[union-attr]
-    training = {"mode": args.mode, "fedavg": first.app.fedavg, "safety": args.safety, "reward": args.reward,
-                "t_u_s": args.t_u, "initial_q": args.initial_q, "pooling": args.pooling, "episodes": int(args.episodes),
-                "episode_time_s": args.episode_time,
-                "flow_rate_veh_h": args.flow_rate, "departure_speed_m_s": args.departure_speed,
-                "seed": int(args.seed), "run_config": first.to_dict()}
-    write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), **revision})
-    return model, curve
+    states = episode_config(args, seed, 0, None).app.states
+    write_record(sidecar_path(model), {**sidecar(model, states, settings, curve), **revision})
+    return curve
+
+
+def reusable_curve(model: Path, settings: dict[str, Any]) -> list[dict[str, Any]] | None:
+    """The curve of the model at `model` if it was trained with `settings` and matches its digest, else None."""
+    try:
+        meta = json.loads(sidecar_path(model).read_text())
+        same = meta["training"] == settings and meta["sha256"] == file_sha256(model)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return meta["curve"] if same else None
+
+
+def pool_seeds(seed_models: Sequence[Path], model: Path, accumulate: Any) -> None:
+    """Write into `model` the visit-weighted average of the seeds' models (the learner's own pooling)."""
+    with tempfile.TemporaryDirectory(prefix="pool-") as scratch:
+        pooled = Path(scratch) / "pooled.npz"
+        shutil.copyfile(seed_models[0], pooled)
+        for seed_model in seed_models[1:]:
+            both = Path(scratch) / "both.npz"
+            shutil.copyfile(seed_model, both)
+            accumulate(pooled, both)
+            both.replace(pooled)
+        shutil.copyfile(pooled, model)
+
+
+def mean_curve(curves: Sequence[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Episode by episode, the mean over the seeds' curves of each metric, and its 95 % CI half-width."""
+    rows = []
+    for episode, per_seed in enumerate(zip(*curves, strict=True)):
+        row: dict[str, Any] = {"episode": episode, "seeds": len(per_seed)}
+        for metric in CURVE_METRICS:
+            values = pd.Series([r[metric] for r in per_seed], dtype=float)
+            row[metric] = float(values.mean())
+            row[f"{metric}_ci95"] = ci95(values)
+        rows.append(row)
+    return rows
 
 
 def curves_path(out: Path, safety: str, t_u_s: float) -> Path:
@@ -139,8 +233,14 @@ def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT
             continue
         episodes = [row["episode"] for row in meta["curve"]]
         label = f"{training['mode']} ({training['fedavg']}, {training['reward']})"
-        reward_ax.plot(episodes, [row["mean_reward"] for row in meta["curve"]], marker="o", label=label)
-        accident_ax.plot(episodes, [row["accidents"] for row in meta["curve"]], marker="o", label=label)
+        seeds = training.get("seeds")
+        label += f", {len(seeds)} seeds" if seeds else ""
+        for ax, metric in ((reward_ax, "mean_reward"), (accident_ax, "accidents")):
+            mean = np.array([row[metric] for row in meta["curve"]])
+            line, = ax.plot(episodes, mean, marker="o", label=label)
+            if seeds:  # pooled over seeds: the mean's 95 % confidence interval
+                half = np.array([row[f"{metric}_ci95"] for row in meta["curve"]])
+                ax.fill_between(episodes, mean - half, mean + half, color=line.get_color(), alpha=0.2)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update",
                   title=f"Training (safety {safety}, t_u {t_u_s:g} s)")
     accident_ax.set(xlabel="episode", ylabel="accidents per episode")

@@ -131,3 +131,47 @@ def test_every_committed_model_is_whole_and_named_for_what_it_was_trained_for():
         model = side.with_suffix(".npz")
         assert model_path(training["mode"], app, side.parent) == model
         assert checked_prior("--prior", model, training["mode"], app) == model
+
+
+def test_several_training_seeds_are_pooled_visit_weighted_and_reused(tmp_path):
+    """`--seeds 0,1`: each seed's model is the one `--seed` alone trains, the model is their visit-weighted
+    average, its curve their mean; asked again, the seeds' models are reused, not retrained."""
+    quick = ("--mode", "none", "--episodes", "2", "--episode-time", "20", "--reward", "flow_merge")
+    pooled_root, alone_root = tmp_path / "pooled", tmp_path / "alone"
+    pooled_root.mkdir()
+    alone_root.mkdir()
+    done = _cli("experiments.train", *quick, "--seeds", "0,1", cwd=pooled_root)
+    assert done.returncode == 0, done.stderr
+    assert _cli("experiments.train", *quick, "--seed", "1", cwd=alone_root).returncode == 0
+    models = pooled_root / "results" / "models"
+    name = "none_none_informed_flow_merge"
+    seed0, seed1 = (load_q_table(models / "seeds" / f"{name}_seed{k}.npz") for k in (0, 1))
+    alone = load_q_table(alone_root / "results" / "models" / f"{name}.npz")
+    assert np.array_equal(seed1[0], alone[0]) and np.array_equal(seed1[1], alone[1])
+    q, visits = load_q_table(models / f"{name}.npz")
+    expected_q, expected_visits = visit_weighted(seed0, seed1)
+    assert np.array_equal(q, expected_q) and np.array_equal(visits, expected_visits)
+    meta = json.loads((models / f"{name}.json").read_text())
+    assert meta["training"]["seeds"] == [0, 1] and [len(c) for c in meta["seed_curves"]] == [2, 2]
+    for episode, row in enumerate(meta["curve"]):
+        per_seed = [curve[episode]["mean_reward"] for curve in meta["seed_curves"]]
+        assert row["mean_reward"] == pytest.approx(sum(per_seed) / 2) and row["mean_reward_ci95"] > 0
+    model = models / f"{name}.npz"
+    assert checked_prior("--prior", model, "none", _informed_app("none", "flow_merge")) == model
+    again = _cli("experiments.train", *quick, "--seeds", "0,1", cwd=pooled_root)
+    assert again.returncode == 0 and again.stderr.count("reusing") == 2 and "episode" not in again.stderr
+    assert load_q_table(model)[0].tobytes() == q.tobytes()
+
+
+def _informed_app(mode: str, reward: str):
+    _, app = mode_preset(mode)
+    return replace(app, fedavg="none" if mode == "none" else app.fedavg, safety=SafetyConfig(mode="informed"),
+                   reward_form=reward)
+
+
+@pytest.mark.parametrize("seeds", ["1,1", "a", "-1", "0,,1"])
+def test_bad_training_seeds_are_one_line_exit_2_and_nothing_written(tmp_path, seeds):
+    done = _cli("experiments.train", "--episodes", "1", "--episode-time", "10", "--seeds", seeds, cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and "--seeds" in lines[0]
+    assert list(tmp_path.iterdir()) == []
