@@ -14,7 +14,7 @@ from cosim.appconfig import mode_preset
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
-from experiments.models import DEFAULT_T_U_S, model_path
+from experiments.models import DEFAULT_T_U_S, PRIORS, model_path, prior_app
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 
@@ -28,8 +28,8 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
     """The RunConfig of `mode` on the default scenario with these options (ConfigError names a bad field).
 
     `prior`: None or "none" (an empty table), "trained" (`experiments.train`'s model of this mode and
-    application) or a model's path. Outages apply to the radios: a communication without any has none
-    to take down, and they are left out.
+    application), "trained-<safety layer>" (the same, trained behind that layer) or a model's path.
+    Outages apply to the radios: a communication without any has none to take down, and they are left out.
     """
     traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=flow_rate_veh_h, departure_speed_m_s=departure_speed_m_s)
     comm, app = mode_preset(mode)
@@ -43,6 +43,6 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
                   t_u_s=t_u_s, penetration=app.penetration if penetration is None else penetration,
                   qlearning=qlearning)
     if prior is not None and prior != "none":
-        model = model_path(mode, app) if prior == "trained" else Path(prior)
+        model = model_path(mode, prior_app(app, prior)) if prior in PRIORS else Path(prior)
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), seed=seed, app=app, comm=comm)

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 from cosim.appconfig import AppConfig
 from cosim.learners import learner_kind
 from cosim.runconfig import RunConfig
+from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.state import StateSpace
 from experiments.cli import UsageError
 
@@ -23,6 +24,10 @@ MODELS_DIR = Path("results") / "models"
 
 
 DEFAULT_T_U_S = AppConfig().t_u_s
+#: What a run's vehicles start from: an empty table, the model trained for the run's own settings, or the
+#: model trained for them behind another safety layer (`trained-informed` under `off`: the same learners
+#: without the layer they were trained behind).
+PRIORS = ("none", "trained", *(f"trained-{layer}" for layer in SAFETY_MODES))
 
 
 def t_u_tag(t_u_s: float) -> str:
@@ -91,7 +96,16 @@ def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:
     return model
 
 
-def check_run_prior(config: RunConfig, mode: str) -> None:
-    """`checked_prior` of the model a run of `mode` starts from, if it starts from one (naming --prior)."""
+def prior_app(app: AppConfig, prior: str) -> AppConfig:
+    """The application whose trained model `prior` (one of PRIORS) names: the run's own, or for
+    `trained-<layer>` the run's behind that safety layer."""
+    layer = prior.removeprefix("trained-")
+    return app if layer == prior else replace(app, safety=SafetyConfig(mode=layer))
+
+
+def check_run_prior(config: RunConfig, mode: str, prior: str = "trained") -> None:
+    """`checked_prior` of the model a run of `mode` starts from, if it starts from one (naming --prior);
+    `prior` is what was asked for (PRIORS or a path), so a missing model names the right train command."""
     if config.app is not None and config.app.qlearning.prior_path is not None:
-        checked_prior("--prior", Path(config.app.qlearning.prior_path), mode, config.app)
+        app = prior_app(config.app, prior) if prior in PRIORS else config.app
+        checked_prior("--prior", Path(config.app.qlearning.prior_path), mode, app)

@@ -96,7 +96,7 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 #: each existed (no safety layer, Eq. (1), empty tables, no outages), and the default a figure shows otherwise.
 VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none",
                                            "t_u_s": DEFAULT_T_U_S}
-VARIANT_DEFAULTS: dict[str, str | float] = {"safety": "informed", "reward": "capped", "prior": "none",
+VARIANT_DEFAULTS: dict[str, str | float] = {"safety": "informed", "reward": "flow_merge", "prior": "trained",
                                             "outages": "none", "t_u_s": DEFAULT_T_U_S}
 #: The plot command's option of each variant column.
 VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),

@@ -64,7 +64,8 @@ def add_run_options(p: ArgumentParser) -> None:
                    help="every entry of a fresh table without prior (> 0: optimistic; default 0)")
     p.add_argument("--prior", default="none",
                    help="what every vehicle starts from: none (an empty table, the default), trained (the model of "
-                   "this mode, federation, safety layer and reward made by experiments.train) or a model's .npz")
+                   "this mode, federation, safety layer and reward made by experiments.train), trained-<safety> (that "
+                   "model trained behind another safety layer, e.g. trained-informed under off) or a model's .npz")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="every LTE base station down from START to END s (repeatable; needs radios)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
@@ -118,7 +119,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                        initial_q=args.initial_q, prior=args.prior, comm_kind=args.comm,
                        radio_scenario=args.scenario, shares=_shares(args.shares),
                        bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
-    check_run_prior(cfg, args.mode)
+    check_run_prior(cfg, args.mode, args.prior)
     return cfg
 
 

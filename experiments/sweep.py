@@ -251,10 +251,13 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed",
                    help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed; the committed "
                    "records are off runs)")
-    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped)")
-    p.add_argument("--prior", default="none", help="what every vehicle starts from: none (an empty table, the "
-                   "default) or trained (results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train, "
-                   "with _tu<t_u> for another --t-u)")
+    p.add_argument("--reward", default="flow_merge", help=f"reward form: {', '.join(REWARD_FORMS)} (default "
+                   "flow_merge, Flow's merge reward, which the committed models are trained with; capped is the "
+                   "paper's Eq. (1), behind which the fleet learns to stand still)")
+    p.add_argument("--prior", default="trained", help="what every vehicle starts from: trained (the default: "
+                   "results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train, with _tu<t_u> for "
+                   "another --t-u), trained-<safety> (that model trained behind another safety layer, as "
+                   "safety.png compares layers) or none (an empty table)")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",

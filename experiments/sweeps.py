@@ -19,7 +19,7 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
 from experiments.configs import build_config
-from experiments.models import DEFAULT_T_U_S, check_run_prior, t_u_tag
+from experiments.models import DEFAULT_T_U_S, PRIORS, check_run_prior, t_u_tag
 from radios.config import ConfigError, check_choice
 
 
@@ -55,7 +55,6 @@ SWEEPS: dict[str, Sweep] = {
     "reward": Sweep("reward", "reward", (1400,), "mode", "reward.png"),
 }
 LONG_SIM_TIME_S = 2700.0
-PRIORS = ("none", "trained")
 QUICK_SEEDS = 2
 QUICK_SIM_TIME_S = 60.0
 
@@ -74,7 +73,8 @@ class RunSpec:
     sim_time_s: float
     safety: str = "off"  # (records written before the safety layer existed are `off` runs)
     reward: str = "capped"
-    prior: str = "none"  # none | trained (experiments.train's model of this mode, federation, safety, reward, t_u)
+    prior: str = "none"  # PRIORS: none | trained (experiments.train's model of this mode, federation, safety, reward,
+    # t_u) | trained-<safety> (that model trained behind another safety layer)
     t_u_s: float = DEFAULT_T_U_S  # Algorithm 1's update interval (Flow's merge example steps its RL agents every 1 s)
     bs_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of every base station's outages
     server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
@@ -158,5 +158,5 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
                                          reward, prior, t_u_s, bs_outages_s, server_outages_s,
                                          one_run=sweep.parameter == "sim_time"))
     for spec in specs:
-        check_run_prior(spec.run_config(), spec.mode)  # validates every value before anything runs
+        check_run_prior(spec.run_config(), spec.mode, spec.prior)  # validates every value before anything runs
     return specs

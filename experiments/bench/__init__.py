@@ -13,8 +13,7 @@ from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES, SafetyConfig
 from experiments.cli import number
 from experiments.configs import build_config
-from experiments.models import check_run_prior
-from experiments.sweeps import PRIORS
+from experiments.models import PRIORS, check_run_prior
 from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
 
 #: Upper bounds of the benchmarks' options (their lower bounds are in their parsers): a day simulated, ten
@@ -60,5 +59,5 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     check_choice("prior", args.prior, PRIORS)
     config = build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
                           safety=SafetyConfig(mode=args.safety), reward_form=args.reward, prior=args.prior)
-    check_run_prior(config, args.mode)
+    check_run_prior(config, args.mode, args.prior)
     return config

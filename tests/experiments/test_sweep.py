@@ -392,3 +392,22 @@ def test_ctrl_c_of_a_sweep_is_one_line(tmp_path):
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130
     assert stderr == "experiments.sweep: interrupted\n" and stdout == ""
+
+
+def test_a_prior_trained_behind_another_safety_layer_is_that_layers_model(monkeypatch, tmp_path):
+    """`trained-informed` under `off`: the informed model (the same learners without their layer), in the key;
+    a missing one names the command that trains it, behind its own layer."""
+    monkeypatch.chdir(REPO)
+    kwargs = {"seeds": 1, "modes": ("v2x",), "fedavgs": ("scalars",), "reward": "flow_merge"}
+    own = plan(SWEEPS["reward"], safety="informed", prior="trained", **kwargs)[0]
+    borrowed = plan(SWEEPS["reward"], safety="off", prior="trained-informed", **kwargs)[0]
+    assert borrowed.run_config().app.qlearning.prior_path == own.run_config().app.qlearning.prior_path
+    assert borrowed.run_config().app.safety.mode == "off"
+    assert borrowed.key == own.key.replace("_informed_flow_merge_trained_", "_flow_merge_trained-informed_") != own.key
+    assert borrowed.seed == own.seed
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(Exception, match="--safety sumo --reward flow_merge") as missing:
+        plan(SWEEPS["reward"], safety="off", prior="trained-sumo", **kwargs)
+    assert "--prior" in str(missing.value)
+    with pytest.raises(ConfigError, match="prior"):
+        plan(SWEEPS["reward"], safety="off", prior="trained-always", **kwargs)
