@@ -179,13 +179,21 @@ SAFETY_ORDER = ("off", "sumo", "informed")
 SAFETY_FIGURE = "safety.png"
 
 
+def safety_runs(table: pd.DataFrame, others: dict[str, str | float]) -> pd.DataFrame:
+    """The runs of every safety layer with the variant `others` (all columns but the safety layer) and the
+    paper's federation; a prior `trained-<layer>` takes that layer's own runs with `trained` (its own model)."""
+    table = with_variants(table)
+    own = (table["prior"] == "trained") & (str(others.get("prior")) == "trained-" + table["safety"])
+    table = of_variant(table.assign(prior=table["prior"].where(~own, str(others.get("prior")))), others)
+    return table[table["fedavg"].isin(("none", "scalars"))]
+
+
 def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float]) -> Path | None:
     """`safety.png` from the reward sweep's table (1400 veh/h, 7.5 m/s, 5 min): accidents per run by mode,
     one bar per safety layer, of the paper's federation (scalars) and the variant's reward, prior and outages;
     None when the table holds fewer than two safety layers."""
     others = {c: v for c, v in variant.items() if c != "safety"}
-    table = of_variant(table, others)
-    table = table[table["fedavg"].isin(("none", "scalars"))]
+    table = safety_runs(table, others)
     layers = [layer for layer in SAFETY_ORDER if layer in set(table["safety"])]
     if len(layers) < 2:
         return None

@@ -87,6 +87,8 @@ class RunSpec:
         # A record's JSON holds lists: the spec read back from it is the same value as the one that ran.
         for name in ("bs_outages_s", "server_outages_s"):
             object.__setattr__(self, name, tuple((float(a), float(b)) for a, b in getattr(self, name)))
+        if self.prior == f"trained-{self.safety}":  # a layer's own model: one spec, one key, one run
+            object.__setattr__(self, "prior", "trained")
 
     @property
     def outages(self) -> str:

@@ -80,3 +80,16 @@ def test_the_safety_figure_needs_two_safety_layers_in_the_reward_table(tmp_path)
     drawn = plot.plot_safety(both, tmp_path, {"safety": "informed", "reward": "flow_merge", "prior": "none",
                                               "outages": "none"})
     assert drawn is None  # no run of that reward: nothing to compare
+
+
+def test_the_safety_figure_of_borrowed_models_takes_the_lenders_own_runs():
+    """Under `--prior trained-informed` the off and sumo runs drive the informed layer's model; the informed
+    runs that drive it are its own `trained` ones."""
+    one = _table("reward").assign(x=1400.0, reward="flow_merge")
+    table = pd.concat([one.assign(safety="off", prior="trained-informed"), one.assign(safety="sumo", prior="none"),
+                       one.assign(safety="informed", prior="trained")])
+    variant = {"reward": "flow_merge", "prior": "trained-informed", "outages": "none", "t_u_s": 0.1}
+    runs = plot.safety_runs(table, variant)
+    assert sorted(set(runs["safety"])) == ["informed", "off"] and set(runs["fedavg"]) == {"none", "scalars"}
+    assert len(runs) == 2 * len(one[one["fedavg"] != "qtable"])
+    assert set(plot.safety_runs(table, {**variant, "prior": "trained"})["safety"]) == {"informed"}

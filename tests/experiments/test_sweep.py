@@ -405,6 +405,7 @@ def test_a_prior_trained_behind_another_safety_layer_is_that_layers_model(monkey
     assert borrowed.run_config().app.safety.mode == "off"
     assert borrowed.key == own.key.replace("_informed_flow_merge_trained_", "_flow_merge_trained-informed_") != own.key
     assert borrowed.seed == own.seed
+    assert plan(SWEEPS["reward"], safety="informed", prior="trained-informed", **kwargs)[0] == own  # one run
     monkeypatch.chdir(tmp_path)
     with pytest.raises(Exception, match="--safety sumo --reward flow_merge") as missing:
         plan(SWEEPS["reward"], safety="off", prior="trained-sumo", **kwargs)
