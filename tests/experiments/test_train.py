@@ -175,3 +175,27 @@ def test_bad_training_seeds_are_one_line_exit_2_and_nothing_written(tmp_path, se
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and "--seeds" in lines[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_every_committed_pooled_model_is_its_seeds_models_pooled():
+    """A committed model trained over several seeds is the visit-weighted average of the seeds' models committed
+    under it, each of them whole (its digest) and trained with the pooled model's settings but its seed."""
+    pooled = [side for side in sorted((REPO / "results" / "models").glob("*.json"))
+              if json.loads(side.read_text())["training"].get("seeds")]
+    for side in pooled:
+        meta = json.loads(side.read_text())
+        tables = []
+        for entry in meta["training"]["seed_models"]:
+            seed_model = side.parent / entry["model"]
+            seed_meta = json.loads(seed_model.with_suffix(".json").read_text())
+            assert hashlib.sha256(seed_model.read_bytes()).hexdigest() == entry["sha256"] == seed_meta["sha256"]
+            settings = {k: v for k, v in seed_meta["training"].items() if k not in ("seed", "run_config")}
+            assert settings == {k: v for k, v in meta["training"].items()
+                                if k not in ("seed", "seeds", "seed_models", "run_config")}
+            assert seed_meta["training"]["seed"] == entry["seed"]
+            tables.append(load_q_table(seed_model))
+        expected = tables[0]
+        for table in tables[1:]:  # in seed order, one at a time, as a training pools its episodes
+            expected = visit_weighted(expected, table)
+        q, visits = load_q_table(side.with_suffix(".npz"))
+        assert np.array_equal(q, expected[0]) and np.array_equal(visits, expected[1]), side.name
