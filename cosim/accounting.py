@@ -25,25 +25,29 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from cosim.knowledge import Route
 from cosim.metrics import CommMetrics
-from radios.ieee80211p.frames import Reason
 from radios.outcomes import Outcome
 from radios.units import s_to_ns
 
 if TYPE_CHECKING:
     from cosim.radio_channel import RadioChannel
+    from radios.relay import V2nRelay
 
 PENDING = "pending at end"
-#: The paths a modelled radio delivers over (the oracle is not one).
-RADIO_PATHS = (Route.DIRECT_80211P, Route.CELLULAR, Route.RELAYED)
 
 
-def _label(reason: str) -> str:
+def reason_label(reason: str) -> str:
+    """A drop reason's name as an accounting entry says it ("QUEUE_FULL" -> "queue full")."""
     return reason.lower().replace("_", " ")
 
 
-def _lte_outcomes(outcome: np.ndarray) -> dict[str, int]:
+def value_counts(column: np.ndarray) -> dict[object, int]:
+    """How often each value occurs, most frequent first (pandas' value_counts order)."""
+    return {k: int(v) for k, v in pd.Series(column).value_counts().items()}
+
+
+def lte_outcomes(outcome: np.ndarray) -> dict[str, int]:
+    """LTE sends by `Outcome` label, the pending ones named as every entry names them."""
     counts = pd.Series(outcome).value_counts()
     return {PENDING if k == Outcome.PENDING.label else str(k): int(v) for k, v in counts.items()}
 
@@ -53,17 +57,9 @@ def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
     made of the pairs it was handed (`delivered`)."""
     sends = {"sent": channel.generated, "to radios": channel.to_radios, "sender left": channel.sender_left,
              PENDING: int(np.count_nonzero(channel.last_send_ns > channel.env.now))}
-    records = channel.medium.records
-    drops = pd.Series(records.drops()["reason"]).value_counts()
-    frames = {"sent": channel.sent["80211p"], "on air": len(records.transmissions()["frame_id"]),
-              **{_label(Reason(int(k)).name): int(v) for k, v in drops.items()},
-              PENDING: channel.medium.queued_frames()}
-    transport = {"ieee80211p_frames": frames,
-                 "lte_pushes": {"sent": channel.sent["lte_push"],
-                                **_lte_outcomes(channel.v2n.push_table()["outcome"])},
-                 "lte_pulls": {"sent": channel.sent["lte_pull"],
-                               **_lte_outcomes(channel.v2n.pull_table()["outcome"])},
-                 "relay_server": relay_server_fates(channel)}
+    transport: dict[str, dict[str, int]] = {}
+    for technology in channel.technologies.values():
+        transport |= technology.transport()
     relays = {}
     for name, queues in channel.relays.items():
         counts = queues.counts
@@ -73,7 +69,7 @@ def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
     outcomes = delivered.outcomes_by_path()
     waiting = channel.waiting_pairs()
     deliveries = {}
-    for path in RADIO_PATHS:
+    for path in channel.paths:
         name = path.name.lower()
         deliveries[name] = {"sent": int(channel.handed_over[path] + waiting[path]), **outcomes[name],
                             PENDING: int(waiting[path])}
@@ -81,24 +77,24 @@ def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
             "application_deliveries": deliveries}
 
 
-def relay_server_fates(channel: RadioChannel) -> dict[str, int]:
-    """What became of each message the relay server stored: delivered to some receiver, or why to none. A
-    message leaves the store when the sender's next one arrives, when its TTL runs out or when an outage
-    starts (the server restarts empty), whichever comes first."""
-    pushes = pd.DataFrame(channel.v2n.push_table())
+def relay_server_fates(v2n: V2nRelay, now_ns: int) -> dict[str, int]:
+    """What became of each message the relay server stored, by `now_ns`: delivered to some receiver, or why
+    to none. A message leaves the store when the sender's next one arrives, when its TTL runs out or when an
+    outage starts (the server restarts empty), whichever comes first."""
+    pushes = pd.DataFrame(v2n.push_table())
     stored = pushes.loc[pushes["outcome"] == Outcome.DELIVERED.label, ["node", "push_ns", "server_ns"]]
     stored = stored.sort_values(["node", "server_ns"], kind="stable", ignore_index=True)
-    got = pd.DataFrame(channel.v2n.delivery_table())[["sender", "push_ns"]].drop_duplicates()
+    got = pd.DataFrame(v2n.delivery_table())[["sender", "push_ns"]].drop_duplicates()
     got = got.rename(columns={"sender": "node"}).assign(reached=True)
     reached = stored.merge(got, on=["node", "push_ns"], how="left")["reached"].eq(True).to_numpy()
-    config = channel.v2n.server.config
+    config = v2n.server.config
     never = 1 << 62  # later than any run (and exact as a float, which the shift below makes of it)
     replaced = stored.groupby("node")["server_ns"].shift(-1).fillna(never).to_numpy(dtype=np.int64)
     expired = stored["push_ns"].to_numpy() + s_to_ns(config.ttl_s)
     starts = np.array([*sorted(s_to_ns(start) for start, _ in config.outages_s), never], dtype=np.int64)
     restart = starts[np.searchsorted(starts[:-1], stored["server_ns"].to_numpy(), side="right")]
     ends = np.vstack([replaced, expired, restart])
-    fate = np.where(reached, 0, np.where(ends.min(axis=0) > channel.env.now, 1, 2 + ends.argmin(axis=0)))
+    fate = np.where(reached, 0, np.where(ends.min(axis=0) > now_ns, 1, 2 + ends.argmin(axis=0)))
     names = ("delivered", "in store at end", "replaced unread", "expired unread", "lost in restart")
     counts = np.bincount(fate, minlength=len(names))
     return {"sent": len(stored), **dict(zip(names, counts.tolist(), strict=True))}

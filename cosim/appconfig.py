@@ -57,7 +57,7 @@ class CommConfig:
             object.__setattr__(self, "shares", obu_shares(self.scenario, tuple(self.shares)))
 
     @property
-    def obu_shares(self) -> tuple[float, float, float]:
+    def obu_shares(self) -> tuple[float, ...]:
         return obu_shares(self.scenario, self.shares)
 
 

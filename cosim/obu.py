@@ -16,15 +16,22 @@ from radios.config import ConfigError, check_choice
 
 
 class Obu(IntEnum):
-    """Which radios a vehicle carries."""
+    """Which radios a vehicle carries (Table I's types)."""
 
     DSRC = 1  # IEEE 802.11p only
     CELLULAR = 2  # LTE only
     DUAL = 3  # both, and relays between them
 
 
-#: Table I scenarios: shares of (type 1, type 2, type 3).
-RADIO_SCENARIOS: dict[str, tuple[float, float, float]] = {
+#: The technologies (`cosim.technologies.TECHNOLOGIES`) each OBU type carries; a type with two or more
+#: relays between them. A new type is a new entry, and a new entry in the scenarios' shares.
+OBU_TECHNOLOGIES: dict[int, tuple[str, ...]] = {Obu.DSRC: ("80211p",), Obu.CELLULAR: ("lte",),
+                                                 Obu.DUAL: ("80211p", "lte")}
+
+
+#: Table I scenarios: shares of (type 1, type 2, type 3), then of any type added to OBU_TECHNOLOGIES (a
+#: scenario may name fewer shares than there are types: the rest are 0).
+RADIO_SCENARIOS: dict[str, tuple[float, ...]] = {
     "scenario1": (0.0, 1.0, 0.0),  # all cellular: the paper's "V2I FL"
     "scenario2": (1.0, 0.0, 0.0),  # all 802.11p
     "scenario3": (1 / 3, 1 / 3, 1 / 3),  # Table I's A (802.11p), C (cellular), B (both)
@@ -37,7 +44,7 @@ RADIO_SCENARIOS: dict[str, tuple[float, float, float]] = {
 SHARES_SUM_TOLERANCE = 1e-3
 
 
-def obu_shares(scenario: str, shares: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
+def obu_shares(scenario: str, shares: tuple[float, float, float] | None = None) -> tuple[float, ...]:
     """The (type 1, type 2, type 3) shares of `scenario`; `shares` only for `mixed`."""
     check_choice("scenario", scenario, RADIO_SCENARIOS)
     if shares is None:
@@ -56,6 +63,8 @@ def obu_shares(scenario: str, shares: tuple[float, float, float] | None = None) 
     return tuple(float(s) / scale for s in shares)  # type: ignore[return-value]
 
 
-def draw_obus(n: int, shares: tuple[float, float, float], rng: np.random.Generator) -> np.ndarray:
-    """An OBU type for each of `n` vehicles, drawn independently with the given shares."""
-    return rng.choice(np.array([Obu.DSRC, Obu.CELLULAR, Obu.DUAL], dtype=np.int8), size=n, p=np.asarray(shares))
+def draw_obus(n: int, shares: tuple[float, ...], rng: np.random.Generator) -> np.ndarray:
+    """An OBU type for each of `n` vehicles, drawn independently with the given shares (of the types of
+    OBU_TECHNOLOGIES, in its order)."""
+    types = np.array(list(OBU_TECHNOLOGIES)[: len(shares)], dtype=np.int8)
+    return rng.choice(types, size=n, p=np.asarray(shares))

@@ -49,7 +49,8 @@ def _flows(config: RunConfig, cache) -> tuple[Counter, object]:
 
 def test_scenario1_sends_no_80211p_frame(scenario_cache):
     seen, app = _flows(_config(30, comm=CommConfig(scenario="scenario1")), scenario_cache)
-    assert app.channel.sent["80211p"] == 0 and len(app.channel.medium.records.transmissions()["frame_id"]) == 0
+    medium = app.channel.technology("80211p").medium
+    assert app.channel.sent["80211p"] == 0 and len(medium.records.transmissions()["frame_id"]) == 0
     assert app.channel.sent["lte_push"] > 0
     assert seen and {path for _, _, path in seen} == {Route.CELLULAR}
 
@@ -60,7 +61,7 @@ def test_scenario2_uses_only_80211p(scenario_cache):
     assert seen and {path for _, _, path in seen} == {Route.DIRECT_80211P}
     # every decoded (frame, receiver) pair reaches the receiver's knowledge, but for receivers or senders
     # that left the road between the reception and the next update
-    decoded = app.channel.medium.records.outcome_counts()["DECODED"]
+    decoded = app.channel.technology("80211p").medium.records.outcome_counts()["DECODED"]
     handed = app.metrics()["latency_by_path"]["direct_80211p"]["count"]
     assert 0.9 * decoded <= handed <= decoded
 

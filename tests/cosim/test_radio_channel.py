@@ -23,10 +23,10 @@ def test_frame_pairs_is_every_receiver_with_every_record_of_its_frame(frames):
     assert list(zip(receiver.tolist(), record.tolist(), strict=True)) == expected
 
 
-def test_obu_types_are_bit_sets_of_their_radios() -> None:
-    from cosim.obu import Obu
-    from cosim.radio_channel import _HAS_80211P, _HAS_LTE
+def test_obu_types_carry_table_i_technologies_and_the_channel_serves_the_registered_ones() -> None:
+    from cosim.obu import OBU_TECHNOLOGIES, Obu
+    from cosim.technologies import TECHNOLOGIES
 
-    assert Obu.DUAL == Obu.DSRC | Obu.CELLULAR
-    has = {o: (bool(o & _HAS_80211P), bool(o & _HAS_LTE)) for o in Obu}
-    assert has == {Obu.DSRC: (True, False), Obu.CELLULAR: (False, True), Obu.DUAL: (True, True)}
+    assert OBU_TECHNOLOGIES == {Obu.DSRC: ("80211p",), Obu.CELLULAR: ("lte",), Obu.DUAL: ("80211p", "lte")}
+    assert list(TECHNOLOGIES) == ["80211p", "lte"]  # the order of sends, deliveries and metrics
+    assert {t for techs in OBU_TECHNOLOGIES.values() for t in techs} <= set(TECHNOLOGIES)

@@ -22,14 +22,14 @@ def test_the_enb_stands_at_the_merge_junction_and_is_recorded_there(scenario_cac
     geometry = geometry_from_net(simulation.kernel.bridge.net_file)
     merge = ((geometry.merge_x_m, geometry.merge_y_m),)
     assert merge != LteConfig().sites_xy_m  # the radio-alone default is not where the road is
-    assert simulation.app.channel.lte.config.sites_xy_m == merge
+    assert simulation.app.channel.technology("lte").lte.config.sites_xy_m == merge
     assert simulation.config.comm.lte.sites_xy_m == merge
 
 
 def test_enb_site_config_keeps_the_sites_given(scenario_cache):
     sites = ((100.0, 50.0), (700.0, 50.0))
     simulation = _assembled(CommConfig(enb_site="config", lte=LteConfig(sites_xy_m=sites)), scenario_cache)
-    assert simulation.app.channel.lte.config.sites_xy_m == sites
+    assert simulation.app.channel.technology("lte").lte.config.sites_xy_m == sites
     assert simulation.config.comm.lte.sites_xy_m == sites
 
 

@@ -1,0 +1,87 @@
+"""IEEE 802.11p broadcast (V2V) as a channel technology: EDCA frames on one shared medium."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import simpy
+
+from cosim.accounting import PENDING, reason_label, value_counts
+from cosim.knowledge import Route
+from cosim.metrics import summary_ms
+from cosim.seeding import component_seed
+from cosim.technologies.base import Arrival
+from radios.ieee80211p.frames import AccessCategory, Frame, Reason
+from radios.ieee80211p.medium import Medium
+
+
+class Ieee80211pTechnology:
+    """Each awareness frame broadcast with its access category's CSMA/CA; a newer one replaces a queued one."""
+
+    route = Route.DIRECT_80211P
+
+    def __init__(self, env: simpy.Environment, config: Any, seed: int) -> None:
+        self.medium = Medium(env, component_seed(seed, "ieee80211p"), config.ieee80211p)
+        self.medium.on_delivery = self._on_frame
+        self._ac = AccessCategory[config.access_category]
+        self._frames: list[Arrival] = []
+        self._sent = 0
+
+    def _on_frame(self, frame: Frame, receiver_ids: np.ndarray, rx_power_dbm: np.ndarray,
+                  rx_end_ns: np.ndarray) -> None:
+        self._frames.append(Arrival([frame.payload], receiver_ids, rx_end_ns))
+
+    def add(self, node: int) -> None:
+        self.medium.add_radio(node)
+
+    def remove(self, node: int) -> None:
+        self.medium.remove_radio(node)
+
+    def set_positions(self, nodes: np.ndarray, xy_m: np.ndarray) -> None:
+        self.medium.set_positions(nodes, xy_m)
+
+    def send(self, node: int, payload: bytes) -> None:
+        self.medium.radio(node).send(payload, self._ac, replace_key="awareness")
+        self._sent += 1
+
+    def take(self) -> list[Arrival]:
+        frames, self._frames = self._frames, []
+        return frames
+
+    def waiting(self) -> list[Arrival]:
+        return list(self._frames)
+
+    @property
+    def sent(self) -> dict[str, int]:
+        return {"80211p": self._sent}
+
+    def transport(self) -> dict[str, dict[str, int]]:
+        """Frames handed to the MAC: on air, dropped by `Reason` (IEEE 802.11 EDCA queues), still queued."""
+        records = self.medium.records
+        drops = pd.Series(records.drops()["reason"]).value_counts()
+        return {"ieee80211p_frames": {"sent": self._sent, "on air": len(records.transmissions()["frame_id"]),
+                                      **{reason_label(Reason(int(k)).name): int(v) for k, v in drops.items()},
+                                      PENDING: self.medium.queued_frames()}}
+
+    def metrics(self) -> dict[str, object]:
+        """Frames sent and dropped, reception outcomes of (frame, in-range receiver) pairs, PDR, busy ratio."""
+        medium = self.medium
+        tx = medium.records.transmissions()
+        drops = medium.records.drops()
+        outcomes = medium.records.outcome_counts()
+        in_range = sum(outcomes.values())
+        busy = medium.channel_busy_ratio()
+        observed = busy["observed_ns"] > 0
+        busy_ns, observed_ns = busy["busy_ns"][observed], busy["observed_ns"][observed]
+        sent = tx["frame_id"].size
+        return {
+            "frames_sent": sent,
+            "mean_frame_bytes": float(pd.Series(tx["payload_bytes"]).mean()) if sent else 0.0,
+            "mac_access_delay": summary_ms(tx["tx_start_ns"] - tx["enqueue_ns"]),
+            "frames_dropped": {Reason(int(k)).name: v for k, v in value_counts(drops["reason"]).items()},
+            "reception_outcomes": outcomes,
+            "pdr_in_range": outcomes.get("DECODED", 0) / in_range if in_range else float("nan"),
+            "channel_busy_ratio_mean": float(busy_ns.sum() / observed_ns.sum()) if busy_ns.size else 0.0,
+        }

@@ -1,0 +1,86 @@
+"""LTE V2N as a channel technology: every send pushes the frame to the edge relay server and pulls the
+sender's area from it (`radios.relay`), over the cells of `radios.lte`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import simpy
+
+from cosim.accounting import lte_outcomes, relay_server_fates, value_counts
+from cosim.knowledge import Route
+from cosim.metrics import summary_ms
+from cosim.seeding import component_seed
+from cosim.technologies.base import Arrival
+from radios.lte.network import LteNetwork
+from radios.outcomes import Outcome
+from radios.relay import PullDelivery, RelayServer, V2nRelay
+
+
+class LteV2nTechnology:
+    """UEs of one LTE network and the relay server's push/pull protocol over it."""
+
+    route = Route.CELLULAR
+
+    def __init__(self, env: simpy.Environment, config: Any, seed: int) -> None:
+        self.env = env
+        self.lte = LteNetwork(env, config.lte, component_seed(seed, "lte"))
+        self.v2n = V2nRelay(self.lte, RelayServer(config.relay_server))
+        self.v2n.on_deliveries = self._on_pulls
+        self._pulls: list[PullDelivery] = []
+        self._sent = {"lte_push": 0, "lte_pull": 0}
+
+    def _on_pulls(self, deliveries: list[PullDelivery]) -> None:
+        self._pulls.extend(deliveries)
+
+    def add(self, node: int) -> None:
+        self.lte.add_ue(node)
+
+    def remove(self, node: int) -> None:
+        self.lte.remove_ue(node)
+
+    def set_positions(self, nodes: np.ndarray, xy_m: np.ndarray) -> None:
+        self.lte.set_positions(nodes, xy_m)
+
+    def send(self, node: int, payload: bytes) -> None:
+        ue = self.lte.ue(node)
+        self.v2n.push(ue, payload)
+        self.v2n.pull(ue)
+        self._sent["lte_push"] += 1
+        self._sent["lte_pull"] += 1
+
+    @staticmethod
+    def _arrivals(pulls: list[PullDelivery]) -> list[Arrival]:
+        return [Arrival([m.payload for m in d.messages], np.array([d.receiver], dtype=np.int64),
+                        np.array([d.delivered_ns], dtype=np.int64)) for d in pulls]
+
+    def take(self) -> list[Arrival]:
+        pulls, self._pulls = self._pulls, []
+        return self._arrivals(pulls)
+
+    def waiting(self) -> list[Arrival]:
+        return self._arrivals(self._pulls)
+
+    @property
+    def sent(self) -> dict[str, int]:
+        return dict(self._sent)
+
+    def transport(self) -> dict[str, dict[str, int]]:
+        """Pushes and pulls by `Outcome`, and what became of every message the relay server stored."""
+        return {"lte_pushes": {"sent": self._sent["lte_push"], **lte_outcomes(self.v2n.push_table()["outcome"])},
+                "lte_pulls": {"sent": self._sent["lte_pull"], **lte_outcomes(self.v2n.pull_table()["outcome"])},
+                "relay_server": relay_server_fates(self.v2n, self.env.now)}
+
+    def metrics(self) -> dict[str, object]:
+        """Push and pull outcomes by reason, uplink latency, pull round trip, message age through the server."""
+        v2n = self.v2n
+        pushes, pulls, deliveries = v2n.push_table(), v2n.pull_table(), v2n.delivery_table()
+        ok = Outcome.DELIVERED.label
+        return {
+            "pushes": {str(k): v for k, v in value_counts(pushes["outcome"]).items()},
+            "pulls": {str(k): v for k, v in value_counts(pulls["outcome"]).items()},
+            "uplink_latency": summary_ms(pushes["uplink_ns"][pushes["outcome"] == ok]),
+            "pull_round_trip": summary_ms(pulls["round_trip_ns"][pulls["outcome"] == ok]),
+            "message_age_at_delivery": summary_ms(deliveries["age_ns"]),
+        }
