@@ -14,7 +14,8 @@ settings, curve) and `<out>/train_<safety>[_tu<t_u>].png`, the learning curves o
 safety layer and t_u. `--seeds 0,1,2,3` trains one model per training seed (each its own episodes' traffic),
 kept under `<out>/models/seeds/` and reused when asked again with the same settings, and pools them,
 visit-weighted, into the model (the same sample average over all their episodes); its curve is the mean
-over the seeds, drawn with its 95 % confidence interval.
+over the seeds, drawn with its 95 % confidence interval. A model (or a seed's) already there, whole and
+trained with the same settings, is reused rather than trained again.
 """
 
 from __future__ import annotations
