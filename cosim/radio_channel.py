@@ -19,7 +19,7 @@ the end of the run.
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 
 import numpy as np
 import simpy
@@ -40,11 +40,11 @@ from cosim.technologies import TECHNOLOGIES, Arrival, RadioTechnology
 NEVER = -1
 
 
-def _by_obu(carries: object) -> np.ndarray:
+def _by_obu(carries: Callable[[tuple[str, ...]], bool]) -> np.ndarray:
     """A lookup by OBU type number: `carries(technologies)` of each type (False for numbers without one)."""
     table = np.zeros(max(OBU_TECHNOLOGIES) + 1, dtype=bool)
     for obu, technologies in OBU_TECHNOLOGIES.items():
-        table[obu] = carries(technologies)  # type: ignore[operator]
+        table[obu] = carries(technologies)
     return table
 
 
