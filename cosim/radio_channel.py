@@ -219,8 +219,9 @@ class RadioChannel:
         """The pairs of what arrived on technology `name`: a payload's head is its sender's own message, the
         rest piggybacked (counted by path)."""
         parsed, receiver, record, heads = self._pairs(arrivals)
-        self.handed_over[route] += int(heads.sum())
-        self.handed_over[Route.RELAYED] += receiver.size - int(heads.sum())
+        direct = int(heads.sum())
+        self.handed_over[route] += direct
+        self.handed_over[Route.RELAYED] += receiver.size - direct
         receiver_ids = np.concatenate([a.receivers for a in arrivals])[receiver]
         arrival_ns = np.concatenate([a.arrival_ns for a in arrivals])[receiver]
         if self.config.relay:
