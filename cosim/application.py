@@ -258,8 +258,7 @@ class FleetApplication:
         self.prev_state[slots] = obs["state"]
         self.prev_action[slots] = action
         self.last_update_ns[slots] = now_ns
-        self.comm_metrics.tick(now_ns, slots, self.fleet.slot_node[slots], kin.xy_m[rows], self.knowledge,
-                               self.freshness_ns)
+        self.comm_metrics.tick(now_ns, slots, kin.xy_m[rows], self.knowledge, self.freshness_ns)
         tick_reward = float(reward.sum())
         self.totals.cumulative_reward += tick_reward
         self.last_update = Update(now_ns, slots, obs, fed_reward, fed_alpha, fed_gamma, action)

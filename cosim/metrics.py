@@ -2,18 +2,18 @@
 
 Latency is arrival minus the message's generation timestamp, per (receiver, message). Age of
 information is, at each t_u, now minus the timestamp of the latest message a learner holds from
-each learner within `neighbour_range_m`. Connectivity: the communication graph (a networkx
-DiGraph, sender -> receiver, labelled by the path of the latest fresh message) is sampled every
-`graph_every_s`; from it, the share of learner pairs within range that are connected, by path.
-Every (receiver, message) pair the channel hands over is either delivered (with its latency) or
-dropped with one of `DROP_REASONS`, counted per batch by path.
+each learner within `neighbour_range_m`. Connectivity: the communication graph (sender -> receiver
+for each fresh latest message, labelled by its path: the `fresh` matrix of `tick`) is sampled every
+`graph_every_s`; from it, the share of learner pairs within range that are connected, by path, and
+the number of its weakly connected components. Every (receiver, message) pair the channel hands
+over is either delivered (with its latency) or dropped with one of `DROP_REASONS`, counted per batch
+by path.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import networkx as nx
 import numpy as np
 
 from cosim.knowledge import Knowledge, Route
@@ -24,6 +24,19 @@ _PATH_NAMES = [p.name.lower() for p in sorted(Route)]  # by path value
 #: Why a delivered pair is not kept, in this precedence: the receiver, then the sender, is no longer a
 #: learner (left the road, or never was one), or the message is the receiver's own, come back by a relay.
 DROP_REASONS = ("receiver left", "sender left", "own message")
+
+
+def weakly_connected_components(edges: np.ndarray) -> int:
+    """How many weakly connected components the directed graph with adjacency matrix `edges` (n x n,
+    bool) has: every node takes the smallest label among its own and its neighbours' (either direction)
+    until no label changes; then each component carries the smallest index in it."""
+    linked = edges | edges.T
+    label = np.arange(len(linked))
+    while True:
+        smallest = np.minimum(label, np.where(linked, label, len(linked)).min(axis=1))
+        if np.array_equal(smallest, label):
+            return int(np.unique(label).size)
+        label = smallest
 
 
 def summary_ms(values_ns: np.ndarray) -> dict[str, float]:
@@ -66,7 +79,7 @@ class CommMetrics:
                                  **dict(zip(DROP_REASONS, self._dropped[p].tolist(), strict=True))}
                 for p in sorted(self._latency)}
 
-    def tick(self, now_ns: int, slots: np.ndarray, nodes: np.ndarray, xy_m: np.ndarray, knowledge: Knowledge,
+    def tick(self, now_ns: int, slots: np.ndarray, xy_m: np.ndarray, knowledge: Knowledge,
              freshness_ns: int) -> None:
         """One t_u: age of information over neighbours, and a graph sample when one is due."""
         if slots.size < 2:
@@ -78,35 +91,19 @@ class CommMetrics:
         self._aoi_ns.append((now_ns - ts[fresh]).astype(np.int64))
         if now_ns >= self._next_graph_ns and near.any():
             self._next_graph_ns = now_ns + s_to_ns(self.graph_every_s)
-            graph = self.graph(nodes, fresh, knowledge.path[np.ix_(slots, slots)])
-            self._sample(graph, nodes, near)
+            self._sample(fresh, knowledge.path[np.ix_(slots, slots)], near)
             self._sampled_ns.append(now_ns)
 
-    @staticmethod
-    def graph(nodes: np.ndarray, fresh: np.ndarray, path: np.ndarray) -> nx.DiGraph:
-        """The communication graph: an edge sender -> receiver per fresh message, with its path."""
-        g = nx.DiGraph()
-        g.add_nodes_from(nodes.tolist())
-        r, s = np.nonzero(fresh)
-        names = [_PATH_NAMES[p] for p in path[r, s].tolist()]
-        g.add_edges_from((sender, receiver, {"path": name}) for sender, receiver, name
-                         in zip(nodes[s].tolist(), nodes[r].tolist(), names, strict=True))
-        return g
-
-    def _sample(self, graph: nx.DiGraph, nodes: np.ndarray, near: np.ndarray) -> None:
-        r, s = np.nonzero(near)
-        pairs = r.size
-        by_path: dict[str, int] = {}
-        connected = 0
-        for sender, receiver in zip(nodes[s].tolist(), nodes[r].tolist(), strict=True):
-            edge = graph.get_edge_data(sender, receiver)
-            if edge is not None:
-                connected += 1
-                by_path[edge["path"]] = by_path.get(edge["path"], 0) + 1
-        self._connected.setdefault("any", []).append(connected / pairs)
-        for name in _PATH_NAMES:
-            self._connected.setdefault(name, []).append(by_path.get(name, 0) / pairs)
-        self._connected.setdefault("components", []).append(nx.number_weakly_connected_components(graph))
+    def _sample(self, fresh: np.ndarray, path: np.ndarray, near: np.ndarray) -> None:
+        """One sample of the communication graph (edge sender -> receiver per fresh message, `fresh[r, s]`,
+        labelled by its path): the share of the ordered pairs within range that it connects, in all and
+        by path, and its number of weakly connected components."""
+        pairs = int(np.count_nonzero(near))
+        by_path = np.bincount(path[fresh], minlength=len(_PATH_NAMES)).tolist()  # `fresh` lies within `near`
+        self._connected.setdefault("any", []).append(int(np.count_nonzero(fresh)) / pairs)
+        for name, connected in zip(_PATH_NAMES, by_path, strict=True):
+            self._connected.setdefault(name, []).append(connected / pairs)
+        self._connected.setdefault("components", []).append(weakly_connected_components(fresh))
         self.graphs_sampled += 1
 
     def connectivity_samples(self) -> dict[str, list[float]]:
