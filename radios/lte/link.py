@@ -2,7 +2,7 @@
 
 A packet (`Sdu`) is submitted with the first TTI it may be scheduled in (uplink: after SR, grant and
 n + 4; downlink: the TTI after it reaches the eNB). The engine has no events of its own: the network's
-one TTI handler calls `run_tti(n)` for every link with work in TTI n (`has_work`). In a TTI the
+one TTI handler calls `run_tti(n)` on every link, which says whether it needs TTI n + 1. In a TTI the
 scheduler orders the backlogged UEs, each gets the RBs its whole buffer needs (a BSR-exact grant)
 until the RBs left after HARQ retransmissions run out, and a transport block's HARQ fate is drawn at
 once: its retransmissions reserve the same RBs 8, 16, ... TTIs later (synchronous non-adaptive HARQ,
@@ -82,15 +82,6 @@ class LinkEngine:
         """Queue `sdu` for scheduling from TTI `tti` on (a TTI not simulated yet)."""
         self._pending.setdefault(tti, []).append(sdu)
 
-    def has_work(self, n: int) -> bool:
-        """Whether TTI n has anything to schedule: a backlog, or packets that become schedulable."""
-        return bool(self._backlog) or n in self._pending
-
-    @property
-    def backlogged(self) -> bool:
-        """Whether some UE still has data after the last TTI run."""
-        return bool(self._backlog)
-
     def drop_ue(self, ue: Hashable, t_ns: int) -> None:
         """Drop every packet of a departing UE (reason: UE removed)."""
         dropped = list(self._backlog.pop(ue, ()))
@@ -133,8 +124,9 @@ class LinkEngine:
         queue.clear()
         queue.extend(kept)
 
-    def run_tti(self, n: int) -> None:
-        """TTI n: queue the packets schedulable from n, then drop (outage) or schedule the backlog."""
+    def run_tti(self, n: int) -> bool:
+        """TTI n: queue the packets schedulable from n, then drop (outage) or schedule the backlog.
+        Returns whether some UE still has data after it (the link needs TTI n + 1)."""
         backlog = self._backlog
         for sdu in self._pending.pop(n, ()):
             queue = backlog.get(sdu.ue)
@@ -143,7 +135,7 @@ class LinkEngine:
             queue.append(sdu)
             queue.left += sdu.left
         if not backlog:
-            return
+            return False
         now = n * TTI_NS
         outages = self._outages
         if outages.down_at(now):
@@ -152,11 +144,12 @@ class LinkEngine:
                     t_down = outages.first_down_in(sdu.created_ns, now)
                     self._on_dropped(sdu, now if t_down is None else t_down, Outcome.BASE_STATION_DOWN)
             backlog.clear()
-            return
+            return False
         slot = n % self._ring
         free = self._n_rb - (self._res_rb[slot] if self._res_tti[slot] == n else 0)
         if free > 0:
             self._serve(n, free)
+        return bool(backlog)
 
     def _rate_of(self, ue: Hashable) -> int:
         return ue.bits_per_rb[self._dir]  # type: ignore[attr-defined]

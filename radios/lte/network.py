@@ -222,11 +222,9 @@ class LteNetwork:
         for arrival_ns, sdu in sorted(self._at_core.pop(n, ()), key=itemgetter(0)):
             self._reach_core(sdu, arrival_ns)
         self._last_tti = n  # from here on, a new packet waits for TTI n + 1
-        for link in self._links:
-            if link.has_work(n):
-                link.run_tti(n)
+        backlogged = [link.run_tti(n) for link in self._links]  # every link, in a fixed order
         self._ttis_due.discard(n)
-        if any(link.backlogged for link in self._links):
+        if any(backlogged):
             self._due(n + 1)
 
     # -- uplink ---------------------------------------------------------------------------------
