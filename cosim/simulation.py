@@ -13,6 +13,7 @@ from cosim.application import FleetApplication
 from cosim.channels import NoChannel, OracleChannel
 from cosim.controllers import Controller
 from cosim.kernel import Kernel
+from cosim.machine import machine
 from cosim.merge_gap import MergeGeometry, geometry_from_net
 from cosim.road_log import AccidentCause, RoadLog, count_by_cause
 from cosim.runconfig import RunConfig
@@ -61,7 +62,8 @@ class RunResult:
                 f"wall={self.wall_s:.2f}s real_time_factor={self.real_time_factor:.0f}x")
 
     def to_record(self) -> dict[str, Any]:
-        """The JSON record: full config, counts, every accident, metrics, the timeline, timings."""
+        """The JSON record: full config, counts, every accident, metrics, the timeline, timings, and the
+        machine and libraries it ran on (`cosim.machine`)."""
         return {
             "config": self.config.to_dict(),
             "loaded": self.loaded,
@@ -77,6 +79,7 @@ class RunResult:
             "sim_time_s": self.sim_time_s,
             "wall_s": self.wall_s,
             "real_time_factor": self.real_time_factor,
+            "platform": dict(machine()),
         }
 
 

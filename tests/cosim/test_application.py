@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from cosim.appconfig import AppConfig, CommConfig, mode_preset
 from cosim.kernel import KernelConfig
 from cosim.knowledge import NEVER, Route
+from cosim.machine import machine
 from cosim.obu import Obu
 from cosim.runconfig import RunConfig
 from cosim.simulation import make_application, make_kernel, run
@@ -131,7 +132,9 @@ def test_every_mode_and_scenario_runs_60_s(scenario_cache, mode, scenario, fedav
         assert m["merge_gap_known_share"] == 0.0
     else:
         assert m["merge_gap_known_share"] > 0.3
-    json.dumps(result.to_record())  # the record is JSON-serialisable
+    record = result.to_record()
+    json.dumps(record)  # the record is JSON-serialisable
+    assert record["platform"] == machine()  # and names the machine it ran on
 
 
 def test_same_seed_same_run_different_seed_differs(scenario_cache):
