@@ -63,8 +63,8 @@ def markdown(sweep: Sweep, table: pd.DataFrame, metrics: Sequence[str], fedavg: 
             at = ok[ok["x"] == x]
             rows.append([f"{x / scale:g}", *(cell(at.loc[at["mode"] == m, k], DECIMALS.get(k, 0))
                                              for m in modes for k in metrics)])
-    lines = [header, ["---"] * len(header), *rows]
-    return "\n".join("| " + " | ".join(line) + " |" for line in lines)
+    lines = ["| " + " | ".join(line) + " |" for line in (header, *rows)]
+    return "\n".join([lines[0], "|" + "---|" * len(header), *lines[1:]])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
