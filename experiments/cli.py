@@ -19,6 +19,7 @@ from radios.config import ConfigError
 USAGE_ERROR = 2
 INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
 TERMINATED = 143  # 128 + SIGTERM
+BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a writer whose reader left
 
 
 class UsageError(Exception):
@@ -122,11 +123,14 @@ def check_output(option: str, path: Path) -> None:
 def run_cli(prog: str, main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None) -> int:
     """Run `main`, turning bad input (usage, ConfigError) and a file that cannot be read or written (OSError,
     which names it) into one stderr line and exit status 2, and an interrupt (Ctrl-C) or SIGTERM into one
-    line and status 130 or 143."""
+    line and status 130 or 143; a closed output pipe ends it silently with status 141."""
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return main(argv)
+    except BrokenPipeError:  # the reader left (`| head`): stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # (the exit's flush goes nowhere)
+        return BROKEN_PIPE
     except (UsageError, ConfigError, OSError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return USAGE_ERROR

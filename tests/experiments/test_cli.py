@@ -1,4 +1,5 @@
-"""The command-line plumbing: a signal ends a command with one line and its shell exit status."""
+"""The command-line plumbing: a signal ends a command with one line and its shell exit status; a closed
+output pipe ends it silently."""
 
 from __future__ import annotations
 
@@ -37,3 +38,25 @@ def test_a_signal_ends_the_command_with_one_line_and_its_status(name, status, li
     assert done.returncode == status, done.stderr
     assert done.stderr.strip() == line
     assert done.stdout.strip() == "True"  # the default SIGTERM action is back after the command
+
+
+_WRITER = textwrap.dedent("""
+    import sys, time
+    from experiments.cli import run_cli
+
+    def main(argv):
+        time.sleep(0.5)  # the reader has left by now
+        for _ in range(1000):
+            print("a line of a table that nobody reads any more")
+        return 0
+
+    sys.exit(run_cli("prog", main, []))
+""")
+
+
+def test_a_reader_that_leaves_ends_the_command_silently_with_status_141():
+    proc = subprocess.Popen([sys.executable, "-c", _WRITER], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONPATH": str(REPO)})
+    proc.stdout.close()  # as `| head -1` does once it has its line
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=50) == 141 and stderr == ""
