@@ -32,15 +32,20 @@ class MergeGeometry:
 
     merge_x_m: float
     merge_y_m: float
+    #: Junction-internal edges that count as the approach they come from (edge id, RoadCode); the others,
+    #: all of them by default, count as after the merge.
+    internal_approaches: tuple[tuple[str, int], ...] = ()
 
     def roads(self, edges: Sequence[str]) -> np.ndarray:
-        """RoadCode per vehicle from its SUMO edge (junction-internal edges count as after the merge)."""
-        code = {HIGHWAY_LEFT: RoadCode.HIGHWAY_BEFORE_MERGE, RAMP: RoadCode.RAMP}
+        """RoadCode per vehicle from its SUMO edge."""
+        code = {HIGHWAY_LEFT: RoadCode.HIGHWAY_BEFORE_MERGE, RAMP: RoadCode.RAMP, **dict(self.internal_approaches)}
         return np.fromiter((code.get(e, RoadCode.AFTER_MERGE) for e in edges), dtype=np.int8, count=len(edges))
 
     def distance_to_merge_m(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-        """Remaining straight-line distance to the merge point (both approaches are straight)."""
-        return np.hypot(self.merge_x_m - x_m, self.merge_y_m - y_m)
+        """Remaining straight-line distance to the merge point (both approaches are straight), negative past
+        it (the merged road leaves the junction towards +x)."""
+        distance = np.hypot(self.merge_x_m - x_m, self.merge_y_m - y_m)
+        return np.where(x_m > self.merge_x_m, -distance, distance)
 
     def time_to_merge_s(self, x_m: np.ndarray, y_m: np.ndarray, speed_m_s: np.ndarray) -> np.ndarray:
         """Remaining distance to the merge point over speed."""
@@ -90,9 +95,16 @@ def merge_conflict_gap(geometry: MergeGeometry, knowledge: Knowledge, rows: np.n
     return gap.min(axis=1), foes.known.any(axis=1)
 
 
-def geometry_from_net(net_file: str | PathLike[str]) -> MergeGeometry:
-    """The merge point of a generated merge network: its merge junction's position."""
-    for junction in ET.parse(net_file).getroot().iter("junction"):
+def geometry_from_net(net_file: str | PathLike[str], internal_as_approach: bool = False) -> MergeGeometry:
+    """The merge point of a generated merge network: its merge junction's position; with
+    `internal_as_approach`, the junction's internal edges (the `via` of each approach's connection to the
+    merged road) count as the approach they come from."""
+    root = ET.parse(net_file).getroot()
+    approaches = {HIGHWAY_LEFT: RoadCode.HIGHWAY_BEFORE_MERGE, RAMP: RoadCode.RAMP}
+    internal = tuple((c.get("via").rsplit("_", 1)[0], int(approaches[c.get("from")]))
+                     for c in root.iter("connection") if c.get("from") in approaches and c.get("via")) \
+        if internal_as_approach else ()
+    for junction in root.iter("junction"):
         if junction.get("id") == MERGE_JUNCTION:
-            return MergeGeometry(float(junction.get("x")), float(junction.get("y")))
+            return MergeGeometry(float(junction.get("x")), float(junction.get("y")), internal)
     raise ValueError(f"{net_file}: no junction {MERGE_JUNCTION!r}")

@@ -27,6 +27,7 @@ from radios.config import check_choice, check_positive, check_range
 
 SAFETY_MODES = ("informed", "sumo", "off")
 MERGE_RULES = ("priority", "first_come")
+JUNCTION_MODELS = ("point", "lanes")
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,12 @@ class SafetyConfig:
     `ramp_yield_margin_s`; a highway vehicle follows only a ramp vehicle already within
     `committed_distance_m` of the merge point and nearer to it than itself. `first_come` follows
     every vehicle predicted to reach the merge point first (arrival-time ties: the ramp yields).
+
+    `junction` says where a vehicle stops counting as before the merge, for the layer and for what the
+    vehicles report and observe: `point` (default; every committed record) once it enters the junction,
+    whose internal lanes count as after the merge; `lanes` once it passes the merge point (the junction's
+    centre), so that the vehicles on the junction's two internal lanes remain each other's virtual leaders
+    (`lanes` removed 5 of the 6 V2X junction accidents of Fig. 6 when their runs were repeated: README).
     """
 
     mode: str = "informed"
@@ -47,6 +54,7 @@ class SafetyConfig:
     merge_rule: str = "priority"
     ramp_yield_margin_s: float = 1.0
     committed_distance_m: float = 30.0
+    junction: str = "point"
 
     def __post_init__(self) -> None:
         check_choice("safety", self.mode, SAFETY_MODES)
@@ -55,6 +63,7 @@ class SafetyConfig:
         check_choice("merge_rule", self.merge_rule, MERGE_RULES)
         check_range("ramp_yield_margin_s", self.ramp_yield_margin_s, 0.0, 60.0)
         check_positive("committed_distance_m", self.committed_distance_m)
+        check_choice("junction", self.junction, JUNCTION_MODELS)
 
     @property
     def speed_mode(self) -> int:
@@ -103,13 +112,14 @@ class SafetyLayer:
         leader = kin.leader_row[rows]
         radar_speed = np.where(leader >= 0, kin.speed_m_s[leader], 0.0)
         road = self.geometry.roads([kin.edge[i] for i in rows])
-        approaching = np.flatnonzero(before_merge(road))
+        distance = self.geometry.distance_to_merge_m(kin.x_m[rows], kin.y_m[rows])
+        approaching = np.flatnonzero(before_merge(road) & (distance > 0.0))
         virtual_gap = np.full((rows.size, knowledge.capacity), np.inf)  # (past the merge: no virtual leader)
         virtual_speed = np.zeros_like(virtual_gap)
         if approaching.size:
-            distance = self.geometry.distance_to_merge_m(kin.x_m[rows[approaching]], kin.y_m[rows[approaching]])
             virtual_gap[approaching], virtual_speed[approaching] = self.virtual_leaders(
-                knowledge, slots[approaching], road[approaching], distance, speed[approaching], kin.time_ns)
+                knowledge, slots[approaching], road[approaching], distance[approaching], speed[approaching],
+                kin.time_ns)
         return self.cap(wanted_m_s, speed, kin.leader_gap_m[rows], radar_speed, virtual_gap, virtual_speed)
 
     def cap(self, wanted_m_s: np.ndarray, speed_m_s: np.ndarray, radar_gap_m: np.ndarray,

@@ -117,7 +117,7 @@ def make_application(config: RunConfig, kernel: Kernel) -> FleetApplication | No
     """The learners of `config.app` on `kernel` (None: SUMO drives everyone)."""
     if config.app is None:
         return None
-    geometry = geometry_from_net(kernel.bridge.net_file)
+    geometry = geometry_from_net(kernel.bridge.net_file, internal_as_approach=config.app.safety.junction == "lanes")
     return FleetApplication(kernel, config.app, geometry, make_channel(config, kernel, geometry),
                             component_rng(config.seed, "agents"),
                             max_accel_m_s2=config.traffic.max_accel_m_s2,

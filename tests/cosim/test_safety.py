@@ -11,9 +11,10 @@ import pytest
 from cosim.appconfig import mode_preset
 from cosim.awareness import RoadCode
 from cosim.kernel import KernelConfig
+from cosim.kinematics import Kinematics
 from cosim.knowledge import FIELDS, Knowledge, Route
 from cosim.learning_config import QLearningConfig
-from cosim.merge_gap import MergeGeometry
+from cosim.merge_gap import MergeGeometry, geometry_from_net
 from cosim.qtable_file import save_q_table
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig, SafetyLayer, krauss_safe_speed
@@ -21,7 +22,7 @@ from cosim.simulation import make_application, make_kernel, run
 from cosim.state import StateSpace
 from cosim.sumo_bridge import SAFE_SPEED_MODE, UNCHECKED_SPEED_MODE
 from radios.config import ConfigError
-from scenarios.merge import MergeConfig
+from scenarios.merge import MergeConfig, build_merge
 
 STEP_S = 0.1
 
@@ -114,10 +115,50 @@ def test_the_cap_bounds_braking_and_top_speed_and_counts_overrides():
 
 @pytest.mark.parametrize(("field", "value"), [("mode", "strict"), ("emergency_decel_m_s2", 0.0),
                                               ("emergency_decel_m_s2", float("nan")), ("sensor_range_m", -1.0),
-                                              ("merge_rule", "zipper")])
+                                              ("merge_rule", "zipper"), ("junction", "area")])
 def test_safety_config_rejects_bad_values(field, value):
     with pytest.raises(ConfigError, match="safety" if field == "mode" else field):
         SafetyConfig(**{field: value})
+
+
+LANES = ((":merge_0", RoadCode.RAMP), (":merge_1", RoadCode.HIGHWAY_BEFORE_MERGE))
+
+
+def _one_learner(edge: str, x_m: float, speed_m_s: float) -> Kinematics:
+    """One learner on `edge` at x_m (the merge point at x 600 m), no radar leader."""
+    return Kinematics(time_ns=0, ids=("ego",), x_m=np.array([x_m]), y_m=np.array([0.0]),
+                      speed_m_s=np.array([speed_m_s]), accel_m_s2=np.zeros(1), heading_deg=np.zeros(1),
+                      lane=(f"{edge}_0",), edge=(edge,), leader=("",), leader_gap_m=np.array([np.inf]))
+
+
+@pytest.mark.parametrize(("junction_lanes", "x_m", "other_x_m", "capped"),
+                         [((), 598.0, 599.0, False), (LANES, 598.0, 599.0, True), (LANES, 601.0, 602.0, False)])
+def test_lanes_keep_a_vehicle_on_the_junction_on_its_approach_until_the_merge_point(junction_lanes, x_m,
+                                                                                    other_x_m, capped):
+    """On the ramp's internal lane at 5 m/s, 1 m behind a known highway vehicle: 2 m before the merge point,
+    under `point` the ego is past the merge already and nothing caps it, under `lanes` it yields (the other's
+    rear must clear the point first); past the point it yields no more (the other counts still, 2 m past)."""
+    layer = SafetyLayer(SafetyConfig(), MergeGeometry(600.0, 0.0, junction_lanes), step_s=STEP_S,
+                        vehicle_length_m=5.0, min_gap_m=2.5, max_speed_m_s=20.0, freshness_ns=1_000_000_000)
+    known = _knowledge(0, 1, other_x_m, 5.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
+    commanded = layer.commanded_speeds(_one_learner(":merge_0", x_m, 5.0), np.array([0]), np.array([0]),
+                                       np.array([5.5]), known)
+    assert commanded[0] == (pytest.approx(5.0 - 4.5 * STEP_S) if capped else 5.5)
+
+
+def test_lanes_read_each_internal_edge_s_approach_from_the_net(scenario_cache):
+    net = build_merge(MergeConfig(), scenario_cache).net_file
+    edges = [":merge_0", ":merge_1", "ramp", "highway_left", "highway_right"]
+    after = RoadCode.AFTER_MERGE
+    assert geometry_from_net(net).roads(edges).tolist() == [after, after, RoadCode.RAMP,
+                                                            RoadCode.HIGHWAY_BEFORE_MERGE, after]
+    lanes = geometry_from_net(net, internal_as_approach=True)
+    assert sorted(lanes.internal_approaches) == sorted(LANES)
+    assert lanes.roads(edges).tolist() == [RoadCode.RAMP, RoadCode.HIGHWAY_BEFORE_MERGE, RoadCode.RAMP,
+                                           RoadCode.HIGHWAY_BEFORE_MERGE, after]
+    past = lanes.distance_to_merge_m(np.array([lanes.merge_x_m - 3.0, lanes.merge_x_m + 3.0]),
+                                     np.full(2, lanes.merge_y_m))
+    assert past.tolist() == [3.0, -3.0]  # negative past the merge point
 
 
 # --- scripted vehicles on the Table II merge -------------------------------------------------------
