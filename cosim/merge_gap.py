@@ -24,6 +24,8 @@ from scenarios.merge import HIGHWAY_LEFT, MERGE_JUNCTION, RAMP
 
 #: Below this speed the predicted arrival time is taken at this speed (a standing vehicle is "far").
 MIN_SPEED_M_S = 0.5
+#: The road code of each approach's edge (every other edge is after the merge).
+APPROACHES = {HIGHWAY_LEFT: RoadCode.HIGHWAY_BEFORE_MERGE, RAMP: RoadCode.RAMP}
 
 
 @dataclass(frozen=True)
@@ -38,7 +40,7 @@ class MergeGeometry:
 
     def roads(self, edges: Sequence[str]) -> np.ndarray:
         """RoadCode per vehicle from its SUMO edge."""
-        code = {HIGHWAY_LEFT: RoadCode.HIGHWAY_BEFORE_MERGE, RAMP: RoadCode.RAMP, **dict(self.internal_approaches)}
+        code = {**APPROACHES, **dict(self.internal_approaches)}
         return np.fromiter((code.get(e, RoadCode.AFTER_MERGE) for e in edges), dtype=np.int8, count=len(edges))
 
     def distance_to_merge_m(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
@@ -100,10 +102,10 @@ def geometry_from_net(net_file: str | PathLike[str], internal_as_approach: bool 
     `internal_as_approach`, the junction's internal edges (the `via` of each approach's connection to the
     merged road) count as the approach they come from."""
     root = ET.parse(net_file).getroot()
-    approaches = {HIGHWAY_LEFT: RoadCode.HIGHWAY_BEFORE_MERGE, RAMP: RoadCode.RAMP}
-    internal = tuple((c.get("via").rsplit("_", 1)[0], int(approaches[c.get("from")]))
-                     for c in root.iter("connection") if c.get("from") in approaches and c.get("via")) \
-        if internal_as_approach else ()
+    internal: tuple[tuple[str, int], ...] = ()
+    if internal_as_approach:  # a via lane ":merge_0_0" is lane 0 of the internal edge ":merge_0"
+        internal = tuple((c.get("via").rsplit("_", 1)[0], int(APPROACHES[c.get("from")]))
+                         for c in root.iter("connection") if c.get("from") in APPROACHES and c.get("via"))
     for junction in root.iter("junction"):
         if junction.get("id") == MERGE_JUNCTION:
             return MergeGeometry(float(junction.get("x")), float(junction.get("y")), internal)
