@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from cosim.fedavg import FEDAVG_MODES
 from experiments.cli import ArgumentParser, UsageError, run_cli
 from experiments.plot import (
     ORDER,
@@ -72,7 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("sweep", help=f"which: {', '.join(SWEEPS)}")
     p.add_argument("--out", type=Path, default=Path("results"), help="folder of the CSVs")
     p.add_argument("--metrics", default="accidents,arrived", help="comma-separated CSV columns")
-    p.add_argument("--fedavg", default="scalars", help="federation of the modes with FL: scalars, qtable or none")
+    p.add_argument("--fedavg", default="scalars", help=f"federation of the modes with FL: {', '.join(FEDAVG_MODES)}")
     for column, (option, kind) in VARIANT_OPTIONS.items():
         p.add_argument(option, dest=column, type=kind, default=None, help=f"the runs of this {column} (default: "
                        f"the CSV's only one, else {VARIANT_DEFAULTS[column]})")
@@ -84,8 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [m for m in metrics if m not in NUMERIC_METRICS]
     if unknown:
         raise UsageError(f"argument --metrics: {unknown[0]!r} is not one of {', '.join(NUMERIC_METRICS)}")
-    if args.fedavg not in ("scalars", "qtable", "none"):
-        raise UsageError(f"argument --fedavg: {args.fedavg!r} is not one of scalars, qtable, none")
+    if args.fedavg not in FEDAVG_MODES:
+        raise UsageError(f"argument --fedavg: {args.fedavg!r} is not one of {', '.join(FEDAVG_MODES)}")
     csv = args.out / f"{args.sweep}.csv"
     if not csv.is_file():
         raise UsageError(f"argument --out: no {csv}: run `python -m experiments.sweep {name}` first")
