@@ -3,8 +3,8 @@
 A seed gives the same record bit for bit on one machine. Across machines it may not: numpy dispatches
 float64 functions such as `log10` and `exp` to the SIMD code the CPU has (on AVX-512 CPUs Intel's SVML,
 whose last bit differs from the C library's: numpy issue #23523), and one reception decided on that bit
-changes the rest of the run. Measured here: the Fig. 6 records of modes none, V2N and oracle made on another machine of
-this workplace are reproduced exactly, a V2X one differs from 61 s of simulated time on.
+changes the rest of the run. Measured here: the Fig. 6 records of modes none, V2N and oracle made on
+another machine of this workplace are reproduced exactly, a V2X one differs from 61 s of simulated time on.
 """
 
 from __future__ import annotations

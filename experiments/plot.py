@@ -152,7 +152,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
         ax.set_title(f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min\n({variant_label(variant)})")
     else:
         s = summary(table, "accidents")
-        scale = 60.0 if sweep.parameter == "sim_time" else 1.0
+        scale = sweep.x_scale
         present = set(zip(s["mode"], s["fedavg"], strict=True))
         lines = [(mode, fedavg) for mode in ORDER for fedavg in FED_ORDER if (mode, fedavg) in present]
         # Lines are nudged apart along x (a fraction of the axis) so that overlapping intervals stay readable.

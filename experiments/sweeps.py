@@ -33,6 +33,11 @@ class Sweep:
     x_label: str
     figure: str
 
+    @property
+    def x_scale(self) -> float:
+        """What x is divided by where it is shown in `x_label`'s unit (sim time: s -> min)."""
+        return 60.0 if self.parameter == "sim_time" else 1.0
+
     def config(self, x: float, sim_time_s: float | None) -> tuple[float, float, float]:
         """(flow rate veh/h, departure speed m/s, sim time s) of the run at x."""
         flow, speed, time_s = 1400.0, 7.5, 300.0

@@ -57,7 +57,7 @@ def markdown(sweep: Sweep, table: pd.DataFrame, metrics: Sequence[str], fedavg: 
         rows = [[MODE_NAMES[m], *(cell(ok.loc[ok["mode"] == m, k], DECIMALS.get(k, 0)) for k in metrics)]
                 for m in modes]
     else:
-        scale = 60.0 if sweep.parameter == "sim_time" else 1.0
+        scale = sweep.x_scale
         header = [sweep.x_label, *(f"{MODE_NAMES[m]}: {k}" for m in modes for k in metrics)]
         rows = []
         for x in sorted(set(ok["x"])):
