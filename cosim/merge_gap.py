@@ -37,11 +37,19 @@ class MergeGeometry:
     #: Junction-internal edges that count as the approach they come from (edge id, RoadCode); the others,
     #: all of them by default, count as after the merge.
     internal_approaches: tuple[tuple[str, int], ...] = ()
+    #: Where each approach's lane ends (its stop line), in metres before the merge point (RoadCode, m); an
+    #: approach not listed ends at the merge point.
+    stop_lines: tuple[tuple[int, float], ...] = ()
 
     def roads(self, edges: Sequence[str]) -> np.ndarray:
         """RoadCode per vehicle from its SUMO edge."""
         code = {**APPROACHES, **dict(self.internal_approaches)}
         return np.fromiter((code.get(e, RoadCode.AFTER_MERGE) for e in edges), dtype=np.int8, count=len(edges))
+
+    def stop_line_m(self, road: np.ndarray) -> np.ndarray:
+        """The distance from the merge point of each vehicle's stop line (by its RoadCode)."""
+        line = dict(self.stop_lines)
+        return np.fromiter((line.get(int(r), 0.0) for r in road), dtype=np.float64, count=len(road))
 
     def distance_to_merge_m(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         """Remaining straight-line distance to the merge point (both approaches are straight), negative past
@@ -98,15 +106,21 @@ def merge_conflict_gap(geometry: MergeGeometry, knowledge: Knowledge, rows: np.n
 
 
 def geometry_from_net(net_file: str | PathLike[str], internal_as_approach: bool = False) -> MergeGeometry:
-    """The merge point of a generated merge network: its merge junction's position; with
-    `internal_as_approach`, the junction's internal edges (the `via` of each approach's connection to the
-    merged road) count as the approach they come from."""
+    """The merge point of a generated merge network: its merge junction's position, and each approach's
+    stop line (where its lane's shape ends, at the junction's edge); with `internal_as_approach`, the
+    junction's internal edges (the `via` of each approach's connection to the merged road) count as the
+    approach they come from."""
     root = ET.parse(net_file).getroot()
     internal: tuple[tuple[str, int], ...] = ()
     if internal_as_approach:  # a via lane ":merge_0_0" is lane 0 of the internal edge ":merge_0"
         internal = tuple((c.get("via").rsplit("_", 1)[0], int(APPROACHES[c.get("from")]))
                          for c in root.iter("connection") if c.get("from") in APPROACHES and c.get("via"))
-    for junction in root.iter("junction"):
-        if junction.get("id") == MERGE_JUNCTION:
-            return MergeGeometry(float(junction.get("x")), float(junction.get("y")), internal)
-    raise ValueError(f"{net_file}: no junction {MERGE_JUNCTION!r}")
+    junction = next((j for j in root.iter("junction") if j.get("id") == MERGE_JUNCTION), None)
+    if junction is None:
+        raise ValueError(f"{net_file}: no junction {MERGE_JUNCTION!r}")
+    x, y = float(junction.get("x")), float(junction.get("y"))
+    ends = {edge.get("id"): edge.find("lane").get("shape").split()[-1] for edge in root.iter("edge")
+            if edge.get("id") in APPROACHES}
+    stop_lines = tuple((int(APPROACHES[e]), float(np.hypot(*(np.array(end.split(","), float) - (x, y)))))
+                       for e, end in sorted(ends.items()))
+    return MergeGeometry(x, y, internal, stop_lines)

@@ -28,6 +28,7 @@ from radios.config import check_choice, check_positive, check_range
 SAFETY_MODES = ("informed", "sumo", "off")
 MERGE_RULES = ("priority", "first_come")
 JUNCTION_MODELS = ("point", "lanes")
+YIELD_POINTS = ("at_once", "stop_line")
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,15 @@ class SafetyConfig:
     whose internal lanes count as after the merge; `lanes` once it passes the merge point (the junction's
     centre), so that the vehicles on the junction's two internal lanes remain each other's virtual leaders
     (`lanes` removed 5 of the 6 V2X junction accidents of Fig. 6 when their runs were repeated: README).
+
+    `yield_at` says where a vehicle waits for a foe it follows that is not ahead of it on its approach (the
+    foe's rear, mapped, is behind the ego's front: it is farther from the merge point but due there
+    first): `at_once` (default; every committed record) follows it at that negative gap, which stops the
+    ego where it is, and a standing ego (its arrival time taken at merge_gap.MIN_SPEED_M_S) then counts every
+    foe as due first: a ramp vehicle braked to a stop 290 m before the merge waits there for good, so
+    that the ramp stays blocked behind it. `stop_line` waits at the end of the ego's approach lane
+    instead (a standing obstacle there), as a yielding driver and SUMO's junction model do, and follows
+    as a virtual leader only a foe ahead of it.
     """
 
     mode: str = "informed"
@@ -55,6 +65,7 @@ class SafetyConfig:
     ramp_yield_margin_s: float = 1.0
     committed_distance_m: float = 30.0
     junction: str = "point"
+    yield_at: str = "at_once"
 
     def __post_init__(self) -> None:
         check_choice("safety", self.mode, SAFETY_MODES)
@@ -64,6 +75,7 @@ class SafetyConfig:
         check_range("ramp_yield_margin_s", self.ramp_yield_margin_s, 0.0, 60.0)
         check_positive("committed_distance_m", self.committed_distance_m)
         check_choice("junction", self.junction, JUNCTION_MODELS)
+        check_choice("yield_at", self.yield_at, YIELD_POINTS)
 
     @property
     def speed_mode(self) -> int:
@@ -165,4 +177,8 @@ class SafetyLayer:
                               ramp_committed)
         follow &= foes.known
         gap = np.where(follow, ego_d - foes.remaining_m - length, np.inf)
-        return gap, foes.speed_m_s
+        if self.config.yield_at == "at_once":
+            return gap, foes.speed_m_s
+        wait = gap < 0.0  # due first, yet not ahead: wait for it at the stop line (a standing obstacle there)
+        stop_gap = (distance_m - self.geometry.stop_line_m(road))[:, None]
+        return np.where(wait, stop_gap, gap), np.where(wait, 0.0, foes.speed_m_s)

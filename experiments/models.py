@@ -35,12 +35,18 @@ def t_u_tag(t_u_s: float) -> str:
     return "" if t_u_s == DEFAULT_T_U_S else f"tu{t_u_s:g}"
 
 
+def safety_label(safety: SafetyConfig) -> str:
+    """The safety layer in file names: its mode, with `-stopline` where a vehicle yields at its stop line
+    (`yield_at`: what the fleet learns behind the layer depends on it)."""
+    return safety.mode + ("-stopline" if safety.yield_at == "stop_line" else "")
+
+
 def model_name(mode: str, app: AppConfig) -> str:
     """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s: one
-    trained model per mode, federation, safety layer, reward and update interval (what a table learnt
-    depends on all of them)."""
+    trained model per mode, federation, safety layer (`safety_label`), reward and update interval (what a
+    table learnt depends on all of them)."""
     tag = t_u_tag(app.t_u_s)
-    return f"{mode}_{app.fedavg}_{app.safety.mode}_{app.reward_form}{'_' + tag if tag else ''}"
+    return f"{mode}_{app.fedavg}_{safety_label(app.safety)}_{app.reward_form}{'_' + tag if tag else ''}"
 
 
 def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR) -> Path:
@@ -64,8 +70,9 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
 def train_command(mode: str, app: AppConfig) -> str:
     """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
     t_u = f" --t-u {app.t_u_s:g}" if t_u_tag(app.t_u_s) else ""
-    return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode} "
-            f"--reward {app.reward_form}{t_u} --episodes K --episode-time S")
+    yield_at = f" --yield-at {app.safety.yield_at}" if safety_label(app.safety) != app.safety.mode else ""
+    return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode}"
+            f"{yield_at} --reward {app.reward_form}{t_u} --episodes K --episode-time S")
 
 
 def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:

@@ -16,7 +16,7 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.obu import RADIO_SCENARIOS
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
-from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, SafetyConfig
+from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
 from cosim.timeline import around
@@ -60,6 +60,8 @@ def add_run_options(p: ArgumentParser) -> None:
                    help="informed: the radar's range, m (> 0)")
     p.add_argument("--junction", default=SafetyConfig.junction, help=f"where a vehicle stops counting as before "
                    f"the merge: {', '.join(JUNCTION_MODELS)} (default point; see cosim.safety)")
+    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"where a vehicle waits for a foe due "
+                   f"first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; see cosim.safety)")
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
@@ -114,7 +116,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                              f"(use --mode v2n or v2x, or --comm radio)")
         check_intervals(option, intervals, args.sim_time)
     safety = SafetyConfig(mode=args.safety, emergency_decel_m_s2=args.emergency_decel,
-                          sensor_range_m=args.sensor_range, junction=args.junction)
+                          sensor_range_m=args.sensor_range, junction=args.junction,
+                          yield_at=args.yield_at)
     cfg = build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
                        sim_time_s=args.sim_time, seed=int(args.seed), fedavg=args.fedavg, safety=safety,
                        reward_form=args.reward, t_u_s=args.t_u, penetration=args.penetration,

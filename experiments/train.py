@@ -42,11 +42,11 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
-from cosim.safety import SAFETY_MODES, SafetyConfig
+from cosim.safety import SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.configs import build_config
-from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, t_u_tag
+from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, safety_label, sidecar, sidecar_path, t_u_tag
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
@@ -62,6 +62,8 @@ def parser() -> ArgumentParser:
     p.add_argument("--mode", default="v2x", help=f"{', '.join(MODES)} (default v2x)")
     p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
+    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"informed: where a vehicle waits for a foe "
+                   f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
@@ -101,7 +103,8 @@ def episode_config(args: Any, seed: int, episode: int, prior: Path | None) -> Ru
     return build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
                         sim_time_s=args.episode_time, seed=episode_seed(seed, episode),
                         fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
-                        safety=SafetyConfig(mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
+                        safety=SafetyConfig(mode=args.safety, yield_at=args.yield_at), reward_form=args.reward,
+                        t_u_s=args.t_u,
                         initial_q=args.initial_q, prior=prior)
 
 
@@ -122,7 +125,7 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     model = model_path(args.mode, first.app, args.out / "models")
     seed_models = [model] if len(args.seeds) == 1 else [seed_model_path(model, seed) for seed in args.seeds]
     for path in (*seed_models, model, *map(sidecar_path, (*seed_models, model)),
-                 curves_path(args.out, args.safety, args.t_u)):
+                 curves_path(args.out, safety_label(first.app.safety), args.t_u)):
         check_output("--out", path)
     accumulate = learner_kind(first.app.learner).accumulate
     if accumulate is None and (args.pooling == "cumulative" or len(args.seeds) > 1):
@@ -258,7 +261,8 @@ def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     model, curve = train(args)
-    figure = plot_curves(model.parent, args.safety, args.out, args.t_u)
+    label = safety_label(SafetyConfig(mode=args.safety, yield_at=args.yield_at))
+    figure = plot_curves(model.parent, label, args.out, args.t_u)
     last = curve[-1]
     print(f"{model} ({len(curve)} episodes; last: accidents={last['accidents']} departed={last['departed']} "
           f"mean_reward={last['mean_reward']:.3f}) {figure}")

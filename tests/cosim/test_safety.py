@@ -53,9 +53,10 @@ def test_krauss_speed_is_the_leader_speed_at_the_equilibrium_gap():
     assert krauss_safe_speed(np.array([-3.0]), np.array([0.0]), np.array([5.0]), STEP_S, 4.5)[0] == 0.0
 
 
-def _layer(rule: str = "priority") -> SafetyLayer:
-    return SafetyLayer(SafetyConfig(merge_rule=rule), MergeGeometry(0.0, 0.0), step_s=STEP_S, vehicle_length_m=5.0,
-                       min_gap_m=2.5, max_speed_m_s=20.0, freshness_ns=1_000_000_000)
+def _layer(rule: str = "priority", yield_at: str = "at_once", geometry: MergeGeometry | None = None) -> SafetyLayer:
+    return SafetyLayer(SafetyConfig(merge_rule=rule, yield_at=yield_at), geometry or MergeGeometry(0.0, 0.0),
+                       step_s=STEP_S, vehicle_length_m=5.0, min_gap_m=2.5, max_speed_m_s=20.0,
+                       freshness_ns=1_000_000_000)
 
 
 def _knowledge(receiver: int, sender: int, x_m: float, speed_m_s: float, road: RoadCode, ts_ns: int) -> Knowledge:
@@ -76,6 +77,33 @@ def test_a_ramp_vehicle_yields_to_a_known_highway_vehicle_due_first():
                                        np.array([15.0]), 200_000_000)
     assert gap[0, 1] == pytest.approx(100.0 - (60.0 - 10.0 * 0.2) - 5.0)
     assert speed[0, 1] == 10.0 and np.isinf(np.delete(gap[0], 1)).all()
+
+
+#: The ramp's stop line 6 m before the merge point (the highway's 5 m).
+STOP_LINES = MergeGeometry(0.0, 0.0, stop_lines=((RoadCode.RAMP, 6.0), (RoadCode.HIGHWAY_BEFORE_MERGE, 5.0)))
+
+
+def test_a_foe_due_first_but_behind_stops_the_ego_at_once_or_at_its_stop_line():
+    """Ego on the ramp 100 m out at 15 m/s (6.7 s); a highway vehicle 150 m out at 30 m/s (5 s): due first,
+    yet its mapped rear is 55 m behind the ego. `at_once` follows it at that negative gap; `stop_line` makes
+    the ego wait for it at the ramp's stop line, a standing obstacle 94 m ahead."""
+    k = _knowledge(0, 1, -150.0, 30.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
+    ego = (np.array([0]), np.array([RoadCode.RAMP]), np.array([100.0]), np.array([15.0]), 0)
+    gap, speed = _layer(geometry=STOP_LINES).virtual_leaders(k, *ego)
+    assert (gap[0, 1], speed[0, 1]) == (pytest.approx(100.0 - 150.0 - 5.0), 30.0)
+    gap, speed = _layer(yield_at="stop_line", geometry=STOP_LINES).virtual_leaders(k, *ego)
+    assert (gap[0, 1], speed[0, 1]) == (pytest.approx(100.0 - 6.0), 0.0)
+    assert np.isinf(np.delete(gap[0], 1)).all()
+
+
+def test_stop_line_follows_a_foe_ahead_as_before():
+    """A foe due first and ahead of the ego on its mapped approach is its virtual leader under either rule."""
+    k = _knowledge(0, 1, -60.0, 10.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
+    ego = (np.array([0]), np.array([RoadCode.RAMP]), np.array([100.0]), np.array([15.0]), 200_000_000)
+    before = _layer(geometry=STOP_LINES).virtual_leaders(k, *ego)
+    after = _layer(yield_at="stop_line", geometry=STOP_LINES).virtual_leaders(k, *ego)
+    assert np.array_equal(before[0], after[0]) and np.array_equal(before[1], after[1])
+    assert np.isfinite(after[0][0, 1]) and after[1][0, 1] == 10.0
 
 
 def test_a_highway_vehicle_follows_only_a_committed_ramp_vehicle():
@@ -115,7 +143,8 @@ def test_the_cap_bounds_braking_and_top_speed_and_counts_overrides():
 
 @pytest.mark.parametrize(("field", "value"), [("mode", "strict"), ("emergency_decel_m_s2", 0.0),
                                               ("emergency_decel_m_s2", float("nan")), ("sensor_range_m", -1.0),
-                                              ("merge_rule", "zipper"), ("junction", "area")])
+                                              ("merge_rule", "zipper"), ("junction", "area"),
+                                              ("yield_at", "later")])
 def test_safety_config_rejects_bad_values(field, value):
     with pytest.raises(ConfigError, match="safety" if field == "mode" else field):
         SafetyConfig(**{field: value})
@@ -152,6 +181,13 @@ def test_lanes_read_each_internal_edge_s_approach_from_the_net(scenario_cache):
     after = RoadCode.AFTER_MERGE
     assert geometry_from_net(net).roads(edges).tolist() == [after, after, RoadCode.RAMP,
                                                             RoadCode.HIGHWAY_BEFORE_MERGE, after]
+    # each approach's stop line is where its lane ends: a vehicle there is that far from the merge point
+    point = geometry_from_net(net)
+    for edge, road in (("ramp", RoadCode.RAMP), ("highway_left", RoadCode.HIGHWAY_BEFORE_MERGE)):
+        end = _lane_end(net, edge)
+        line = point.stop_line_m(np.array([road]))[0]
+        assert line == pytest.approx(float(point.distance_to_merge_m(np.array([end[0]]), np.array([end[1]]))[0]))
+        assert 2.0 < line < 10.0  # the junction's edge, a few metres before its centre
     lanes = geometry_from_net(net, internal_as_approach=True)
     assert sorted(lanes.internal_approaches) == sorted(LANES)
     assert lanes.roads(edges).tolist() == [RoadCode.RAMP, RoadCode.HIGHWAY_BEFORE_MERGE, RoadCode.RAMP,
@@ -159,6 +195,15 @@ def test_lanes_read_each_internal_edge_s_approach_from_the_net(scenario_cache):
     past = lanes.distance_to_merge_m(np.array([lanes.merge_x_m - 3.0, lanes.merge_x_m + 3.0]),
                                      np.full(2, lanes.merge_y_m))
     assert past.tolist() == [3.0, -3.0]  # negative past the merge point
+
+
+def _lane_end(net, edge: str) -> tuple[float, float]:
+    """The last point of lane 0 of `edge`, as SUMO itself reports it."""
+    libsumo.start(["sumo", "--net-file", str(net), "--no-step-log", "true"])
+    try:
+        return libsumo.lane.getShape(f"{edge}_0")[-1]
+    finally:
+        libsumo.close()
 
 
 # --- scripted vehicles on the Table II merge -------------------------------------------------------
@@ -175,12 +220,12 @@ def _keep_speed_prior(tmp_path) -> str:
 
 
 def _scripted(tmp_path, cache, mode: str, safety: str, vehicles: dict[str, tuple[str, float, float]],
-              sim_time_s: float = 45.0):
+              sim_time_s: float = 45.0, yield_at: str = "at_once"):
     """Run the empty merge with the given vehicles (id -> route, metres to the merge point, speed) inserted at
     0.1 s; return (kernel, app, each vehicle's speeds step by step)."""
     comm, app = mode_preset(mode)
     app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=_keep_speed_prior(tmp_path)),
-                  safety=SafetyConfig(mode=safety))
+                  safety=SafetyConfig(mode=safety, yield_at=yield_at))
     traffic = MergeConfig(flow_rate_veh_h=0, highway_flow_veh_h=0)
     cfg = RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), app=app, comm=comm)
     kernel = make_kernel(cfg, cache_dir=cache)
@@ -206,13 +251,34 @@ def _scripted(tmp_path, cache, mode: str, safety: str, vehicles: dict[str, tuple
 MERGING_PAIR = {"h": ("highway", 100.0, 10.0), "r": ("ramp", 157.5, 15.0)}
 
 
-def test_informed_vehicles_that_know_each_other_do_not_collide_and_the_later_yields(tmp_path, scenario_cache):
-    kernel, app, speeds = _scripted(tmp_path, scenario_cache, "oracle", "informed", MERGING_PAIR)
+@pytest.mark.parametrize("yield_at", ["at_once", "stop_line"])
+def test_informed_vehicles_that_know_each_other_do_not_collide_and_the_later_yields(tmp_path, scenario_cache,
+                                                                                  yield_at):
+    kernel, app, speeds = _scripted(tmp_path, scenario_cache, "oracle", "informed", MERGING_PAIR, yield_at=yield_at)
     assert kernel.collisions == []
     assert set(kernel.arrived) == {"h", "r"}
     assert min(speeds["r"]) < 10.5  # the ramp vehicle slowed to the highway vehicle's speed to fall in behind it
     assert min(speeds["h"]) == pytest.approx(10.0)  # the highway vehicle kept its speed
     assert app.metrics()["safety_overrides"] > 0
+
+
+#: The highway vehicle, 400 m out at 20 m/s, is due at the merge point at 20 s; the ramp one, 250 m out at
+#: 10 m/s, at 25 s: the highway one is due first but starts 150 m behind it on the mapped approach.
+FAST_FROM_BEHIND = {"h": ("highway", 400.0, 20.0), "r": ("ramp", 250.0, 10.0)}
+
+
+@pytest.mark.parametrize("yield_at", ["at_once", "stop_line"])
+def test_a_ramp_vehicle_waits_for_a_foe_due_first_where_its_rule_says(tmp_path, scenario_cache, yield_at):
+    """`at_once` brakes the ramp vehicle to a stop 250 m before the merge (and a learner that keeps its
+    speed stays there); `stop_line` lets it drive on (the highway one overtakes it on the mapped approach,
+    then leads it virtually) and both arrive. No collision either way, the highway vehicle undisturbed."""
+    kernel, _, speeds = _scripted(tmp_path, scenario_cache, "oracle", "informed", FAST_FROM_BEHIND, sim_time_s=60.0,
+                                  yield_at=yield_at)
+    assert kernel.collisions == [] and min(speeds["h"]) == pytest.approx(20.0)
+    if yield_at == "at_once":
+        assert min(speeds["r"]) == 0.0 and set(kernel.arrived) == {"h"}
+    else:
+        assert min(speeds["r"]) > 5.0 and set(kernel.arrived) == {"h", "r"}
 
 
 def test_informed_vehicles_that_heard_nothing_collide(tmp_path, scenario_cache):
