@@ -36,9 +36,11 @@ def t_u_tag(t_u_s: float) -> str:
 
 
 def safety_label(safety: SafetyConfig) -> str:
-    """The safety layer in file names: its mode, with `-stopline` where a vehicle yields at its stop line
-    (`yield_at`: what the fleet learns behind the layer depends on it)."""
-    return safety.mode + ("-stopline" if safety.yield_at == "stop_line" else "")
+    """The safety layer in file names: its mode, then `-stopline` where a vehicle yields at its stop line
+    (`yield_at`) and `-lanes` where the junction's internal lanes count as approaches (`junction`): what the
+    fleet learns behind the layer depends on both."""
+    return (safety.mode + ("-stopline" if safety.yield_at == "stop_line" else "")
+            + ("-lanes" if safety.junction == "lanes" else ""))
 
 
 def model_name(mode: str, app: AppConfig) -> str:
@@ -70,9 +72,11 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
 def train_command(mode: str, app: AppConfig) -> str:
     """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
     t_u = f" --t-u {app.t_u_s:g}" if t_u_tag(app.t_u_s) else ""
-    yield_at = f" --yield-at {app.safety.yield_at}" if safety_label(app.safety) != app.safety.mode else ""
+    defaults = SafetyConfig()
+    layer = "".join(f" --{name.replace('_', '-')} {getattr(app.safety, name)}" for name in ("yield_at", "junction")
+                    if getattr(app.safety, name) != getattr(defaults, name))
     return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode}"
-            f"{yield_at} --reward {app.reward_form}{t_u} --episodes K --episode-time S")
+            f"{layer} --reward {app.reward_form}{t_u} --episodes K --episode-time S")
 
 
 def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:

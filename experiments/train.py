@@ -42,7 +42,7 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
-from cosim.safety import SAFETY_MODES, YIELD_POINTS, SafetyConfig
+from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.configs import build_config
@@ -64,6 +64,8 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
     p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"informed: where a vehicle waits for a foe "
                    f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
+    p.add_argument("--junction", default=SafetyConfig.junction, help=f"informed: where a vehicle stops counting as "
+                   f"before the merge: {', '.join(JUNCTION_MODELS)} (default point; cosim.safety)")
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
@@ -103,9 +105,13 @@ def episode_config(args: Any, seed: int, episode: int, prior: Path | None) -> Ru
     return build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
                         sim_time_s=args.episode_time, seed=episode_seed(seed, episode),
                         fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
-                        safety=SafetyConfig(mode=args.safety, yield_at=args.yield_at), reward_form=args.reward,
-                        t_u_s=args.t_u,
+                        safety=layer_of(args), reward_form=args.reward, t_u_s=args.t_u,
                         initial_q=args.initial_q, prior=prior)
+
+
+def layer_of(args: Any) -> SafetyConfig:
+    """The safety layer the episodes run behind."""
+    return SafetyConfig(mode=args.safety, yield_at=args.yield_at, junction=args.junction)
 
 
 def training_settings(args: Any, seed: int) -> dict[str, Any]:
@@ -261,8 +267,7 @@ def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     model, curve = train(args)
-    label = safety_label(SafetyConfig(mode=args.safety, yield_at=args.yield_at))
-    figure = plot_curves(model.parent, label, args.out, args.t_u)
+    figure = plot_curves(model.parent, safety_label(layer_of(args)), args.out, args.t_u)
     last = curve[-1]
     print(f"{model} ({len(curve)} episodes; last: accidents={last['accidents']} departed={last['departed']} "
           f"mean_reward={last['mean_reward']:.3f}) {figure}")
