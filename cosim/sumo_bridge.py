@@ -99,13 +99,19 @@ class SumoBridge:
         self._collided: set[str] = set()
 
     def command(self) -> list[str]:
-        """The SUMO command line this bridge starts."""
+        """The SUMO command line this bridge starts.
+
+        Teleporting is off (`--time-to-teleport -1`): by default SUMO lifts a vehicle that has waited 300 s
+        off the road and sets it down further on, and while it is off the road its subscription reads
+        INVALID_DOUBLE_VALUE (-2^30) for speed and position, which the learners and the road log would take
+        as kinematics. A run shorter than 300 s cannot reach the timer, so only longer runs change.
+        """
         return [
             "sumo", "--net-file", str(self.net_file), "--route-files", str(self.route_file),
             "--step-length", f"{self.step_ns / NS_PER_S:.9g}", "--seed", str(self.seed),
             "--collision.action", "remove", "--collision.check-junctions", "true",
-            "--collision.mingap-factor", "0", "--no-step-log", "true", "--no-warnings", "true",
-            "--duration-log.disable", "true", *self.extra_args,
+            "--collision.mingap-factor", "0", "--time-to-teleport", "-1", "--no-step-log", "true",
+            "--no-warnings", "true", "--duration-log.disable", "true", *self.extra_args,
         ]
 
     def start(self) -> None:

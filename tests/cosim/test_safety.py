@@ -281,6 +281,15 @@ def test_a_ramp_vehicle_waits_for_a_foe_due_first_where_its_rule_says(tmp_path, 
         assert min(speeds["r"]) > 5.0 and set(kernel.arrived) == {"h", "r"}
 
 
+def test_a_vehicle_that_waits_past_sumo_s_teleport_time_stays_where_it_stands(tmp_path, scenario_cache):
+    """The ramp vehicle `at_once` stopped waits 320 s: SUMO does not teleport it (300 s by default), so its
+    kinematics stay real (no -2^30 speed while off the road) and it is still there at the end."""
+    kernel, _, speeds = _scripted(tmp_path, scenario_cache, "oracle", "informed", FAST_FROM_BEHIND,
+                                  sim_time_s=320.0)
+    assert set(kernel.arrived) == {"h"} and kernel.collisions == []
+    assert len(speeds["r"]) == 3199 and min(speeds["r"]) == 0.0 and speeds["r"][-1] == 0.0
+
+
 def test_informed_vehicles_that_heard_nothing_collide(tmp_path, scenario_cache):
     kernel, _, _ = _scripted(tmp_path, scenario_cache, "none", "informed", MERGING_PAIR)
     assert len(kernel.collisions) == 1
