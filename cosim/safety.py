@@ -23,7 +23,7 @@ from cosim.kinematics import Kinematics
 from cosim.knowledge import Knowledge
 from cosim.merge_gap import MergeGeometry, before_merge, other_road_vehicles
 from cosim.sumo_bridge import SAFE_SPEED_MODE, UNCHECKED_SPEED_MODE
-from radios.config import check_choice, check_positive, check_range
+from radios.config import ConfigError, check_choice, check_positive, check_range
 
 SAFETY_MODES = ("informed", "sumo", "off")
 MERGE_RULES = ("priority", "first_come")
@@ -76,6 +76,24 @@ class SafetyConfig:
         check_positive("committed_distance_m", self.committed_distance_m)
         check_choice("junction", self.junction, JUNCTION_MODELS)
         check_choice("yield_at", self.yield_at, YIELD_POINTS)
+
+    @property
+    def label(self) -> str:
+        """The layer's name in sweep keys, tables and model files: its mode, then `-stopline` for `yield_at`
+        stop_line and `-lanes` for `junction` lanes (what a fleet does and learns depends on both)."""
+        return (self.mode + ("-stopline" if self.yield_at == "stop_line" else "")
+                + ("-lanes" if self.junction == "lanes" else ""))
+
+    @classmethod
+    def from_label(cls, label: str) -> SafetyConfig:
+        """The layer a `label` names (its other fields the defaults); ConfigError naming `safety` otherwise."""
+        mode, *flags = label.split("-")
+        config = cls(mode=mode, yield_at="stop_line" if "stopline" in flags else cls.yield_at,
+                     junction="lanes" if "lanes" in flags else cls.junction)
+        if config.label != label:
+            raise ConfigError("safety", label, f"one of {', '.join(SAFETY_MODES)}, optionally followed by "
+                              "-stopline, then -lanes")
+        return config
 
     @property
     def speed_mode(self) -> int:

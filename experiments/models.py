@@ -35,20 +35,12 @@ def t_u_tag(t_u_s: float) -> str:
     return "" if t_u_s == DEFAULT_T_U_S else f"tu{t_u_s:g}"
 
 
-def safety_label(safety: SafetyConfig) -> str:
-    """The safety layer in file names: its mode, then `-stopline` where a vehicle yields at its stop line
-    (`yield_at`) and `-lanes` where the junction's internal lanes count as approaches (`junction`): what the
-    fleet learns behind the layer depends on both."""
-    return (safety.mode + ("-stopline" if safety.yield_at == "stop_line" else "")
-            + ("-lanes" if safety.junction == "lanes" else ""))
-
-
 def model_name(mode: str, app: AppConfig) -> str:
     """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s: one
-    trained model per mode, federation, safety layer (`safety_label`), reward and update interval (what a
-    table learnt depends on all of them)."""
+    trained model per mode, federation, safety layer (`SafetyConfig.label`), reward and update interval
+    (what a table learnt depends on all of them)."""
     tag = t_u_tag(app.t_u_s)
-    return f"{mode}_{app.fedavg}_{safety_label(app.safety)}_{app.reward_form}{'_' + tag if tag else ''}"
+    return f"{mode}_{app.fedavg}_{app.safety.label}_{app.reward_form}{'_' + tag if tag else ''}"
 
 
 def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR) -> Path:

@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
-from cosim.safety import SAFETY_MODES
+from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.simulation import run_to
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
 from experiments.models import DEFAULT_T_U_S
@@ -249,8 +249,11 @@ def parser() -> ArgumentParser:
                    help="federation(s) of the modes with FL, comma-separated: scalars (Algorithm 2), qtable "
                    "(QAvg), none (each learner alone, with the mode's radios, knowledge and safety layer)")
     p.add_argument("--safety", default="informed",
-                   help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed; the committed "
-                   "records are off runs)")
+                   help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed)")
+    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"informed: where a vehicle waits for a foe "
+                   f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
+    p.add_argument("--junction", default=SafetyConfig.junction, help=f"informed: where a vehicle stops counting as "
+                   f"before the merge: {', '.join(JUNCTION_MODELS)} (default point; cosim.safety)")
     p.add_argument("--reward", default="flow_merge", help=f"reward form: {', '.join(REWARD_FORMS)} (default "
                    "flow_merge, Flow's merge reward, which the committed models are trained with; capped is the "
                    "paper's Eq. (1), behind which the fleet learns to stand still)")
@@ -295,13 +298,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     fedavgs = tuple(f.strip() for f in args.fedavg.split(","))
     values = _floats("--values", args.values)
     seeds = int(args.seeds) if args.seeds is not None else (QUICK_SEEDS if args.quick else 10)
+    safety = SafetyConfig(mode=args.safety, yield_at=args.yield_at, junction=args.junction).label
     plans = {}
     for name in names:  # every value is validated before anything runs or is written
         sweep = SWEEPS[name]
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
-                     safety=args.safety, reward=args.reward, prior=args.prior, t_u_s=args.t_u,
+                     safety=safety, reward=args.reward, prior=args.prior, t_u_s=args.t_u,
                      bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
         shortest = min(spec.sim_time_s for spec in specs)
         check_intervals("--bs-outage", args.bs_outage, shortest)
@@ -324,7 +328,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
-            variant = {"safety": args.safety, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages,
+            variant = {"safety": safety, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages,
                        "t_u_s": specs[0].t_u_s}
             figure = plot_sweep(SWEEPS[name], table, args.out, variant)
             if name == "reward" and not args.quick and (safety := plot_safety(table, args.out, variant)):

@@ -76,7 +76,7 @@ class RunSpec:
     flow_rate_veh_h: float
     departure_speed_m_s: float
     sim_time_s: float
-    safety: str = "off"  # (records written before the safety layer existed are `off` runs)
+    safety: str = "off"  # SafetyConfig.label (records written before the safety layer existed are `off` runs)
     reward: str = "capped"
     prior: str = "none"  # PRIORS: none | trained (experiments.train's model of this mode, federation, safety, reward,
     # t_u) | trained-<safety> (that model trained behind another safety layer)
@@ -121,7 +121,7 @@ class RunSpec:
         return build_config(self.mode, flow_rate_veh_h=self.flow_rate_veh_h,
                             departure_speed_m_s=self.departure_speed_m_s, sim_time_s=self.sim_time_s,
                             seed=self.seed, fedavg=None if self.mode == "none" else self.fedavg,  # none: no FL
-                            safety=SafetyConfig(mode=self.safety), reward_form=self.reward, t_u_s=self.t_u_s,
+                            safety=SafetyConfig.from_label(self.safety), reward_form=self.reward, t_u_s=self.t_u_s,
                             prior=self.prior, bs_outages_s=self.bs_outages_s, server_outages_s=self.server_outages_s)
 
 

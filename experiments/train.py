@@ -46,7 +46,7 @@ from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConf
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.configs import build_config
-from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, safety_label, sidecar, sidecar_path, t_u_tag
+from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, t_u_tag
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
@@ -131,7 +131,7 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     model = model_path(args.mode, first.app, args.out / "models")
     seed_models = [model] if len(args.seeds) == 1 else [seed_model_path(model, seed) for seed in args.seeds]
     for path in (*seed_models, model, *map(sidecar_path, (*seed_models, model)),
-                 curves_path(args.out, safety_label(first.app.safety), args.t_u)):
+                 curves_path(args.out, first.app.safety.label, args.t_u)):
         check_output("--out", path)
     accumulate = learner_kind(first.app.learner).accumulate
     if accumulate is None and (args.pooling == "cumulative" or len(args.seeds) > 1):
@@ -267,7 +267,7 @@ def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     model, curve = train(args)
-    figure = plot_curves(model.parent, safety_label(layer_of(args)), args.out, args.t_u)
+    figure = plot_curves(model.parent, layer_of(args).label, args.out, args.t_u)
     last = curve[-1]
     print(f"{model} ({len(curve)} episodes; last: accidents={last['accidents']} departed={last['departed']} "
           f"mean_reward={last['mean_reward']:.3f}) {figure}")

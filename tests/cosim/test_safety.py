@@ -150,6 +150,23 @@ def test_safety_config_rejects_bad_values(field, value):
         SafetyConfig(**{field: value})
 
 
+@pytest.mark.parametrize("yield_at", ["at_once", "stop_line"])
+@pytest.mark.parametrize("junction", ["point", "lanes"])
+@pytest.mark.parametrize("mode", ["informed", "sumo", "off"])
+def test_a_layer_s_label_names_it_and_reads_back(mode, junction, yield_at):
+    layer = SafetyConfig(mode=mode, junction=junction, yield_at=yield_at)
+    assert SafetyConfig.from_label(layer.label) == layer
+    assert layer.label.startswith(mode) and ("stopline" in layer.label) == (yield_at == "stop_line")
+    assert SafetyConfig(yield_at="stop_line", junction="lanes").label == "informed-stopline-lanes"
+    assert SafetyConfig().label == "informed"
+
+
+@pytest.mark.parametrize("label", ["informed-lanes-stopline", "informed-fast", "fast", "informed-", ""])
+def test_a_label_that_names_no_layer_is_refused(label):
+    with pytest.raises(ConfigError, match="safety"):
+        SafetyConfig.from_label(label)
+
+
 LANES = ((":merge_0", RoadCode.RAMP), (":merge_1", RoadCode.HIGHWAY_BEFORE_MERGE))
 
 

@@ -18,6 +18,7 @@ import pytest
 from distributed import Client
 
 import experiments.sweep as sweep_module
+from cosim.safety import SafetyConfig
 from experiments.cli import run_cli
 from experiments.models import model_path
 from experiments.plot import figure_path
@@ -249,6 +250,20 @@ def test_another_update_interval_is_in_the_key_the_run_the_model_and_the_figure_
     assert spec_of(json.loads(json.dumps({"spec": asdict(slow)}))) == slow
     with pytest.raises(ConfigError, match="t_u_s"):
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), t_u_s=0.15)
+
+
+def test_a_changed_safety_layer_is_in_the_key_the_run_and_the_model_and_keeps_the_seed():
+    plain = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none")[0]
+    changed = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none",
+                   safety="informed-stopline-lanes")[0]
+    assert changed.key == plain.key.replace("_informed", "_informed-stopline-lanes") and changed.seed == plain.seed
+    layer = changed.run_config().app.safety
+    assert (layer.mode, layer.yield_at, layer.junction) == ("informed", "stop_line", "lanes")
+    assert plain.run_config().app.safety == SafetyConfig()
+    assert model_path("v2x", changed.run_config().app).name == "v2x_scalars_informed-stopline-lanes_capped.npz"
+    assert sweep_module.row(changed, {"status": "failed", "error": "x"})["safety"] == "informed-stopline-lanes"
+    with pytest.raises(ConfigError, match="safety"):
+        plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none", safety="informed-lanes-x")
 
 
 def test_a_radio_mode_without_federation_keeps_its_radios_and_drops_algorithm_2():
