@@ -7,13 +7,14 @@ names a prior, how it checks one). An option left at None keeps the mode's prese
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import replace
 from pathlib import Path
 
 from cosim.appconfig import mode_preset
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
-from cosim.safety import SafetyConfig
+from cosim.safety import JUNCTION_MODELS, YIELD_POINTS, SafetyConfig
 from experiments.models import DEFAULT_T_U_S, PRIORS, model_path, prior_app
 from scenarios.registry import DEFAULT_SCENARIO, make
 
@@ -46,3 +47,11 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
         model = model_path(mode, prior_app(app, prior)) if prior in PRIORS else Path(prior)
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), seed=seed, app=app, comm=comm)
+
+
+def add_layer_options(p: argparse.ArgumentParser) -> None:
+    """The `informed` layer's model choices (`cosim.safety.SafetyConfig`): --yield-at and --junction."""
+    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"informed: where a vehicle waits for a foe "
+                   f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
+    p.add_argument("--junction", default=SafetyConfig.junction, help=f"informed: where a vehicle stops counting as "
+                   f"before the merge: {', '.join(JUNCTION_MODELS)} (default point; cosim.safety)")

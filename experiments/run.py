@@ -16,12 +16,12 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.obu import RADIO_SCENARIOS
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
-from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
+from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
 from cosim.timeline import around
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.configs import build_config
+from experiments.configs import add_layer_options, build_config
 from experiments.models import check_run_prior
 from experiments.records import provenance, write_record
 from experiments.sweeps import outage_name
@@ -58,10 +58,7 @@ def add_run_options(p: ArgumentParser) -> None:
                    help="informed: the hardest braking, m/s^2 (> 0)")
     p.add_argument("--sensor-range", type=number(0, strict_low=True), default=SafetyConfig.sensor_range_m,
                    help="informed: the radar's range, m (> 0)")
-    p.add_argument("--junction", default=SafetyConfig.junction, help=f"where a vehicle stops counting as before "
-                   f"the merge: {', '.join(JUNCTION_MODELS)} (default point; see cosim.safety)")
-    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"where a vehicle waits for a foe due "
-                   f"first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; see cosim.safety)")
+    add_layer_options(p)
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,

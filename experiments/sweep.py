@@ -34,9 +34,10 @@ from tqdm import tqdm
 
 from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
-from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
+from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run_to
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
+from experiments.configs import add_layer_options
 from experiments.models import DEFAULT_T_U_S
 from experiments.plot import SAFETY_FIGURE, figure_path, plot_safety, plot_sweep
 from experiments.record_check import record_problem, spec_of
@@ -250,10 +251,7 @@ def parser() -> ArgumentParser:
                    "(QAvg), none (each learner alone, with the mode's radios, knowledge and safety layer)")
     p.add_argument("--safety", default="informed",
                    help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed)")
-    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"informed: where a vehicle waits for a foe "
-                   f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
-    p.add_argument("--junction", default=SafetyConfig.junction, help=f"informed: where a vehicle stops counting as "
-                   f"before the merge: {', '.join(JUNCTION_MODELS)} (default point; cosim.safety)")
+    add_layer_options(p)
     p.add_argument("--reward", default="flow_merge", help=f"reward form: {', '.join(REWARD_FORMS)} (default "
                    "flow_merge, Flow's merge reward, which the committed models are trained with; capped is the "
                    "paper's Eq. (1), behind which the fleet learns to stand still)")

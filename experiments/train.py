@@ -42,10 +42,10 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
-from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
+from cosim.safety import SAFETY_MODES, SafetyConfig
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
-from experiments.configs import build_config
+from experiments.configs import add_layer_options, build_config
 from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, t_u_tag
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
@@ -62,10 +62,7 @@ def parser() -> ArgumentParser:
     p.add_argument("--mode", default="v2x", help=f"{', '.join(MODES)} (default v2x)")
     p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
-    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"informed: where a vehicle waits for a foe "
-                   f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
-    p.add_argument("--junction", default=SafetyConfig.junction, help=f"informed: where a vehicle stops counting as "
-                   f"before the merge: {', '.join(JUNCTION_MODELS)} (default point; cosim.safety)")
+    add_layer_options(p)
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
