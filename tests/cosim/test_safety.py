@@ -226,12 +226,13 @@ def _lane_end(net, edge: str) -> tuple[float, float]:
 # --- scripted vehicles on the Table II merge -------------------------------------------------------
 
 
-def _keep_speed_prior(tmp_path) -> str:
-    """A frozen Q-table whose best action is 'keep speed' in every state: the learners drive as scripted."""
+def _keep_speed_prior(tmp_path, action: int = 1) -> str:
+    """A frozen Q-table whose best action is `action` in every state (1: keep speed, the learners drive as
+    scripted; 2: accelerate, the layer alone decides how fast they go)."""
     n = StateSpace().n_states
     q = np.zeros((n, 3))
-    q[:, 1] = 1.0
-    path = tmp_path / "keep.npz"
+    q[:, action] = 1.0
+    path = tmp_path / f"action{action}.npz"
     save_q_table(path, q, np.ones((n, 3), dtype=np.int64))
     return str(path)
 
@@ -305,6 +306,26 @@ def test_a_vehicle_that_waits_past_sumo_s_teleport_time_stays_where_it_stands(tm
                                   sim_time_s=320.0)
     assert set(kernel.arrived) == {"h"} and kernel.collisions == []
     assert len(speeds["r"]) == 3199 and min(speeds["r"]) == 0.0 and speeds["r"][-1] == 0.0
+
+
+@pytest.mark.parametrize("yield_at", ["at_once", "stop_line"])
+def test_behind_stop_line_the_ramp_merges_its_demand_and_behind_at_once_it_stays_blocked(tmp_path, scenario_cache,
+                                                                                        yield_at):
+    """The Table II traffic (1400 veh/h on the ramp, 2250 on the highway) for 60 s, oracle knowledge, every
+    learner always wanting to accelerate, so that the layer alone sets the speeds: `at_once` lets at most
+    2 ramp vehicles depart (the first is braked to a stop near the ramp's start and waits there), while
+    `stop_line` merges nearly all of the ~23 the ramp's Poisson inflow loads; no accident either way."""
+    comm, app = mode_preset("oracle")
+    app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=_keep_speed_prior(tmp_path, action=2)),
+                  safety=SafetyConfig(yield_at=yield_at))
+    cfg = RunConfig(kernel=KernelConfig(sim_time_s=60), seed=1, app=app, comm=comm)
+    kernel = make_kernel(cfg, cache_dir=scenario_cache)
+    make_application(cfg, kernel)
+    kernel.run()
+    loaded = sum(v.startswith("ramp") for v in kernel.loaded)
+    departed = sum(v.startswith("ramp") for v in kernel.departed)
+    assert kernel.collisions == [] and loaded >= 15
+    assert departed <= 2 if yield_at == "at_once" else departed >= loaded - 3
 
 
 def test_informed_vehicles_that_heard_nothing_collide(tmp_path, scenario_cache):
