@@ -1,0 +1,102 @@
+"""`python -m experiments.layer_probe [--modes ...] [--seeds 10] [--sim-time 300] [--safety-layer options]`:
+the safety layer alone, without what the learners learnt.
+
+Every learner is frozen on a table whose best action is "accelerate" in every state, so the `informed`
+layer alone sets each speed (from the radar leader and what the vehicle heard of the other road). Each
+mode runs the reward sweep's point and traffic seeds (1400 veh/h, 7.5 m/s); the table printed is the mean
+± 95 % CI over the seeds of the accidents (all of them merge conflicts or rear-ends, by the road log's
+causes), the ramp vehicles that departed, all departures, arrivals and the mean speed. What it isolates:
+how much a mode's information lets the layer merge the ramp's demand without accidents.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cosim.appconfig import MODES
+from cosim.qtable_file import save_q_table
+from cosim.runconfig import RunConfig
+from cosim.safety import SafetyConfig
+from cosim.simulation import assemble
+from cosim.state import StateSpace
+from experiments.cli import ArgumentParser, number, run_cli
+from experiments.configs import add_layer_options
+from experiments.sweeps import SWEEPS, plan
+from experiments.table import MODE_NAMES, cell
+from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
+
+ACCELERATE = 2  # the action index of "accelerate" (cosim.qlearning: decelerate, keep, accelerate)
+MAX_SEEDS = 100
+COLUMNS = ("accidents", "merge_conflicts", "ramp_departed", "departed", "arrived", "mean_speed_m_s")
+DECIMALS = {"accidents": 1, "merge_conflicts": 1, "mean_speed_m_s": 1}
+
+
+def parser() -> ArgumentParser:
+    p = ArgumentParser(prog="python -m experiments.layer_probe", description=__doc__.split("\n\n")[1])
+    p.add_argument("--modes", default="none,v2n,v2x,oracle", help="comma-separated modes")
+    p.add_argument("--seeds", type=number(1, MAX_SEEDS, integer=True), default=10, help="seeds (the reward sweep's)")
+    p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
+    add_layer_options(p)
+    return p
+
+
+def accelerating_table(path: Path) -> str:
+    """A Q-table file whose best action is ACCELERATE in every state of the default state space."""
+    n = StateSpace().n_states
+    q = np.zeros((n, 3))
+    q[:, ACCELERATE] = 1.0
+    save_q_table(path, q, np.ones((n, 3), dtype=np.int64))
+    return str(path)
+
+
+def probe_run(config: RunConfig, table: str) -> dict[str, float]:
+    """One run of `config` with every learner frozen on `table`: its accidents, departures and speed."""
+    app = config.app
+    assert app is not None
+    config = replace(config, app=replace(app, qlearning=replace(app.qlearning, frozen=True, prior_path=table)))
+    simulation = assemble(config)
+    simulation.kernel.run()
+    result = simulation.result(0.0)
+    causes = result.to_record()["accidents_by_cause"]
+    return {"accidents": result.accidents, "merge_conflicts": causes["merge_known"] + causes["merge_unknown"],
+            "ramp_departed": sum(v.startswith("ramp") for v in simulation.kernel.departed),
+            "departed": result.departed, "arrived": result.arrived, "mean_speed_m_s": result.mean_speed_m_s}
+
+
+def markdown(rows: pd.DataFrame) -> str:
+    lines = ["| mode | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    for mode, runs in rows.groupby("mode", sort=False):
+        lines.append(f"| {MODE_NAMES[mode]} | " + " | ".join(cell(runs[c], DECIMALS.get(c, 0)) for c in COLUMNS)
+                     + " |")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    modes = tuple(dict.fromkeys(m.strip() for m in args.modes.split(",")))
+    for mode in modes:
+        check_choice("modes", mode, MODES)
+    layer = SafetyConfig(yield_at=args.yield_at, junction=args.junction)
+    specs = plan(SWEEPS["reward"], seeds=int(args.seeds), modes=modes, fedavgs=("scalars",), safety=layer.label,
+                 reward="flow_merge", sim_time_s=args.sim_time)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="layer-probe-") as scratch:
+        table = accelerating_table(Path(scratch) / "accelerate.npz")
+        for spec in specs:
+            rows.append({"mode": spec.mode, **probe_run(spec.run_config(), table)})
+    seeds = int(args.seeds)
+    print(f"safety {layer.label}, {args.sim_time:g} s, {seeds} seed{'s' if seeds > 1 else ''}, a fleet that always "
+          "accelerates (mean ± 95 % CI):")
+    print(markdown(pd.DataFrame(rows)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli("experiments.layer_probe", main))
