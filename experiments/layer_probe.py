@@ -4,8 +4,9 @@ the safety layer alone, without what the learners learnt.
 Every learner is frozen on a table whose best action is "accelerate" in every state, so the `informed`
 layer alone sets each speed (from the radar leader and what the vehicle heard of the other road). Each
 mode runs the reward sweep's point and traffic seeds (1400 veh/h, 7.5 m/s); the table printed is the mean
-± 95 % CI over the seeds of the accidents (all of them merge conflicts or rear-ends, by the road log's
-causes), the ramp vehicles that departed, all departures, arrivals and the mean speed. What it isolates:
+± 95 % CI over the seeds of the accidents, the merge conflicts among them that either vehicle knew of and
+those that neither did (`cosim.road_log`'s causes), the ramp vehicles that departed, all departures,
+arrivals and the mean speed. What it isolates:
 how much a mode's information lets the layer merge the ramp's demand without accidents.
 """
 
@@ -22,6 +23,7 @@ import pandas as pd
 
 from cosim.appconfig import MODES
 from cosim.qtable_file import save_q_table
+from cosim.road_log import count_by_cause
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
 from cosim.simulation import assemble
@@ -34,8 +36,8 @@ from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
 
 ACCELERATE = 2  # the action index of "accelerate" (cosim.qlearning: decelerate, keep, accelerate)
 MAX_SEEDS = 100
-COLUMNS = ("accidents", "merge_conflicts", "ramp_departed", "departed", "arrived", "mean_speed_m_s")
-DECIMALS = {"accidents": 1, "merge_conflicts": 1, "mean_speed_m_s": 1}
+COLUMNS = ("accidents", "merge_known", "merge_unknown", "ramp_departed", "departed", "arrived", "mean_speed_m_s")
+DECIMALS = {"accidents": 1, "merge_known": 1, "merge_unknown": 1, "mean_speed_m_s": 1}
 
 
 def parser() -> ArgumentParser:
@@ -64,10 +66,11 @@ def probe_run(config: RunConfig, table: str) -> dict[str, float]:
     simulation = assemble(config)
     simulation.kernel.run()
     result = simulation.result(0.0)
-    causes = result.to_record()["accidents_by_cause"]
-    return {"accidents": result.accidents, "merge_conflicts": causes["merge_known"] + causes["merge_unknown"],
-            "ramp_departed": sum(v.startswith("ramp") for v in simulation.kernel.departed),
-            "departed": result.departed, "arrived": result.arrived, "mean_speed_m_s": result.mean_speed_m_s}
+    causes = count_by_cause(result.causes)
+    ramp = sum(v.startswith("ramp") for v in simulation.kernel.departed)
+    return {"accidents": result.accidents, "merge_known": causes["merge_known"],
+            "merge_unknown": causes["merge_unknown"], "ramp_departed": ramp, "departed": result.departed,
+            "arrived": result.arrived, "mean_speed_m_s": result.mean_speed_m_s}
 
 
 def markdown(rows: pd.DataFrame) -> str:
