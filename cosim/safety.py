@@ -50,7 +50,7 @@ class SafetyConfig:
 
     `yield_at` says where a vehicle waits for a foe it follows that is not ahead of it on its approach (the
     foe's rear, mapped, is behind the ego's front: it is farther from the merge point but due there
-    first): `at_once` (default; every committed record) follows it at that negative gap, which stops the
+    first): `at_once` (default; every committed record) follows it at that negative gap, which brakes the
     ego where it is, and a standing ego (its arrival time taken at merge_gap.MIN_SPEED_M_S) then counts every
     foe as due first: a ramp vehicle braked to a stop 290 m before the merge waits there for good, so
     that the ramp stays blocked behind it. `stop_line` waits at the end of the ego's approach lane
@@ -197,6 +197,8 @@ class SafetyLayer:
         gap = np.where(follow, ego_d - foes.remaining_m - length, np.inf)
         if self.config.yield_at == "at_once":
             return gap, foes.speed_m_s
-        wait = gap < 0.0  # due first, yet not ahead: wait for it at the stop line (a standing obstacle there)
+        # Due first, yet not ahead: wait for it at the stop line, a standing obstacle there (past the stop line,
+        # on the junction under `lanes`, that gap is negative: the ego brakes as hard as allowed, as at_once).
+        wait = gap < 0.0
         stop_gap = (distance_m - self.geometry.stop_line_m(road))[:, None]
         return np.where(wait, stop_gap, gap), np.where(wait, 0.0, foes.speed_m_s)
