@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from cosim.appconfig import mode_preset
 from cosim.kernel import KernelConfig
@@ -47,6 +48,11 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
         model = model_path(mode, prior_app(app, prior)) if prior in PRIORS else Path(prior)
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), seed=seed, app=app, comm=comm)
+
+
+def layer_from_args(args: argparse.Namespace, **fields: Any) -> SafetyConfig:
+    """The layer that `add_layer_options` (and `fields`: the mode, ...) describe."""
+    return SafetyConfig(yield_at=args.yield_at, junction=args.junction, **fields)
 
 
 def add_layer_options(p: argparse.ArgumentParser) -> None:

@@ -25,11 +25,10 @@ from cosim.appconfig import MODES
 from cosim.qtable_file import save_q_table
 from cosim.road_log import count_by_cause
 from cosim.runconfig import RunConfig
-from cosim.safety import SafetyConfig
 from cosim.simulation import assemble
 from cosim.state import StateSpace
 from experiments.cli import ArgumentParser, number, run_cli
-from experiments.configs import add_layer_options
+from experiments.configs import add_layer_options, layer_from_args
 from experiments.sweeps import SWEEPS, plan
 from experiments.table import MODE_NAMES, cell
 from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
@@ -86,7 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     modes = tuple(dict.fromkeys(m.strip() for m in args.modes.split(",")))
     for mode in modes:
         check_choice("modes", mode, MODES)
-    layer = SafetyConfig(yield_at=args.yield_at, junction=args.junction)
+    layer = layer_from_args(args)
     specs = plan(SWEEPS["reward"], seeds=int(args.seeds), modes=modes, fedavgs=("scalars",), safety=layer.label,
                  reward="flow_merge", sim_time_s=args.sim_time)
     rows = []

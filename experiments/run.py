@@ -21,7 +21,7 @@ from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
 from cosim.timeline import around
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.configs import add_layer_options, build_config
+from experiments.configs import add_layer_options, build_config, layer_from_args
 from experiments.models import check_run_prior
 from experiments.records import provenance, write_record
 from experiments.sweeps import outage_name
@@ -112,9 +112,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
             raise UsageError(f"argument {option}: the {comm_kind!r} communication has no radios to take down "
                              f"(use --mode v2n or v2x, or --comm radio)")
         check_intervals(option, intervals, args.sim_time)
-    safety = SafetyConfig(mode=args.safety, emergency_decel_m_s2=args.emergency_decel,
-                          sensor_range_m=args.sensor_range, junction=args.junction,
-                          yield_at=args.yield_at)
+    safety = layer_from_args(args, mode=args.safety, emergency_decel_m_s2=args.emergency_decel,
+                             sensor_range_m=args.sensor_range)
     cfg = build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
                        sim_time_s=args.sim_time, seed=int(args.seed), fedavg=args.fedavg, safety=safety,
                        reward_form=args.reward, t_u_s=args.t_u, penetration=args.penetration,

@@ -34,10 +34,10 @@ from tqdm import tqdm
 
 from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
-from cosim.safety import SAFETY_MODES, SafetyConfig
+from cosim.safety import SAFETY_MODES
 from cosim.simulation import run_to
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.configs import add_layer_options
+from experiments.configs import add_layer_options, layer_from_args
 from experiments.models import DEFAULT_T_U_S
 from experiments.plot import SAFETY_FIGURE, figure_path, plot_safety, plot_sweep
 from experiments.record_check import record_problem, spec_of
@@ -296,14 +296,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     fedavgs = tuple(f.strip() for f in args.fedavg.split(","))
     values = _floats("--values", args.values)
     seeds = int(args.seeds) if args.seeds is not None else (QUICK_SEEDS if args.quick else 10)
-    safety = SafetyConfig(mode=args.safety, yield_at=args.yield_at, junction=args.junction).label
+    layer = layer_from_args(args, mode=args.safety).label
     plans = {}
     for name in names:  # every value is validated before anything runs or is written
         sweep = SWEEPS[name]
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
-                     safety=safety, reward=args.reward, prior=args.prior, t_u_s=args.t_u,
+                     safety=layer, reward=args.reward, prior=args.prior, t_u_s=args.t_u,
                      bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
         shortest = min(spec.sim_time_s for spec in specs)
         check_intervals("--bs-outage", args.bs_outage, shortest)
@@ -326,7 +326,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
-            variant = {"safety": safety, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages,
+            variant = {"safety": layer, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages,
                        "t_u_s": specs[0].t_u_s}
             figure = plot_sweep(SWEEPS[name], table, args.out, variant)
             if name == "reward" and not args.quick and (safety := plot_safety(table, args.out, variant)):

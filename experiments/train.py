@@ -42,10 +42,10 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
-from cosim.safety import SAFETY_MODES, SafetyConfig
+from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
-from experiments.configs import add_layer_options, build_config
+from experiments.configs import add_layer_options, build_config, layer_from_args
 from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, t_u_tag
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
@@ -102,13 +102,8 @@ def episode_config(args: Any, seed: int, episode: int, prior: Path | None) -> Ru
     return build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
                         sim_time_s=args.episode_time, seed=episode_seed(seed, episode),
                         fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
-                        safety=layer_of(args), reward_form=args.reward, t_u_s=args.t_u,
+                        safety=layer_from_args(args, mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
                         initial_q=args.initial_q, prior=prior)
-
-
-def layer_of(args: Any) -> SafetyConfig:
-    """The safety layer the episodes run behind."""
-    return SafetyConfig(mode=args.safety, yield_at=args.yield_at, junction=args.junction)
 
 
 def training_settings(args: Any, seed: int) -> dict[str, Any]:
@@ -264,7 +259,7 @@ def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     model, curve = train(args)
-    figure = plot_curves(model.parent, layer_of(args).label, args.out, args.t_u)
+    figure = plot_curves(model.parent, layer_from_args(args, mode=args.safety).label, args.out, args.t_u)
     last = curve[-1]
     print(f"{model} ({len(curve)} episodes; last: accidents={last['accidents']} departed={last['departed']} "
           f"mean_reward={last['mean_reward']:.3f}) {figure}")
