@@ -17,6 +17,7 @@ from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
 from radios.ieee80211p.frames import AccessCategory
 from radios.lte.config import LteConfig
 from radios.relay import RelayConfig
+from radios.units import s_to_ns
 
 COMM_KINDS = ("none", "radio", "oracle")
 #: Where the LTE eNB stands: "merge", one site at the scenario's merge point (set when the run is assembled,
@@ -61,6 +62,9 @@ class CommConfig:
         return obu_shares(self.scenario, self.shares)
 
 
+CREDITS = ("chosen", "made")
+
+
 @dataclass(frozen=True)
 class AppConfig:
     """Algorithm 1 on every learning vehicle."""
@@ -77,9 +81,20 @@ class AppConfig:
     qlearning: QLearningConfig = field(default_factory=QLearningConfig)
     states: StateSpace = field(default_factory=StateSpace)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    # How often the learners update their tables and choose: None is every t_u (Algorithm 1 as printed);
+    # a multiple of t_u holds each action that long while messages still go every t_u (Flow's RL step is 1 s).
+    decision_s: float | None = None
+    # Which action an update credits: the one `chosen`, or the one nearest the speed change `made` over the
+    # decision interval, i.e. what the safety layer let through (post-posed shielding, Alshiekh et al., AAAI 2018).
+    credit: str = "chosen"
 
     def __post_init__(self) -> None:
         check_positive("t_u_s", self.t_u_s)
+        if self.decision_s is not None:
+            check_positive("decision_s", self.decision_s)
+            if s_to_ns(self.decision_s) % s_to_ns(self.t_u_s):
+                raise ConfigError("decision_s", self.decision_s, f"None or a multiple of t_u_s ({self.t_u_s:g} s)")
+        check_choice("credit", self.credit, CREDITS)
         check_positive("freshness_s", self.freshness_s)
         check_choice("fedavg", self.fedavg, FEDAVG_MODES)
         check_choice("reward_form", self.reward_form, REWARD_FORMS)

@@ -71,6 +71,10 @@ class FleetApplication:
                  vehicle_length_m: float, min_gap_m: float, max_speed_m_s: float) -> None:
         self.t_u_ns = s_to_ns(config.t_u_s)
         self.steps_per_update = max(1, self.t_u_ns // kernel.config.step_ns)  # RunConfig checks the multiple
+        decision_ns = self.t_u_ns if config.decision_s is None else s_to_ns(config.decision_s)
+        self.updates_per_decision = decision_ns // self.t_u_ns  # AppConfig checks the multiple
+        self.decision_s = decision_ns / 1e9
+        self._updates = 0
         self.config = config
         self.geometry = geometry
         self.channel = channel
@@ -116,6 +120,7 @@ class FleetApplication:
         pad("accel", 0.0, np.float64)
         pad("last_update_ns", -1, np.int64)
         pad("own_reward", 0.0, np.float64)
+        pad("decided_speed", 0.0, np.float64)  # each learner's speed at its last decision (credit "made")
         self.knowledge.ensure(capacity)
 
     # --- controller interface ---------------------------------------------------------------------
@@ -244,6 +249,14 @@ class FleetApplication:
         self.own_reward[slots] = reward
         self.channel.exchange(now_ns, slots, self._messages(now_ns, slots, obs))
         self._deliver(self.channel.drain())  # what a channel delivers at the send instant (the oracle)
+        decides = self._updates % self.updates_per_decision == 0
+        self._updates += 1
+        if not decides:  # between decisions the learners only observe and talk; each holds its action
+            self.comm_metrics.tick(now_ns, slots, kin.xy_m[rows], self.knowledge, self.freshness_ns)
+            self.totals.cumulative_reward += float(reward.sum())
+            return
+        if self.config.credit == "made":
+            self._credit_made(slots, obs["speed"])
         fed_reward, fed_alpha, fed_gamma = self.federation.federate(now_ns, slots, self.own_reward[slots],
                                                                     self.learner, self.knowledge,
                                                                     self.last_update_ns[slots])
@@ -257,11 +270,20 @@ class FleetApplication:
         self.accel[slots] = self.action_accel[action]
         self.prev_state[slots] = obs["state"]
         self.prev_action[slots] = action
+        self.decided_speed[slots] = obs["speed"]
         self.last_update_ns[slots] = now_ns
         self.comm_metrics.tick(now_ns, slots, kin.xy_m[rows], self.knowledge, self.freshness_ns)
         tick_reward = float(reward.sum())
         self.totals.cumulative_reward += tick_reward
         self.last_update = Update(now_ns, slots, obs, fed_reward, fed_alpha, fed_gamma, action)
+
+    def _credit_made(self, slots: np.ndarray, speed_m_s: np.ndarray) -> None:
+        """Credit `made`: each learner's last action becomes the one nearest the mean acceleration it made
+        since its last decision (what the safety layer let through)."""
+        learned = self.prev_state[slots] >= 0
+        s = slots[learned]
+        made = (speed_m_s[learned] - self.decided_speed[s]) / self.decision_s
+        self.prev_action[s] = np.abs(made[:, None] - self.action_accel[None, :]).argmin(axis=1)
 
     def command(self, slots: np.ndarray, accel_m_s2: np.ndarray, action: np.ndarray) -> None:
         """An outside policy (an RL environment's caller) replaces the actions just chosen for `slots`:
