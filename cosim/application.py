@@ -30,7 +30,7 @@ from cosim.metrics import CommMetrics
 from cosim.reward import step_reward
 from cosim.safety import SafetyLayer
 from cosim.sumo_bridge import CollisionEvent
-from radios.units import s_to_ns
+from radios.units import ns_to_s, s_to_ns
 
 #: Below this speed the time headway is infinite (a standing vehicle cannot reach its leader).
 STANDSTILL_M_S = 0.1
@@ -73,7 +73,7 @@ class FleetApplication:
         self.steps_per_update = max(1, self.t_u_ns // kernel.config.step_ns)  # RunConfig checks the multiple
         decision_ns = self.t_u_ns if config.decision_s is None else s_to_ns(config.decision_s)
         self.updates_per_decision = decision_ns // self.t_u_ns  # AppConfig checks the multiple
-        self.decision_s = decision_ns / 1e9
+        self.decision_s = ns_to_s(decision_ns)
         self._updates = 0
         self.config = config
         self.geometry = geometry
@@ -249,12 +249,14 @@ class FleetApplication:
         self.own_reward[slots] = reward
         self.channel.exchange(now_ns, slots, self._messages(now_ns, slots, obs))
         self._deliver(self.channel.drain())  # what a channel delivers at the send instant (the oracle)
-        decides = self._updates % self.updates_per_decision == 0
+        if self._updates % self.updates_per_decision == 0:  # in between, each learner holds its action
+            self._decide(now_ns, slots, obs)
         self._updates += 1
-        if not decides:  # between decisions the learners only observe and talk; each holds its action
-            self.comm_metrics.tick(now_ns, slots, kin.xy_m[rows], self.knowledge, self.freshness_ns)
-            self.totals.cumulative_reward += float(reward.sum())
-            return
+        self.comm_metrics.tick(now_ns, slots, kin.xy_m[rows], self.knowledge, self.freshness_ns)
+        self.totals.cumulative_reward += float(reward.sum())
+
+    def _decide(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> None:
+        """Steps 4-5 at a decision: Q-update with the federated values (Algorithm 2), then the next action."""
         if self.config.credit == "made":
             self._credit_made(slots, obs["speed"])
         fed_reward, fed_alpha, fed_gamma = self.federation.federate(now_ns, slots, self.own_reward[slots],
@@ -272,9 +274,6 @@ class FleetApplication:
         self.prev_action[slots] = action
         self.decided_speed[slots] = obs["speed"]
         self.last_update_ns[slots] = now_ns
-        self.comm_metrics.tick(now_ns, slots, kin.xy_m[rows], self.knowledge, self.freshness_ns)
-        tick_reward = float(reward.sum())
-        self.totals.cumulative_reward += tick_reward
         self.last_update = Update(now_ns, slots, obs, fed_reward, fed_alpha, fed_gamma, action)
 
     def _credit_made(self, slots: np.ndarray, speed_m_s: np.ndarray) -> None:

@@ -105,7 +105,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     modes = tuple(dict.fromkeys(m.strip() for m in args.modes.split(",")))
     for mode in modes:
         check_choice("modes", mode, MODES)
-    check_choice("policy", args.policy, POLICIES)
     layer = layer_from_args(args)
     specs = plan(SWEEPS["reward"], seeds=int(args.seeds), modes=modes, fedavgs=("scalars",), safety=layer.label,
                  reward="flow_merge", sim_time_s=args.sim_time)

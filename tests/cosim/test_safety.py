@@ -21,6 +21,7 @@ from cosim.safety import SafetyConfig, SafetyLayer, krauss_safe_speed
 from cosim.simulation import make_application, make_kernel, run
 from cosim.state import StateSpace
 from cosim.sumo_bridge import SAFE_SPEED_MODE, UNCHECKED_SPEED_MODE
+from experiments.layer_probe import policy_table
 from radios.config import ConfigError
 from scenarios.merge import MergeConfig, build_merge
 
@@ -226,13 +227,12 @@ def _lane_end(net, edge: str) -> tuple[float, float]:
 # --- scripted vehicles on the Table II merge -------------------------------------------------------
 
 
-def _keep_speed_prior(tmp_path, action: int = 1) -> str:
-    """A frozen Q-table whose best action is `action` in every state (1: keep speed, the learners drive as
-    scripted; 2: accelerate, the layer alone decides how fast they go)."""
+def _keep_speed_prior(tmp_path) -> str:
+    """A frozen Q-table whose best action is 'keep speed' in every state: the learners drive as scripted."""
     n = StateSpace().n_states
     q = np.zeros((n, 3))
-    q[:, action] = 1.0
-    path = tmp_path / f"action{action}.npz"
+    q[:, 1] = 1.0
+    path = tmp_path / "keep.npz"
     save_q_table(path, q, np.ones((n, 3), dtype=np.int64))
     return str(path)
 
@@ -316,7 +316,8 @@ def test_behind_stop_line_the_ramp_merges_its_demand_and_behind_at_once_it_stays
     2 ramp vehicles depart (the first is braked to a stop near the ramp's start and waits there), while
     `stop_line` merges nearly all of the ~23 the ramp's Poisson inflow loads; no accident either way."""
     comm, app = mode_preset("oracle")
-    app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=_keep_speed_prior(tmp_path, action=2)),
+    accelerating = policy_table(tmp_path / "accelerate.npz", "accelerate", app.states, app.t_min_s)
+    app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=accelerating),
                   safety=SafetyConfig(yield_at=yield_at))
     cfg = RunConfig(kernel=KernelConfig(sim_time_s=60), seed=1, app=app, comm=comm)
     kernel = make_kernel(cfg, cache_dir=scenario_cache)
