@@ -106,6 +106,13 @@ class AppConfig:
                 or self.qtable_max_entries < 1:
             raise ConfigError("qtable_max_entries", self.qtable_max_entries, "an integer >= 1")
 
+    @property
+    def decision_label(self) -> str:
+        """The decision timing as names say it: `t_u` for Algorithm 1 as printed (a decision every t_u, crediting
+        the action chosen), else the interval (`1s`) and/or `-made` (`1s-made`, `t_u-made`)."""
+        interval = "t_u" if self.decision_s is None else f"{self.decision_s:g}s"
+        return interval + ("-made" if self.credit == "made" else "")
+
 
 #: The paper's modes as presets: (communication, federation).
 MODES: dict[str, tuple[CommConfig, str]] = {

@@ -12,11 +12,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from cosim.appconfig import mode_preset
+from cosim.appconfig import CREDITS, AppConfig, mode_preset
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, YIELD_POINTS, SafetyConfig
+from experiments.cli import number
 from experiments.models import DEFAULT_T_U_S, PRIORS, model_path, prior_app
+from radios.config import MAX_TIME_S
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 
@@ -24,10 +26,14 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
                  sim_time_s: float = 300.0, seed: int = 0, fedavg: str | None = None,
                  safety: SafetyConfig | None = None, reward_form: str = "capped", t_u_s: float = DEFAULT_T_U_S,
                  penetration: float | None = None, initial_q: float | None = None, prior: str | Path | None = None,
-                 comm_kind: str | None = None, radio_scenario: str | None = None,
+                 decision_s: float | None = None, credit: str = "chosen", comm_kind: str | None = None,
+                 radio_scenario: str | None = None,
                  shares: tuple[float, ...] | None = None, bs_outages_s: tuple[tuple[float, float], ...] = (),
                  server_outages_s: tuple[tuple[float, float], ...] = ()) -> RunConfig:
     """The RunConfig of `mode` on the default scenario with these options (ConfigError names a bad field).
+
+    `decision_s` and `credit`: the learners' decision timing (`cosim.appconfig.AppConfig`; None and "chosen"
+    are Algorithm 1 as printed).
 
     `prior`: None or "none" (an empty table), "trained" (`experiments.train`'s model of this mode and
     application), "trained-<safety layer>" (the same, trained behind that layer) or a model's path.
@@ -43,7 +49,7 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
     qlearning = app.qlearning if initial_q is None else replace(app.qlearning, initial_q=initial_q)
     app = replace(app, fedavg=fedavg or app.fedavg, safety=safety or SafetyConfig(), reward_form=reward_form,
                   t_u_s=t_u_s, penetration=app.penetration if penetration is None else penetration,
-                  qlearning=qlearning)
+                  qlearning=qlearning, decision_s=decision_s, credit=credit)
     if prior is not None and prior != "none":
         model = model_path(mode, prior_app(app, prior)) if prior in PRIORS else Path(prior)
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
@@ -61,3 +67,18 @@ def add_layer_options(p: argparse.ArgumentParser) -> None:
                    f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
     p.add_argument("--junction", default=SafetyConfig.junction, help=f"informed: where a vehicle stops counting as "
                    f"before the merge: {', '.join(JUNCTION_MODELS)} (default point; cosim.safety)")
+
+
+def add_decision_options(p: argparse.ArgumentParser) -> None:
+    """The learners' decision timing (`cosim.appconfig.AppConfig.decision_s` and `credit`): --decision, --credit."""
+    p.add_argument("--decision", type=number(0, MAX_TIME_S, strict_low=True), default=None, metavar="S",
+                   help="the learners decide (update and choose) every S s, a multiple of t_u, while they observe and "
+                   "send every t_u (default: every t_u, Algorithm 1 as printed; Flow's RL step is 1 s)")
+    p.add_argument("--credit", default=AppConfig.credit, help=f"which action a Q-update credits: {', '.join(CREDITS)} "
+                   "(chosen, the default, as Algorithm 1; made: the one nearest the speed change the safety layer let "
+                   "through, post-posed shielding)")
+
+
+def decision_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """The `build_config` keywords that `add_decision_options` describe."""
+    return {"decision_s": args.decision, "credit": args.credit}

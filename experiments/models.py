@@ -24,6 +24,7 @@ MODELS_DIR = Path("results") / "models"
 
 
 DEFAULT_T_U_S = AppConfig().t_u_s
+DEFAULT_DECISION = AppConfig().decision_label
 #: What a run's vehicles start from: an empty table, the model trained for the run's own settings, or the
 #: model trained for them behind another safety layer (`trained-informed` under `off`: the same learners
 #: without the layer they were trained behind).
@@ -36,11 +37,22 @@ def t_u_tag(t_u_s: float) -> str:
 
 
 def model_name(mode: str, app: AppConfig) -> str:
-    """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s: one
-    trained model per mode, federation, safety layer (`SafetyConfig.label`), reward and update interval
-    (what a table learnt depends on all of them)."""
-    tag = t_u_tag(app.t_u_s)
-    return f"{mode}_{app.fedavg}_{app.safety.label}_{app.reward_form}{'_' + tag if tag else ''}"
+    """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s and
+    `_<decision>` for decisions other than every t_u crediting the action chosen (`AppConfig.decision_label`):
+    one trained model per mode, federation, safety layer (`SafetyConfig.label`), reward, update interval and
+    decision timing (what a table learnt depends on all of them)."""
+    return f"{mode}_{app.fedavg}_{app.safety.label}_{app.reward_form}{timing_suffix(app)}"
+
+
+def timing_suffix(app: AppConfig) -> str:
+    """`_tu<t_u>` for an update interval other than 0.1 s, then `_<decision>` for a decision timing other than
+    Algorithm 1's (`decision_tag`): what names of models and their curves end with."""
+    return "".join(f"_{tag}" for tag in (t_u_tag(app.t_u_s), decision_tag(app)) if tag)
+
+
+def decision_tag(app: AppConfig) -> str:
+    """How names tell the decision timing apart: "" for Algorithm 1 as printed, else its label (`1s-made`)."""
+    return "" if app.decision_label == DEFAULT_DECISION else app.decision_label
 
 
 def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR) -> Path:
@@ -64,6 +76,8 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
 def train_command(mode: str, app: AppConfig) -> str:
     """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
     t_u = f" --t-u {app.t_u_s:g}" if t_u_tag(app.t_u_s) else ""
+    t_u += f" --decision {app.decision_s:g}" if app.decision_s is not None else ""
+    t_u += f" --credit {app.credit}" if app.credit != AppConfig.credit else ""
     defaults = SafetyConfig()
     layer = "".join(f" --{name.replace('_', '-')} {getattr(app.safety, name)}" for name in ("yield_at", "junction")
                     if getattr(app.safety, name) != getattr(defaults, name))

@@ -8,11 +8,13 @@ shared between episodes, as Flow trains one policy for all its RL vehicles. `--p
 (default) makes the model the visit-weighted average of every episode's pooled table so far (the
 sample average of Sutton and Barto, 2nd ed., 2.4: each episode moves an entry by its share of all
 visits, so the model settles instead of following the last episode's traffic); `last` keeps the
-last episode's table alone (the models trained before this option existed). Writes
-`<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>].npz` with a JSON sidecar (digest, state space,
-settings, curve) and `<out>/train_<safety>[_tu<t_u>].png`, the learning curves of every model of that
-safety layer and t_u. `--seeds 0,1,2,3` trains one model per training seed (each its own episodes' traffic),
-kept under `<out>/models/seeds/` and reused when asked again with the same settings, and pools them,
+last episode's table alone (the models trained before this option existed). `--decision 1 --credit made`
+trains learners that decide every 1 s and credit the action the safety layer let through
+(`cosim.appconfig.AppConfig`). Writes `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>].npz`
+with a JSON sidecar (digest, state space, settings, curve) and `<out>/train_<safety>[_tu<t_u>][_<decision>].png`,
+the learning curves of every model of that safety layer, t_u and decision timing. `--seeds 0,1,2,3` trains
+one model per training seed (each its own episodes' traffic), kept under `<out>/models/seeds/` and reused
+when asked again with the same settings, and pools them,
 visit-weighted, into the model (the same sample average over all their episodes); its curve is the mean
 over the seeds, drawn with its 95 % confidence interval. A model (or a seed's) already there, whole and
 trained with the same settings, is reused rather than trained again.
@@ -37,7 +39,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from cosim.appconfig import MODES
+from cosim.appconfig import MODES, AppConfig
 from cosim.fedavg import FEDAVG_MODES
 from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
@@ -45,8 +47,14 @@ from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
-from experiments.configs import add_layer_options, build_config, layer_from_args
-from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, t_u_tag
+from experiments.configs import (
+    add_decision_options,
+    add_layer_options,
+    build_config,
+    decision_from_args,
+    layer_from_args,
+)
+from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, timing_suffix
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
@@ -63,6 +71,7 @@ def parser() -> ArgumentParser:
     p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
     add_layer_options(p)
+    add_decision_options(p)
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
@@ -103,7 +112,7 @@ def episode_config(args: Any, seed: int, episode: int, prior: Path | None) -> Ru
                         sim_time_s=args.episode_time, seed=episode_seed(seed, episode),
                         fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
                         safety=layer_from_args(args, mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
-                        initial_q=args.initial_q, prior=prior)
+                        initial_q=args.initial_q, prior=prior, **decision_from_args(args))
 
 
 def training_settings(args: Any, seed: int) -> dict[str, Any]:
@@ -123,7 +132,7 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     model = model_path(args.mode, first.app, args.out / "models")
     seed_models = [model] if len(args.seeds) == 1 else [seed_model_path(model, seed) for seed in args.seeds]
     for path in (*seed_models, model, *map(sidecar_path, (*seed_models, model)),
-                 curves_path(args.out, first.app.safety.label, args.t_u)):
+                 curves_path(args.out, first.app)):
         check_output("--out", path)
     accumulate = learner_kind(first.app.learner).accumulate
     if accumulate is None and (args.pooling == "cumulative" or len(args.seeds) > 1):
@@ -218,20 +227,29 @@ def mean_curve(curves: Sequence[list[dict[str, Any]]]) -> list[dict[str, Any]]:
     return rows
 
 
-def curves_path(out: Path, safety: str, t_u_s: float) -> Path:
-    """`train_<safety>.png`, with `_tu<t_u>` for an update interval other than 0.1 s."""
-    tag = t_u_tag(t_u_s)
-    return out / f"train_{safety}{'_' + tag if tag else ''}.png"
+def curves_path(out: Path, app: AppConfig) -> Path:
+    """`train_<safety>.png`, then `models.timing_suffix` (`_tu1`, `_1s-made`) for another update interval or
+    decision timing."""
+    return out / f"train_{app.safety.label}{timing_suffix(app)}.png"
 
 
-def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT_T_U_S) -> Path:
-    """The learning curves of every model of one safety layer and update interval, side by side: reward and
-    accidents per episode."""
+def trained_timing(training: dict[str, Any]) -> AppConfig:
+    """The application of a sidecar's episodes, as far as its update interval and decision timing go (a sidecar
+    from before a field existed holds runs with its default)."""
+    app = training.get("run_config", {}).get("app", {})
+    return AppConfig(t_u_s=training.get("t_u_s", DEFAULT_T_U_S), decision_s=app.get("decision_s"),
+                     credit=app.get("credit", AppConfig.credit))
+
+
+def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
+    """The learning curves of every model of `app`'s safety layer, update interval and decision timing, side by
+    side: reward and accidents per episode."""
+    safety = app.safety.label
     fig, (reward_ax, accident_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), dpi=120)
     for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
         meta = json.loads(side.read_text())
         training = meta["training"]
-        if training.get("t_u_s", DEFAULT_T_U_S) != t_u_s:
+        if timing_suffix(trained_timing(training)) != timing_suffix(app):  # (the glob matched the layer)
             continue
         episodes = [row["episode"] for row in meta["curve"]]
         label = f"{training['mode']} ({training['fedavg']}, {training['reward']})"
@@ -244,13 +262,13 @@ def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT
                 half = np.array([row[f"{metric}_ci95"] for row in meta["curve"]])
                 ax.fill_between(episodes, mean - half, mean + half, color=line.get_color(), alpha=0.2)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update",
-                  title=f"Training (safety {safety}, t_u {t_u_s:g} s)")
+                  title=f"Training (safety {safety}, t_u {app.t_u_s:g} s, decisions {app.decision_label})")
     accident_ax.set(xlabel="episode", ylabel="accidents per episode")
     for ax in (reward_ax, accident_ax):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    path = curves_path(out, safety, t_u_s)
+    path = curves_path(out, app)
     fig.savefig(path)
     plt.close(fig)
     return path
@@ -259,7 +277,7 @@ def plot_curves(models_dir: Path, safety: str, out: Path, t_u_s: float = DEFAULT
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     model, curve = train(args)
-    figure = plot_curves(model.parent, layer_from_args(args, mode=args.safety).label, args.out, args.t_u)
+    figure = plot_curves(model.parent, episode_config(args, args.seeds[0], 0, None).app, args.out)
     last = curve[-1]
     print(f"{model} ({len(curve)} episodes; last: accidents={last['accidents']} departed={last['departed']} "
           f"mean_reward={last['mean_reward']:.3f}) {figure}")
