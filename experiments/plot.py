@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
-from experiments.models import DEFAULT_T_U_S, t_u_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, t_u_tag
 from experiments.sweeps import SWEEPS, Sweep
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
@@ -57,11 +57,13 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {FED_NAMES[fedavg]}" if mode != "none" and len(fedavgs) > 1 else label
 
 
-def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = DEFAULT_T_U_S) -> Path:
-    """Where the figure of the sweep run as `name` goes (a `-quick` sweep, runs with outages and runs at another
-    update interval have their own)."""
+def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = DEFAULT_T_U_S,
+                decision: str = DEFAULT_DECISION) -> Path:
+    """Where the figure of the sweep run as `name` goes (a `-quick` sweep, runs with outages, at another update
+    interval and with another decision timing have their own)."""
     figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
-    suffix = "".join(f"-{tag}" for tag in (t_u_tag(t_u_s), "" if outages == "none" else outages) if tag)
+    tags = (t_u_tag(t_u_s), "" if decision == DEFAULT_DECISION else decision, "" if outages == "none" else outages)
+    suffix = "".join(f"-{tag}" for tag in tags if tag)
     return out / figure.replace(".png", f"{suffix}.png")
 
 
@@ -95,12 +97,12 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 #: The columns that tell one variant of a run from another, with the value of the records made before
 #: each existed (no safety layer, Eq. (1), empty tables, no outages), and the default a figure shows otherwise.
 VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none",
-                                           "t_u_s": DEFAULT_T_U_S}
+                                           "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION}
 VARIANT_DEFAULTS: dict[str, str | float] = {"safety": "informed", "reward": "flow_merge", "prior": "trained",
-                                            "outages": "none", "t_u_s": DEFAULT_T_U_S}
+                                            "outages": "none", "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION}
 #: The plot command's option of each variant column.
 VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),
-                   "outages": ("--outages", str), "t_u_s": ("--t-u", float)}
+                   "outages": ("--outages", str), "t_u_s": ("--t-u", float), "decision": ("--decision", str)}
 
 
 def with_variants(table: pd.DataFrame) -> pd.DataFrame:
@@ -123,15 +125,19 @@ def of_variant(table: pd.DataFrame, variant: dict[str, str | float]) -> pd.DataF
 
 def variant_label(variant: dict[str, str | float]) -> str:
     """The variant's columns as a figure says them, in the table's order (those given)."""
-    return ", ".join(f"t_u {float(variant[c]):g} s" if c == "t_u_s" else f"{c} {variant[c]}"
-                     for c in VARIANT_COLUMNS if c in variant)
+    def say(column: str, value: str | float) -> str:
+        if column == "t_u_s":
+            return f"t_u {float(value):g} s"
+        return f"decisions {value}" if column == "decision" else f"{column} {value}"
+    return ", ".join(say(c, variant[c]) for c in VARIANT_COLUMNS if c in variant)
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
     """Draw one sweep's figure from the runs of one variant (safety layer, reward, prior, outages) of its tidy
     table (default: `default_variant`); returns the PNG path."""
     variant = {**default_variant(table), **(variant or {})}
-    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, str(variant["outages"]), float(variant["t_u_s"]))
+    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, str(variant["outages"]), float(variant["t_u_s"]),
+                       str(variant["decision"]))
     table = of_variant(table, variant)
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
@@ -240,7 +246,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if of_variant(table, variant).empty:
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant
-        check_output("--out", figure_path(sweep, name, args.out, str(variant["outages"]), float(variant["t_u_s"])))
+        check_output("--out", figure_path(sweep, name, args.out, str(variant["outages"]), float(variant["t_u_s"]),
+                                          str(variant["decision"])))
         if name == "reward":
             check_output("--out", args.out / SAFETY_FIGURE)
     for name, (table, variant) in tables.items():

@@ -21,8 +21,14 @@ from cosim.simulation import run
 from cosim.sumo_bridge import SumoError
 from cosim.timeline import around
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.configs import add_layer_options, build_config, layer_from_args
-from experiments.models import check_run_prior
+from experiments.configs import (
+    add_decision_options,
+    add_layer_options,
+    build_config,
+    decision_from_args,
+    layer_from_args,
+)
+from experiments.models import check_run_prior, decision_tag
 from experiments.records import provenance, write_record
 from experiments.sweeps import outage_name
 from radios.config import check_choice
@@ -59,6 +65,7 @@ def add_run_options(p: ArgumentParser) -> None:
     p.add_argument("--sensor-range", type=number(0, strict_low=True), default=SafetyConfig.sensor_range_m,
                    help="informed: the radar's range, m (> 0)")
     add_layer_options(p)
+    add_decision_options(p)
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
                    "Eq. (1))")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
@@ -83,6 +90,8 @@ def default_out(cfg: RunConfig, mode: str) -> Path:
     variant = cfg.app.safety.mode if cfg.app else "sumo"  # and the reward and prior when not the defaults
     if cfg.app is not None and cfg.app.reward_form != "capped":
         variant += f"_{cfg.app.reward_form}"
+    if cfg.app is not None and decision_tag(cfg.app):
+        variant += f"_{decision_tag(cfg.app)}"
     if cfg.app is not None and cfg.app.qlearning.prior_path:
         variant += f"_prior-{Path(cfg.app.qlearning.prior_path).stem}"
     outages = outage_name(cfg.comm.lte.base_station_outages_s, cfg.comm.relay_server.outages_s)
@@ -117,7 +126,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     cfg = build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
                        sim_time_s=args.sim_time, seed=int(args.seed), fedavg=args.fedavg, safety=safety,
                        reward_form=args.reward, t_u_s=args.t_u, penetration=args.penetration,
-                       initial_q=args.initial_q, prior=args.prior, comm_kind=args.comm,
+                       initial_q=args.initial_q, prior=args.prior, **decision_from_args(args), comm_kind=args.comm,
                        radio_scenario=args.scenario, shares=_shares(args.shares),
                        bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
     check_run_prior(cfg, args.mode, args.prior)

@@ -37,7 +37,7 @@ from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run_to
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.configs import add_layer_options, layer_from_args
+from experiments.configs import add_decision_options, add_layer_options, decision_from_args, layer_from_args
 from experiments.models import DEFAULT_T_U_S
 from experiments.plot import SAFETY_FIGURE, figure_path, plot_safety, plot_sweep
 from experiments.record_check import record_problem, spec_of
@@ -51,8 +51,8 @@ SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.valu
 CAUSE_COLUMNS = tuple(f"accidents_{cause}" for cause in CAUSES)
 #: Throughput, so that a road that jams does not look safer (from the record's `traffic`).
 TRAFFIC_COLUMNS = ("accidents_per_1000_departed", "insertion_backlog", "mean_speed_m_s")
-COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "outages", "x", "seed_index", "seed",
-           "flow_rate_veh_h", "departure_speed_m_s", "sim_time_s", "status", "accidents", *SECTION_COLUMNS,
+COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "outages", "x", "seed_index",
+           "seed", "flow_rate_veh_h", "departure_speed_m_s", "sim_time_s", "status", "accidents", *SECTION_COLUMNS,
            *CAUSE_COLUMNS, "cumulative_reward", "departed", "arrived", *TRAFFIC_COLUMNS, "learners",
            "merge_gap_known_share", "safety_override_share", "wall_s", "error")
 
@@ -123,8 +123,8 @@ def read_record(path: Path) -> Any:
 def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
     """One tidy CSV row of a run record."""
     metrics = record.get("metrics", {})
-    values = {**asdict(spec), "outages": spec.outages, "seed": spec.seed, "status": record["status"],
-              "error": record.get("error", ""),
+    values = {**asdict(spec), "outages": spec.outages, "decision": spec.decision, "seed": spec.seed,
+              "status": record["status"], "error": record.get("error", ""),
               "accidents": record.get("accidents"), "cumulative_reward": metrics.get("cumulative_reward"),
               "departed": record.get("departed"), "arrived": record.get("arrived"),
               "learners": metrics.get("learners"), "merge_gap_known_share": metrics.get("merge_gap_known_share"),
@@ -232,7 +232,7 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "outages", "seed_index"]
+    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "outages", "seed_index"]
     table = table.sort_values(order, kind="stable", ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
@@ -252,6 +252,7 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed",
                    help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed)")
     add_layer_options(p)
+    add_decision_options(p)
     p.add_argument("--reward", default="flow_merge", help=f"reward form: {', '.join(REWARD_FORMS)} (default "
                    "flow_merge, Flow's merge reward, which the committed models are trained with; capped is the "
                    "paper's Eq. (1), behind which the fleet learns to stand still)")
@@ -303,7 +304,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
-                     safety=layer, reward=args.reward, prior=args.prior, t_u_s=args.t_u,
+                     safety=layer, reward=args.reward, prior=args.prior, t_u_s=args.t_u, **decision_from_args(args),
                      bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
         shortest = min(spec.sim_time_s for spec in specs)
         check_intervals("--bs-outage", args.bs_outage, shortest)
@@ -313,7 +314,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         plans[name] = specs
     for name, specs in plans.items():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
-                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages, specs[0].t_u_s),
+                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages, specs[0].t_u_s,
+                                 specs[0].decision),
                      *([args.out / SAFETY_FIGURE] if name == "reward" else [])):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))
@@ -327,7 +329,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
             variant = {"safety": layer, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages,
-                       "t_u_s": specs[0].t_u_s}
+                       "t_u_s": specs[0].t_u_s, "decision": specs[0].decision}
             figure = plot_sweep(SWEEPS[name], table, args.out, variant)
             if name == "reward" and not args.quick and (safety := plot_safety(table, args.out, variant)):
                 figure = f"{figure}, {safety}"

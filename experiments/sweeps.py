@@ -14,12 +14,12 @@ import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from cosim.appconfig import MODES
+from cosim.appconfig import MODES, AppConfig
 from cosim.fedavg import FEDAVG_MODES
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
 from experiments.configs import build_config
-from experiments.models import DEFAULT_T_U_S, PRIORS, check_run_prior, t_u_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, PRIORS, check_run_prior, t_u_tag
 from radios.config import ConfigError, check_choice
 
 
@@ -83,6 +83,8 @@ class RunSpec:
     t_u_s: float = DEFAULT_T_U_S  # Algorithm 1's update interval (Flow's merge example steps its RL agents every 1 s)
     bs_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of every base station's outages
     server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
+    decision_s: float | None = None  # the learners' decision interval (None: every t_u, Algorithm 1 as printed)
+    credit: str = "chosen"  # the action a Q-update credits (cosim.appconfig.CREDITS)
     #: True: this seed index's runs at every simulated time of the sim_time sweep are one run, read at each
     #: time (`cosim.simulation.run_to`, the same as a run of that length), so the seed does not depend on x.
     #: (False in records made before, each time then a run of its own.)
@@ -101,6 +103,11 @@ class RunSpec:
         return outage_name(self.bs_outages_s, self.server_outages_s)
 
     @property
+    def decision(self) -> str:
+        """The decision timing as names say it (`cosim.appconfig.AppConfig.decision_label`: t_u, 1s-made)."""
+        return AppConfig(t_u_s=self.t_u_s, decision_s=self.decision_s, credit=self.credit).decision_label
+
+    @property
     def seed(self) -> int:
         """Deterministic in (sweep, x, seed index): the same traffic for every mode (and, for `one_run`,
         at every x)."""
@@ -110,7 +117,8 @@ class RunSpec:
     @property
     def key(self) -> str:
         variant = "".join(f"_{v}" for v, default in ((self.safety, "off"), (self.reward, "capped"),
-                                                      (self.prior, "none"), (t_u_tag(self.t_u_s), ""))
+                                                      (self.prior, "none"), (t_u_tag(self.t_u_s), ""),
+                                                      (self.decision, DEFAULT_DECISION))
                           if v != default)
         outages = "" if self.outages == "none" else f"_{self.outages}"
         return (f"{self.mode}_{self.fedavg}{variant}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
@@ -122,7 +130,8 @@ class RunSpec:
                             departure_speed_m_s=self.departure_speed_m_s, sim_time_s=self.sim_time_s,
                             seed=self.seed, fedavg=None if self.mode == "none" else self.fedavg,  # none: no FL
                             safety=SafetyConfig.from_label(self.safety), reward_form=self.reward, t_u_s=self.t_u_s,
-                            prior=self.prior, bs_outages_s=self.bs_outages_s, server_outages_s=self.server_outages_s)
+                            prior=self.prior, decision_s=self.decision_s, credit=self.credit,
+                            bs_outages_s=self.bs_outages_s, server_outages_s=self.server_outages_s)
 
 
 def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: Sequence[tuple[float, float]]) -> str:
@@ -135,7 +144,7 @@ def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: S
 def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str, ...],
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
          long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none",
-         t_u_s: float = DEFAULT_T_U_S,
+         t_u_s: float = DEFAULT_T_U_S, decision_s: float | None = None, credit: str = "chosen",
          bs_outages_s: tuple[tuple[float, float], ...] = (),
          server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
@@ -162,8 +171,8 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
             for fedavg in (("none",) if mode == "none" else fedavgs):
                 for i in range(seeds):
                     specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
-                                         reward, prior, t_u_s, bs_outages_s, server_outages_s,
-                                         one_run=sweep.parameter == "sim_time"))
+                                         reward, prior, t_u_s, bs_outages_s, server_outages_s, decision_s,
+                                         credit, one_run=sweep.parameter == "sim_time"))
     for spec in specs:
         check_run_prior(spec.run_config(), spec.mode, spec.prior)  # validates every value before anything runs
     return specs

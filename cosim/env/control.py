@@ -1,7 +1,8 @@
 """The kernel's controller inside an RL environment: the fleet's application, with the caller's actions.
 
-The application runs Algorithm 1 unchanged at every t_u (observe, reward, send, federate, choose);
-then, instead of driving at once, this controller defers the step's decision so that the environment
+The application runs Algorithm 1 unchanged at every t_u (observe, reward, send; at each decision, every t_u
+or every `AppConfig.decision_s`, federate and choose); then, instead of driving at once, this controller
+defers the decision so that the environment
 can hand the observation to its caller and take the caller's actions in place of the learners' own
 (`FleetApplication.command`); learners the caller gives no action keep their own. Everything else
 (adoption, the informed safety layer's cap, SUMO's speed mode) is the application's.

@@ -1,4 +1,5 @@
-"""What an agent observes at each t_u: the learner's continuous features and what it received, as one row.
+"""What an agent observes at each decision (every t_u by default): the learner's continuous features and what it
+received, as one row.
 
 The learner's discrete state (`cosim.state`) bins the same features; the row keeps them continuous, with
 the unbounded ones capped (a headway beyond HEADWAY_CAP_S, no leader and standing still all read the cap)

@@ -1,12 +1,14 @@
-"""The co-simulation as a PettingZoo ParallelEnv: the Table II merge, its learners as agents, one step per t_u.
+"""The co-simulation as a PettingZoo ParallelEnv: the Table II merge, its learners as agents, one step per decision.
 
 Built from the same RunConfig as `experiments.run` (`cosim.simulation.assemble`): SUMO, the radios,
 relaying, Algorithm 1 and the safety layer run exactly as in a run; the caller only chooses, at every
-t_u, the actions of the learners it names (the others keep their own tabular choice, see
+decision (every t_u, or every `AppConfig.decision_s` while messages still go every t_u), the actions of the
+learners it names (the others keep their own tabular choice, see
 `cosim.env.control`). Agents are the learning vehicles by SUMO id: one appears at its first update
 after departure and leaves on arrival (terminated, reward 0) or collision (terminated, the configured
 collision reward); at the run's end the ones left are truncated. Rewards are each learner's own reward
-of the update (Eq. (1) in the configured form), as the run's `cumulative_reward` sums them. Steps with
+of the decision (Eq. (1) in the configured form), as the run's `cumulative_reward` sums them (which, with a
+decision interval, also sums the t_u in between). Steps with
 no learner on the road are skipped (nothing is decided there). `possible_agents` is every vehicle the
 Poisson flows could insert (`possible_vehicles`), so most of them never appear (PettingZoo's API test
 warns that they are never terminated). libsumo holds one simulation per process, so one env per process:

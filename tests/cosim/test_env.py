@@ -67,7 +67,9 @@ def learners_own(agent, info, step):
 
 
 @pytest.mark.parametrize("options", [V2X_20S, ("--sim-time", "20", "--seed", "1", "--mode", "oracle", "--t-u", "0.3",
-                                                "--penetration", "0.6", "--safety", "off")])
+                                                "--penetration", "0.6", "--safety", "off"),
+                                     ("--sim-time", "20", "--seed", "2", "--mode", "oracle", "--decision", "1",
+                                      "--credit", "made")])
 def test_learners_own_actions_reproduce_the_run_record(options, open_env, scenario_cache):
     config = cli_config(*options)
     expected = run(config, cache_dir=scenario_cache).to_record()
@@ -76,6 +78,20 @@ def test_learners_own_actions_reproduce_the_run_record(options, open_env, scenar
     got = env.result().to_record()
     assert got["departed"] > 0 and got["metrics"]["q_updates"] > 0
     assert comparable(got) == comparable(expected)
+
+
+def test_with_a_decision_interval_the_env_steps_once_per_decision(open_env, scenario_cache):
+    """`--decision 1`: messages still go every t_u, but the caller is asked only at the decisions, 1 s apart."""
+    config = cli_config("--sim-time", "10", "--seed", "3", "--mode", "oracle", "--decision", "1")
+    env = open_env(MergeParallelEnv, config, cache_dir=scenario_cache)
+    _, infos = env.reset(seed=config.seed)
+    times = [{info["time_s"] for info in infos.values()}]
+    while env.agents:
+        _, _, _, _, infos = env.step({a: infos[a]["learner_action"] for a in env.agents})
+        times.append({info["time_s"] for info in infos.values()})
+    assert all(len(t) == 1 for t in times[:-1]) and len(times) > 5
+    steps = np.diff([t.pop() for t in times[:-1]])
+    assert np.allclose(steps, np.round(steps)) and steps.min() >= 1.0 - 1e-9, steps
 
 
 def test_box_actions_of_the_learners_accelerations_reproduce_the_run(open_env, scenario_cache):

@@ -252,6 +252,23 @@ def test_another_update_interval_is_in_the_key_the_run_the_model_and_the_figure_
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), t_u_s=0.15)
 
 
+def test_a_decision_timing_is_in_the_key_the_run_the_model_the_row_and_the_figure_and_keeps_the_seed():
+    plain = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none")[0]
+    timed = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), decision_s=1.0, credit="made")[0]
+    assert timed.key == plain.key.replace("_informed", "_informed_1s-made") and timed.seed == plain.seed
+    app = timed.run_config().app
+    assert (app.decision_s, app.credit) == (1.0, "made") and plain.run_config().app.decision_s is None
+    assert model_path("v2x", app).name == "v2x_scalars_informed_capped_1s-made.npz"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, "none", 0.1, timed.decision).name == "reward-1s-made.png"
+    assert sweep_module.row(timed, {"status": "failed", "error": "x"})["decision"] == "1s-made"
+    assert sweep_module.row(plain, {"status": "failed", "error": "x"})["decision"] == "t_u"
+    assert spec_of(json.loads(json.dumps({"spec": asdict(timed)}))) == timed
+    old = {k: v for k, v in asdict(plain).items() if k not in ("decision_s", "credit")}  # a record from before
+    assert spec_of({"spec": old}) == plain
+    with pytest.raises(ConfigError, match="decision_s"):
+        plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), decision_s=0.25)
+
+
 def test_a_changed_safety_layer_is_in_the_key_the_run_and_the_model_and_keeps_the_seed():
     plain = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none")[0]
     changed = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none",

@@ -79,6 +79,29 @@ def test_a_missing_trained_model_names_the_train_command(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_decision_timing_trains_its_own_model_and_runs_find_it_by_that_timing(tmp_path):
+    """`--decision 1 --credit made`: the model and its curves carry the timing in their names; a run with the
+    same timing starts from it, one without asks for the model of Algorithm 1's timing, naming its command."""
+    timing = ("--decision", "1", "--credit", "made")
+    done = _cli("experiments.train", "--mode", "oracle", "--episodes", "1", "--episode-time", "10", *timing,
+                cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    model = tmp_path / "results" / "models" / "oracle_scalars_informed_capped_1s-made.npz"
+    meta = json.loads(model.with_suffix(".json").read_text())
+    assert meta["training"]["run_config"]["app"]["decision_s"] == 1.0
+    assert meta["training"]["run_config"]["app"]["credit"] == "made"
+    assert (tmp_path / "results" / "train_informed_1s-made.png").is_file()
+    done = _cli("experiments.run", "--mode", "oracle", "--sim-time", "5", "--prior", "trained", *timing,
+                "--out", "run.json", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    app = json.loads((tmp_path / "run.json").read_text())["config"]["app"]
+    assert app["qlearning"]["prior_path"] == f"results/models/{model.name}" and app["decision_s"] == 1.0
+    done = _cli("experiments.run", "--mode", "oracle", "--sim-time", "5", "--prior", "trained", "--decision", "1",
+                cwd=tmp_path)
+    assert done.returncode == 2 and "oracle_scalars_informed_capped_1s.npz" in done.stderr
+    assert "--reward capped --decision 1 --episodes K" in done.stderr
+
+
 @pytest.mark.parametrize(("args", "names"), [
     (["--episodes", "0", "--episode-time", "30"], "--episodes"),
     (["--episodes", "2", "--episode-time", "0"], "--episode-time"),
@@ -87,6 +110,9 @@ def test_a_missing_trained_model_names_the_train_command(tmp_path):
     (["--episodes", "2", "--episode-time", "30", "--reward", "speed"], "reward"),
     (["--episodes", "2", "--episode-time", "30", "--out", "file"], "--out"),
     (["--episodes", "2", "--episode-time", "30", "--pooling", "mean"], "--pooling"),
+    (["--episodes", "2", "--episode-time", "30", "--decision", "0"], "--decision"),
+    (["--episodes", "2", "--episode-time", "30", "--decision", "0.15"], "decision_s"),
+    (["--episodes", "2", "--episode-time", "30", "--credit", "taken"], "credit"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, names):
     (tmp_path / "file").write_text("")
@@ -125,9 +151,12 @@ def test_every_committed_model_is_whole_and_named_for_what_it_was_trained_for():
     assert sidecars
     for side in sidecars:
         training = json.loads(side.read_text())["training"]
+        stored = training.get("run_config", {}).get("app", {})  # (layer and timing fields: their defaults before)
+        layer = {k: v for k, v in stored.get("safety", {}).items() if k in ("yield_at", "junction")}
         _, app = mode_preset(training["mode"])
-        app = replace(app, fedavg=training["fedavg"], safety=SafetyConfig(mode=training["safety"]),
-                      reward_form=training["reward"], t_u_s=training.get("t_u_s", 0.1))
+        app = replace(app, fedavg=training["fedavg"], safety=SafetyConfig(mode=training["safety"], **layer),
+                      reward_form=training["reward"], t_u_s=training.get("t_u_s", 0.1),
+                      decision_s=stored.get("decision_s"), credit=stored.get("credit", "chosen"))
         model = side.with_suffix(".npz")
         assert model_path(training["mode"], app, side.parent) == model
         assert checked_prior("--prior", model, training["mode"], app) == model
