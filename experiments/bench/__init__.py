@@ -10,9 +10,15 @@ from collections.abc import Callable
 
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
-from cosim.safety import SAFETY_MODES, SafetyConfig
+from cosim.safety import SAFETY_MODES
 from experiments.cli import number
-from experiments.configs import build_config
+from experiments.configs import (
+    add_decision_options,
+    add_layer_options,
+    build_config,
+    decision_from_args,
+    layer_from_args,
+)
 from experiments.models import PRIORS, check_run_prior
 from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
 
@@ -40,12 +46,14 @@ def median_wall_s(fn: Callable[[], object], repeats: int) -> tuple[float, list[f
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
-    """The options of the benchmarks that time a whole run: repeats, simulated time, mode, safety layer,
-    reward and prior."""
+    """The options of the benchmarks that time a whole run: repeats, simulated time, mode, safety layer (and its
+    model choices), decision timing, reward and prior."""
     p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs of each (median)")
     p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
     p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
+    add_layer_options(p)
+    add_decision_options(p)
     p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped)")
     p.add_argument("--prior", default="none",
                    help="none (an empty table: the fleet barely moves behind `informed`) or trained (the "
@@ -58,6 +66,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     (a missing or mismatched model is a one-line error naming --prior)."""
     check_choice("prior", args.prior, PRIORS)
     config = build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
-                          safety=SafetyConfig(mode=args.safety), reward_form=args.reward, prior=args.prior)
+                          safety=layer_from_args(args, mode=args.safety), reward_form=args.reward, prior=args.prior,
+                          **decision_from_args(args))
     check_run_prior(config, args.mode, args.prior)
     return config

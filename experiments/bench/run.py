@@ -89,7 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     shares = split(pstats.Stats(profiler))
     total = sum(shares.values())
     runs = ", ".join(f"{w:.2f}" for w in walls)
-    print(f"{args.mode} run of {args.sim_time:g} s, safety {args.safety}, reward {args.reward}, prior {args.prior}: "
+    print(f"{args.mode} run of {args.sim_time:g} s, safety {cfg.app.safety.label}, decisions {cfg.app.decision_label}, "
+          f"reward {args.reward}, prior {args.prior}: "
           f"median wall {wall:.2f} s ({runs})"
           f"; bare SUMO {bare:.2f} s; ratio {wall / bare:.1f}x")
     print("split (cProfile): " + ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in shares.items()))
