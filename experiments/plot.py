@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import sys
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -34,6 +35,7 @@ FED_NAMES = {"none": "no FL", "scalars": "scalars", "qtable": "qtable"}  # none 
 SHORT = {"none": "no FL", "v2n": "V2N FL", "v2x": "V2X FL", "oracle": "oracle"}
 COLORS = {"none": "tab:blue", "v2n": "tab:orange", "v2x": "tab:green", "oracle": "tab:red"}
 DODGE = 0.008  # horizontal offset between lines, as a share of the x range
+TITLE_WIDTH = 64  # characters of a title line (a 7-inch figure at 120 dpi, 12 pt)
 
 
 def ci95(values: pd.Series) -> float:
@@ -124,12 +126,13 @@ def of_variant(table: pd.DataFrame, variant: dict[str, str | float]) -> pd.DataF
 
 
 def variant_label(variant: dict[str, str | float]) -> str:
-    """The variant's columns as a figure says them, in the table's order (those given)."""
+    """The variant's columns as a figure says them, in the table's order (those given), in lines that fit a title."""
     def say(column: str, value: str | float) -> str:
         if column == "t_u_s":
             return f"t_u {float(value):g} s"
         return f"decisions {value}" if column == "decision" else f"{column} {value}"
-    return ", ".join(say(c, variant[c]) for c in VARIANT_COLUMNS if c in variant)
+    text = ", ".join(say(c, variant[c]) for c in VARIANT_COLUMNS if c in variant)
+    return "\n".join(textwrap.wrap(text, TITLE_WIDTH))
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:

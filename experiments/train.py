@@ -262,7 +262,7 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
                 half = np.array([row[f"{metric}_ci95"] for row in meta["curve"]])
                 ax.fill_between(episodes, mean - half, mean + half, color=line.get_color(), alpha=0.2)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update",
-                  title=f"Training (safety {safety}, t_u {app.t_u_s:g} s, decisions {app.decision_label})")
+                  title=f"Training (safety {safety},\nt_u {app.t_u_s:g} s, decisions {app.decision_label})")
     accident_ax.set(xlabel="episode", ylabel="accidents per episode")
     for ax in (reward_ax, accident_ax):
         ax.grid(alpha=0.3)
