@@ -16,7 +16,7 @@ from typing import Any
 from cosim.appconfig import AppConfig
 from cosim.learners import learner_kind
 from cosim.runconfig import RunConfig
-from cosim.safety import SAFETY_MODES, SafetyConfig
+from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.state import StateSpace
 from experiments.cli import UsageError
 
@@ -25,10 +25,13 @@ MODELS_DIR = Path("results") / "models"
 
 DEFAULT_T_U_S = AppConfig().t_u_s
 DEFAULT_DECISION = AppConfig().decision_label
+#: Every safety layer's label (`SafetyConfig.label`: its mode, then -stopline and -lanes for those choices).
+LAYER_LABELS = tuple(SafetyConfig(mode=mode, yield_at=at, junction=junction).label for mode in SAFETY_MODES
+                     for at in YIELD_POINTS for junction in JUNCTION_MODELS)
 #: What a run's vehicles start from: an empty table, the model trained for the run's own settings, or the
 #: model trained for them behind another safety layer (`trained-informed` under `off`: the same learners
-#: without the layer they were trained behind).
-PRIORS = ("none", "trained", *(f"trained-{layer}" for layer in SAFETY_MODES))
+#: without the layer they were trained behind; `trained-informed-stopline-lanes`: behind that layer).
+PRIORS = ("none", "trained", *(f"trained-{layer}" for layer in LAYER_LABELS))
 
 
 def t_u_tag(t_u_s: float) -> str:
@@ -117,7 +120,7 @@ def prior_app(app: AppConfig, prior: str) -> AppConfig:
     """The application whose trained model `prior` (one of PRIORS) names: the run's own, or for
     `trained-<layer>` the run's behind that safety layer."""
     layer = prior.removeprefix("trained-")
-    return app if layer == prior else replace(app, safety=SafetyConfig(mode=layer))
+    return app if layer == prior else replace(app, safety=SafetyConfig.from_label(layer))
 
 
 def check_run_prior(config: RunConfig, mode: str, prior: str = "trained") -> None:

@@ -64,9 +64,13 @@ def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s
     """Where the figure of the sweep run as `name` goes (a `-quick` sweep, runs with outages, at another update
     interval and with another decision timing have their own)."""
     figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
+    return out / figure.replace(".png", f"{variant_suffix(outages, t_u_s, decision)}.png")
+
+
+def variant_suffix(outages: str = "none", t_u_s: float = DEFAULT_T_U_S, decision: str = DEFAULT_DECISION) -> str:
+    """What a figure's name adds for a variant: `-tu1`, `-1s-made`, `-bs100-130` (nothing for the defaults)."""
     tags = (t_u_tag(t_u_s), "" if decision == DEFAULT_DECISION else decision, "" if outages == "none" else outages)
-    suffix = "".join(f"-{tag}" for tag in tags if tag)
-    return out / figure.replace(".png", f"{suffix}.png")
+    return "".join(f"-{tag}" for tag in tags if tag)
 
 
 def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
@@ -184,8 +188,18 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
     return path
 
 
-SAFETY_ORDER = ("off", "sumo", "informed")
+SAFETY_ORDER = ("off", "sumo", "informed")  # by mode; a labelled layer (informed-stopline-lanes) takes its mode's place
 SAFETY_FIGURE = "safety.png"
+
+
+def safety_path(out: Path, variant: dict[str, str | float]) -> Path:
+    """Where `safety.png` of a variant goes: the default's is `safety.png`; the learners of another layer
+    (prior `trained-informed-stopline-lanes`) and another t_u, decision timing or outages add their tags."""
+    layer = str(variant.get("prior", "")).removeprefix("trained-")
+    tag = f"-{layer}" if str(variant.get("prior", "")).startswith("trained-") and layer != "informed" else ""
+    suffix = variant_suffix(str(variant.get("outages", "none")), float(variant.get("t_u_s", DEFAULT_T_U_S)),
+                            str(variant.get("decision", DEFAULT_DECISION)))
+    return out / SAFETY_FIGURE.replace(".png", f"{tag}{suffix}.png")
 
 
 def safety_runs(table: pd.DataFrame, others: dict[str, str | float]) -> pd.DataFrame:
@@ -203,7 +217,7 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
     None when the table holds fewer than two safety layers."""
     others = {c: v for c, v in variant.items() if c != "safety"}
     table = safety_runs(table, others)
-    layers = [layer for layer in SAFETY_ORDER if layer in set(table["safety"])]
+    layers = sorted(set(table["safety"]), key=lambda label: SAFETY_ORDER.index(label.split("-")[0]))
     if len(layers) < 2:
         return None
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
@@ -221,7 +235,7 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
-    path = out / SAFETY_FIGURE
+    path = safety_path(out, variant)
     fig.savefig(path)
     plt.close(fig)
     return path
@@ -252,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_output("--out", figure_path(sweep, name, args.out, str(variant["outages"]), float(variant["t_u_s"]),
                                           str(variant["decision"])))
         if name == "reward":
-            check_output("--out", args.out / SAFETY_FIGURE)
+            check_output("--out", safety_path(args.out, variant))
     for name, (table, variant) in tables.items():
         print(plot_sweep(SWEEPS[name.removesuffix("-quick")], table, args.out, variant))
         safety = plot_safety(table, args.out, variant) if name == "reward" else None

@@ -39,7 +39,7 @@ from cosim.simulation import run_to
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
 from experiments.configs import add_decision_options, add_layer_options, decision_from_args, layer_from_args
 from experiments.models import DEFAULT_T_U_S
-from experiments.plot import SAFETY_FIGURE, figure_path, plot_safety, plot_sweep
+from experiments.plot import figure_path, plot_safety, plot_sweep, safety_path
 from experiments.record_check import record_problem, spec_of
 from experiments.records import provenance, write_record
 from experiments.sweeps import QUICK_SEEDS, QUICK_SIM_TIME_S, SWEEPS, RunSpec, plan
@@ -240,6 +240,13 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     return table
 
 
+def figure_variant(spec: RunSpec, prior: str) -> dict[str, str | float]:
+    """The variant a sweep's figures draw and are named by: its runs' columns, with the prior as asked (a
+    layer's own `trained-<layer>` is `trained` in the specs)."""
+    return {"safety": spec.safety, "reward": spec.reward, "prior": prior, "outages": spec.outages,
+            "t_u_s": spec.t_u_s, "decision": spec.decision}
+
+
 def parser() -> ArgumentParser:
     p = ArgumentParser(prog="python -m experiments.sweep", description=__doc__)
     p.add_argument("sweep", help=f"{', '.join(SWEEPS)} or all")
@@ -316,7 +323,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
                      figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages, specs[0].t_u_s,
                                  specs[0].decision),
-                     *([args.out / SAFETY_FIGURE] if name == "reward" else [])):
+                     *([safety_path(args.out, figure_variant(specs[0], args.prior))] if name == "reward" else [])):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -328,8 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             failures += failed
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
-            variant = {"safety": layer, "reward": args.reward, "prior": args.prior, "outages": specs[0].outages,
-                       "t_u_s": specs[0].t_u_s, "decision": specs[0].decision}
+            variant = figure_variant(specs[0], args.prior)
             figure = plot_sweep(SWEEPS[name], table, args.out, variant)
             if name == "reward" and not args.quick and (safety := plot_safety(table, args.out, variant)):
                 figure = f"{figure}, {safety}"

@@ -93,3 +93,21 @@ def test_the_safety_figure_of_borrowed_models_takes_the_lenders_own_runs():
     assert sorted(set(runs["safety"])) == ["informed", "off"] and set(runs["fedavg"]) == {"none", "scalars"}
     assert len(runs) == 2 * len(one[one["fedavg"] != "qtable"])
     assert set(plot.safety_runs(table, {**variant, "prior": "trained"})["safety"]) == {"informed"}
+
+
+def test_the_safety_figure_of_a_labelled_layers_models_orders_the_layers_and_has_its_own_name(tmp_path):
+    """Learners trained behind informed-stopline-lanes with 1 s decisions, driven behind off and sumo too:
+    the figure orders the layers off, sumo, then the labelled informed one, and leaves `safety.png` alone."""
+    one = _table("reward").assign(x=1400.0, reward="flow_merge", decision="1s-made")
+    lender = "informed-stopline-lanes"
+    table = pd.concat([one.assign(safety="informed", prior="trained", decision="t_u"),  # another variant's
+                       one.assign(safety=lender, prior="trained"), one.assign(safety="sumo", prior=f"trained-{lender}"),
+                       one.assign(safety="off", prior=f"trained-{lender}")])
+    variant = {"reward": "flow_merge", "prior": f"trained-{lender}", "outages": "none", "t_u_s": 0.1,
+               "decision": "1s-made"}
+    assert sorted(set(plot.safety_runs(table, variant)["safety"])) == [lender, "off", "sumo"]
+    drawn = plot.plot_safety(table, tmp_path, variant)
+    assert drawn == tmp_path / f"safety-{lender}-1s-made.png" and drawn.stat().st_size > 10_000
+    assert not (tmp_path / "safety.png").exists()
+    default = {"reward": "flow_merge", "prior": "trained-informed", "outages": "none", "t_u_s": 0.1, "decision": "t_u"}
+    assert plot.safety_path(tmp_path, default) == tmp_path / "safety.png"

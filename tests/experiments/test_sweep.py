@@ -21,7 +21,7 @@ import experiments.sweep as sweep_module
 from cosim.safety import SafetyConfig
 from experiments.cli import run_cli
 from experiments.models import model_path
-from experiments.plot import figure_path
+from experiments.plot import figure_path, safety_path
 from experiments.record_check import record_problem, spec_of
 from experiments.sweep import aggregate, run_sweep
 from experiments.sweeps import SWEEPS, RunSpec, plan
@@ -267,6 +267,21 @@ def test_a_decision_timing_is_in_the_key_the_run_the_model_the_row_and_the_figur
     assert spec_of({"spec": old}) == plain
     with pytest.raises(ConfigError, match="decision_s"):
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), decision_s=0.25)
+
+
+def test_a_labelled_layers_model_can_drive_behind_another_layer():
+    """`--safety off --prior trained-informed-stopline-lanes`: the run starts from the model trained behind that
+    layer (with the run's own decision timing), and its safety figure is named for it."""
+    spec = RunSpec("reward", "v2x", "scalars", 1400.0, 0, 1400.0, 7.5, 300.0, safety="off", reward="flow_merge",
+                   prior="trained-informed-stopline-lanes", decision_s=1.0, credit="made")
+    app = spec.run_config().app
+    assert Path(app.qlearning.prior_path).name == "v2x_scalars_informed-stopline-lanes_flow_merge_1s-made.npz"
+    assert app.safety.mode == "off" and app.decision_s == 1.0
+    assert safety_path(REPO, sweep_module.figure_variant(spec, spec.prior)).name == \
+        "safety-informed-stopline-lanes-1s-made.png"
+    own = RunSpec(**{**asdict(spec), "safety": "informed-stopline-lanes"})
+    assert own.prior == "trained"  # the layer's own model: the same run as the sweep of that layer makes
+    assert own.key == "v2x_scalars_informed-stopline-lanes_flow_merge_trained_1s-made_x1400_t300_seed0"
 
 
 def test_a_changed_safety_layer_is_in_the_key_the_run_and_the_model_and_keeps_the_seed():
