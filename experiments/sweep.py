@@ -336,7 +336,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             table = aggregate(specs, args.out)
             invalid += table.attrs["invalid"]
             variant = figure_variant(specs[0], args.prior)
-            figure = plot_sweep(SWEEPS[name], table, args.out, variant)
+            # The sweep's own figure draws its runs: a layer's own `trained-<layer>` is `trained` in them.
+            figure = plot_sweep(SWEEPS[name], table, args.out, {**variant, "prior": specs[0].prior})
             if name == "reward" and not args.quick and (safety := plot_safety(table, args.out, variant)):
                 figure = f"{figure}, {safety}"
             ok = table.attrs["planned_ok"]
