@@ -13,7 +13,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from cosim.appconfig import AppConfig
+from cosim.appconfig import AppConfig, mode_preset
 from cosim.learners import learner_kind
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
@@ -50,12 +50,24 @@ def model_name(mode: str, app: AppConfig) -> str:
 def timing_suffix(app: AppConfig) -> str:
     """`_tu<t_u>` for an update interval other than 0.1 s, then `_<decision>` for a decision timing other than
     Algorithm 1's (`decision_tag`): what names of models and their curves end with."""
-    return "".join(f"_{tag}" for tag in (t_u_tag(app.t_u_s), decision_tag(app)) if tag)
+    return "".join(f"_{tag}" for tag in (t_u_tag(app.t_u_s), decision_tag(app.decision_label)) if tag)
 
 
-def decision_tag(app: AppConfig) -> str:
-    """How names tell the decision timing apart: "" for Algorithm 1 as printed, else its label (`1s-made`)."""
-    return "" if app.decision_label == DEFAULT_DECISION else app.decision_label
+def decision_tag(label: str) -> str:
+    """How names tell a decision timing (`AppConfig.decision_label`) apart: "" for Algorithm 1 as printed, else
+    the label (`1s-made`)."""
+    return "" if label == DEFAULT_DECISION else label
+
+
+def trained_app(training: dict[str, Any]) -> AppConfig:
+    """The application a model's episodes ran, from its sidecar's training settings (the layer's choices and the
+    decision timing from its run config; a sidecar from before a field existed holds runs with its default)."""
+    stored = training.get("run_config", {}).get("app", {})
+    layer = {k: v for k, v in stored.get("safety", {}).items() if k in ("yield_at", "junction")}
+    _, app = mode_preset(training["mode"])
+    return replace(app, fedavg=training["fedavg"], safety=SafetyConfig(mode=training["safety"], **layer),
+                   reward_form=training["reward"], t_u_s=training.get("t_u_s", DEFAULT_T_U_S),
+                   decision_s=stored.get("decision_s"), credit=stored.get("credit", AppConfig.credit))
 
 
 def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR) -> Path:

@@ -20,8 +20,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from cosim.safety import SafetyConfig
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
-from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, t_u_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, decision_tag, t_u_tag
 from experiments.sweeps import SWEEPS, Sweep
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
@@ -69,7 +70,7 @@ def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s
 
 def variant_suffix(outages: str = "none", t_u_s: float = DEFAULT_T_U_S, decision: str = DEFAULT_DECISION) -> str:
     """What a figure's name adds for a variant: `-tu1`, `-1s-made`, `-bs100-130` (nothing for the defaults)."""
-    tags = (t_u_tag(t_u_s), "" if decision == DEFAULT_DECISION else decision, "" if outages == "none" else outages)
+    tags = (t_u_tag(t_u_s), decision_tag(decision), "" if outages == "none" else outages)
     return "".join(f"-{tag}" for tag in tags if tag)
 
 
@@ -195,8 +196,9 @@ SAFETY_FIGURE = "safety.png"
 def safety_path(out: Path, variant: dict[str, str | float]) -> Path:
     """Where `safety.png` of a variant goes: the default's is `safety.png`; the learners of another layer
     (prior `trained-informed-stopline-lanes`) and another t_u, decision timing or outages add their tags."""
-    layer = str(variant.get("prior", "")).removeprefix("trained-")
-    tag = f"-{layer}" if str(variant.get("prior", "")).startswith("trained-") and layer != "informed" else ""
+    prior = str(variant.get("prior", ""))
+    layer = prior.removeprefix("trained-")
+    tag = "" if layer in (prior, "informed") else f"-{layer}"
     suffix = variant_suffix(str(variant.get("outages", "none")), float(variant.get("t_u_s", DEFAULT_T_U_S)),
                             str(variant.get("decision", DEFAULT_DECISION)))
     return out / SAFETY_FIGURE.replace(".png", f"{tag}{suffix}.png")
@@ -217,7 +219,7 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
     None when the table holds fewer than two safety layers."""
     others = {c: v for c, v in variant.items() if c != "safety"}
     table = safety_runs(table, others)
-    layers = sorted(set(table["safety"]), key=lambda label: SAFETY_ORDER.index(label.split("-")[0]))
+    layers = sorted(set(table["safety"]), key=lambda label: SAFETY_ORDER.index(SafetyConfig.from_label(label).mode))
     if len(layers) < 2:
         return None
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)

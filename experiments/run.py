@@ -90,8 +90,8 @@ def default_out(cfg: RunConfig, mode: str) -> Path:
     variant = cfg.app.safety.mode if cfg.app else "sumo"  # and the reward and prior when not the defaults
     if cfg.app is not None and cfg.app.reward_form != "capped":
         variant += f"_{cfg.app.reward_form}"
-    if cfg.app is not None and decision_tag(cfg.app):
-        variant += f"_{decision_tag(cfg.app)}"
+    if cfg.app is not None and decision_tag(cfg.app.decision_label):
+        variant += f"_{cfg.app.decision_label}"
     if cfg.app is not None and cfg.app.qlearning.prior_path:
         variant += f"_prior-{Path(cfg.app.qlearning.prior_path).stem}"
     outages = outage_name(cfg.comm.lte.base_station_outages_s, cfg.comm.relay_server.outages_s)

@@ -54,7 +54,7 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
-from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, timing_suffix
+from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, timing_suffix, trained_app
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
@@ -233,14 +233,6 @@ def curves_path(out: Path, app: AppConfig) -> Path:
     return out / f"train_{app.safety.label}{timing_suffix(app)}.png"
 
 
-def trained_timing(training: dict[str, Any]) -> AppConfig:
-    """The application of a sidecar's episodes, as far as its update interval and decision timing go (a sidecar
-    from before a field existed holds runs with its default)."""
-    app = training.get("run_config", {}).get("app", {})
-    return AppConfig(t_u_s=training.get("t_u_s", DEFAULT_T_U_S), decision_s=app.get("decision_s"),
-                     credit=app.get("credit", AppConfig.credit))
-
-
 def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
     """The learning curves of every model of `app`'s safety layer, update interval and decision timing, side by
     side: reward and accidents per episode."""
@@ -249,7 +241,7 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
     for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
         meta = json.loads(side.read_text())
         training = meta["training"]
-        if timing_suffix(trained_timing(training)) != timing_suffix(app):  # (the glob matched the layer)
+        if timing_suffix(trained_app(training)) != timing_suffix(app):  # (the glob matched the layer)
             continue
         episodes = [row["episode"] for row in meta["curve"]]
         label = f"{training['mode']} ({training['fedavg']}, {training['reward']})"

@@ -17,7 +17,7 @@ from cosim.appconfig import mode_preset
 from cosim.qtable_file import load_q_table, visit_weighted
 from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
-from experiments.models import checked_prior, model_path
+from experiments.models import checked_prior, model_path, trained_app
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -151,12 +151,7 @@ def test_every_committed_model_is_whole_and_named_for_what_it_was_trained_for():
     assert sidecars
     for side in sidecars:
         training = json.loads(side.read_text())["training"]
-        stored = training.get("run_config", {}).get("app", {})  # (layer and timing fields: their defaults before)
-        layer = {k: v for k, v in stored.get("safety", {}).items() if k in ("yield_at", "junction")}
-        _, app = mode_preset(training["mode"])
-        app = replace(app, fedavg=training["fedavg"], safety=SafetyConfig(mode=training["safety"], **layer),
-                      reward_form=training["reward"], t_u_s=training.get("t_u_s", 0.1),
-                      decision_s=stored.get("decision_s"), credit=stored.get("credit", "chosen"))
+        app = trained_app(training)
         model = side.with_suffix(".npz")
         assert model_path(training["mode"], app, side.parent) == model
         assert checked_prior("--prior", model, training["mode"], app) == model
