@@ -104,6 +104,8 @@ class RadioChannel:
         pad = ((0, grow), (0, grow))
         self._heard = {name: np.pad(table, pad, constant_values=NEVER) for name, table in self._heard.items()}
         self._forwarded = np.pad(self._forwarded, pad, constant_values=NEVER)
+        for queues in self.relays.values():
+            queues.grow(capacity)
 
     def attach(self, slots: np.ndarray, node_ids: np.ndarray) -> None:
         """Each new learner gets an OBU drawn with the scenario's shares, and its radios."""

@@ -3,7 +3,11 @@
 A type-3 vehicle queues, for one technology, the fresh messages it received on the other from senders
 it does not hear on this one itself (`cosim.radio_channel` decides which), and piggybacks them in its
 next frame on this technology. A queue keeps one message per sender (the newest), drops at the send
-those older than the freshness window and those beyond the cap, and empties at every send.
+those older than the freshness window and those beyond the cap, and empties at every send. A frame
+carries its messages in the order their senders entered the queue since the relay's last send.
+
+The queues are dense (relay slot x sender slot) arrays, so queueing and choosing what every relay of an
+update carries are a few array operations, whatever the number of messages.
 """
 
 from __future__ import annotations
@@ -15,8 +19,8 @@ import numpy as np
 from cosim.awareness import MESSAGE, Frames
 from cosim.codec import encode
 
-#: sender slot -> (timestamp, the message row the relay keeps)
-Queue = dict[int, tuple[int, np.void]]
+EMPTY = np.iinfo(np.int64).min  # no message of that sender queued at that relay
+_LAST = np.iinfo(np.int64).max  # sorts after every queueing order
 
 
 @dataclass
@@ -44,35 +48,49 @@ class Piggyback:
 
 
 class RelayQueues:
-    """The relays' queues towards one technology, by relay slot."""
+    """The relays' queues towards one technology: per (relay slot, sender slot) the timestamp and row of
+    the newest message queued (`EMPTY`: none) and when its sender entered the queue."""
 
     def __init__(self, freshness_ns: int, max_messages: int) -> None:
         self.freshness_ns = freshness_ns
         self.max_messages = max_messages
-        self.queues: dict[int, Queue] = {}
+        self.timestamp_ns = np.full((0, 0), EMPTY, dtype=np.int64)
+        self.entered = np.zeros((0, 0), dtype=np.int64)  # queueing order (a running count of messages queued)
+        self.rows = np.zeros((0, 0), dtype=MESSAGE)
         self.counts = RelayQueueCounts()
         self.forwarded = 0  # messages piggybacked
 
+    def grow(self, capacity: int) -> None:
+        """Room for slots up to `capacity` (as relays and as senders)."""
+        pad = ((0, capacity - self.timestamp_ns.shape[0]),) * 2
+        self.timestamp_ns = np.pad(self.timestamp_ns, pad, constant_values=EMPTY)
+        self.entered = np.pad(self.entered, pad)
+        self.rows = np.pad(self.rows, pad)
+
     def open(self, slot: int) -> None:
         """A new relay: an empty queue."""
-        self.queues[slot] = {}
+        self.timestamp_ns[slot] = EMPTY
 
     def close(self, slot: int) -> None:
-        """The relay left the road: what it had queued is lost."""
-        queue = self.queues.pop(slot, None)
-        if queue:
-            self.counts.relay_left += len(queue)
+        """The vehicle in `slot` left the road: what it had queued as a relay is lost."""
+        self.counts.relay_left += int(np.count_nonzero(self.timestamp_ns[slot] != EMPTY))
+        self.timestamp_ns[slot] = EMPTY
 
     def put(self, relay: np.ndarray, sender: np.ndarray, timestamp_ns: np.ndarray, rows: np.ndarray) -> None:
         """Queue message `rows[i]` of `sender[i]` at `relay[i]`, in order (a later one of the same sender
-        supersedes an earlier one)."""
-        relays = np.unique(relay).tolist()
-        before = sum(len(self.queues[r]) for r in relays)
-        for k, r, s, t in zip(range(rows.size), relay.tolist(), sender.tolist(), timestamp_ns.tolist(),
-                              strict=True):
-            self.queues[r][s] = (t, rows[k])
-        self.counts.queued += rows.size
-        self.counts.superseded += rows.size - (sum(len(self.queues[r]) for r in relays) - before)
+        supersedes an earlier one, keeping its place in the queue)."""
+        n = rows.size
+        key = relay * self.timestamp_ns.shape[1] + sender
+        _, first = np.unique(key, return_index=True)
+        _, last_reversed = np.unique(key[::-1], return_index=True)
+        last = n - 1 - last_reversed
+        r, s = relay[first], sender[first]
+        new = self.timestamp_ns[r, s] == EMPTY
+        self.entered[r[new], s[new]] = self.counts.queued + first[new]
+        self.timestamp_ns[r, s] = timestamp_ns[last]
+        self.rows[r, s] = rows[last]
+        self.counts.queued += n
+        self.counts.superseded += n - int(np.count_nonzero(new))
 
     def piggybacks(self, messages: Frames, slots: np.ndarray, send_ns: np.ndarray,
                    relays: np.ndarray) -> dict[int, Piggyback]:
@@ -80,32 +98,37 @@ class RelayQueues:
         `slots[k]`'s own message, sent at `send_ns[k]`) carry: each queue as it stands now (queues change
         only when the channel is drained, at the next update, after every send of this one), fresh at the
         send instant and capped; all the frames encoded at once."""
-        chosen: dict[int, tuple[list[tuple[int, int, np.void]], int, int]] = {}
-        for k in relays.tolist():
-            queue = self.queues[int(slots[k])]
-            if not queue:
-                continue
-            oldest = int(send_ns[k]) - self.freshness_ns
-            fresh = [(sender, ts, row) for sender, (ts, row) in queue.items() if ts >= oldest]
-            chosen[k] = fresh[: self.max_messages], len(queue) - len(fresh), max(0, len(fresh) - self.max_messages)
-        carrying = [k for k, (fresh, _, _) in chosen.items() if fresh]
-        payloads: dict[int, bytes] = {}
-        if carrying:
-            counts = np.array([len(chosen[k][0]) for k in carrying], dtype=np.int64)
-            relayed = np.fromiter((row for k in carrying for _, _, row in chosen[k][0]), dtype=MESSAGE,
-                                  count=int(counts.sum()))
-            frames = encode(messages.relaying(np.array(carrying), relayed, counts))
-            payloads = dict(zip(carrying, frames, strict=True))
-        return {k: Piggyback(payloads.get(k), np.array([s for s, _, _ in fresh], dtype=np.int64),
-                             np.array([ts for _, ts, _ in fresh], dtype=np.int64), stale, over_cap)
-                for k, (fresh, stale, over_cap) in chosen.items()}
+        if relays.size == 0:
+            return {}
+        relay_slots = slots[relays]
+        timestamp = self.timestamp_ns[relay_slots]
+        queued = np.count_nonzero(timestamp != EMPTY, axis=1)
+        fresh = (timestamp != EMPTY) & (timestamp >= (send_ns[relays] - self.freshness_ns)[:, None])
+        n_fresh = np.count_nonzero(fresh, axis=1)
+        carried = np.minimum(n_fresh, self.max_messages)
+        in_order = np.argsort(np.where(fresh, self.entered[relay_slots], _LAST), axis=1, kind="stable")
+        take = np.arange(timestamp.shape[1]) < carried[:, None]
+        which, senders = take.nonzero()[0], in_order[take]
+        carrying = carried > 0
+        payloads: list[bytes | None] = [None] * relays.size
+        if carrying.any():
+            relayed = self.rows[relay_slots[which], senders]
+            frames = encode(messages.relaying(relays[carrying], relayed, carried[carrying]))
+            for i, frame in zip(np.flatnonzero(carrying).tolist(), frames, strict=True):
+                payloads[i] = frame
+        bounds = np.cumsum(carried)[:-1]
+        return {k: Piggyback(payloads[i], s, t, stale, over_cap)
+                for i, (k, s, t, stale, over_cap) in enumerate(zip(
+                    relays.tolist(), np.split(senders, bounds), np.split(timestamp[which, senders], bounds),
+                    (queued - n_fresh).tolist(), (n_fresh - carried).tolist(), strict=True))
+                if queued[i]}
 
     def forward(self, slot: int, frame: bytes, piggyback: Piggyback | None, forwarded_ns: np.ndarray) -> bytes:
         """The relay's frame (`frame` if it had nothing queued); its queue empties, and the newest
         timestamp it forwarded per sender (`forwarded_ns`, its row) is noted: a message is forwarded once."""
         if piggyback is None:
             return frame
-        self.queues[slot].clear()
+        self.timestamp_ns[slot] = EMPTY
         self.counts.stale += piggyback.stale
         self.counts.over_cap += piggyback.over_cap
         if piggyback.payload is None:
@@ -117,4 +140,4 @@ class RelayQueues:
 
     def pending(self) -> int:
         """Messages still queued (at the end of a run: never forwarded)."""
-        return sum(len(q) for q in self.queues.values())
+        return int(np.count_nonzero(self.timestamp_ns != EMPTY))

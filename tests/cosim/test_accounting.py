@@ -83,7 +83,7 @@ def test_stale_and_over_cap_relay_entries_and_pairs_of_vehicles_that_left_are_co
 def test_a_relay_that_leaves_counts_what_it_had_queued(env: simpy.Environment) -> None:
     channel = RadioChannel(env, CommConfig(scenario="scenario4"), 0, 100_000_000, 1_000_000_000)  # all relay
     channel.attach(np.array([0, 1]), np.array([0, 1]))
-    channel.relays["relayed_to_lte"].queues[0][1] = (5, np.zeros(1, MESSAGE)[0])
+    channel.relays["relayed_to_lte"].put(np.array([0]), np.array([1]), np.array([5]), np.zeros(1, MESSAGE))
     channel.detach(np.array([0, 1]))
     assert channel.relays["relayed_to_lte"].counts.relay_left == 1
     assert channel.relays["relayed_to_80211p"].counts.relay_left == 0
