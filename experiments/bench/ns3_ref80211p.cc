@@ -11,7 +11,7 @@
 // Prints one line: nodes, frames sent, frames decoded (PHY RX ends) and the simulated time.
 //
 // Build (Debian bookworm ships ns-3 3.37, the version the bench compares against):
-//   apt-get install libns3-dev g++ pkg-config
+//   apt-get install libns3-dev libgsl-dev g++ pkg-config   (libns3-dev's .pc files link GSL)
 //   g++ -O2 -o ns3_ref80211p experiments/bench/ns3_ref80211p.cc \
 //       $(pkg-config --libs ns3-wave ns3-wifi ns3-mobility ns3-network ns3-propagation ns3-core)
 //   NS3_REF80211P=$PWD/ns3_ref80211p python -m experiments.bench radio
