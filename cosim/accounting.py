@@ -10,7 +10,8 @@ way when the run ended is "pending at end". The levels, in the order a message m
   pending at end (still queued); LTE pushes and pulls -> their `Outcome`;
 - the relay server: messages it stored -> delivered (to at least one receiver), or, delivered to none,
   replaced unread (by the sender's next message), expired unread (its TTL), lost in a restart (an
-  outage), in store at end; from the push and delivery tables;
+  outage), in store at end; from the push and delivery tables; with `relay_to_server="messages"`, the
+  messages relays pushed for their senders -> stored, superseded, server down;
 - relays (Table I, type 3): messages a relay queued for its other technology -> forwarded, superseded,
   stale, over cap, relay left, pending at end;
 - application deliveries, by path: (receiver, message) pairs the radios delivered -> delivered (to the
@@ -98,6 +99,15 @@ def relay_server_fates(v2n: V2nRelay, now_ns: int) -> dict[str, int]:
     names = ("delivered", "in store at end", "replaced unread", "expired unread", "lost in restart")
     counts = np.bincount(fate, minlength=len(names))
     return {"sent": len(stored), **dict(zip(names, counts.tolist(), strict=True))}
+
+
+def relay_server_copies(v2n: V2nRelay) -> dict[str, int]:
+    """What the relay server made of the messages relays pushed on behalf of their senders (those whose
+    push reached it): stored as the sender's newest, superseded (it held that message or a newer one of
+    the sender already) or server down."""
+    copies = v2n.copies
+    return {"sent": sum(copies.values()), "stored": copies[Outcome.DELIVERED],
+            "superseded": copies[Outcome.SUPERSEDED], "server down": copies[Outcome.SERVER_DOWN]}
 
 
 def entries(tree: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, dict[str, int]]]:

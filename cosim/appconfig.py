@@ -23,6 +23,12 @@ COMM_KINDS = ("none", "radio", "oracle")
 #: Where the LTE eNB stands: "merge", one site at the scenario's merge point (set when the run is assembled,
 #: `cosim.simulation.enb_at_merge`), or "config", `lte.sites_xy_m` as given.
 ENB_SITES = ("merge", "config")
+#: What the relay server keeps of a type-3 relay's push (Table I, scenario 3; the paper does not say):
+#: "frame", the relay's frame whole, its own message with the messages it piggybacks, stored as the
+#: relay's, so every relay that heard a message serves its own copy (the setting of every committed
+#: result); "messages", each piggybacked message stored as its own sender's, newest kept, so the server
+#: serves one copy of each message however many relays pushed it.
+RELAY_TO_SERVER = ("frame", "messages")
 #: The vehicles' 802.11p channel: two-ray interference path loss with Nakagami fading (m = 1.5 below
 #: 80 m, 0.75 beyond), the combination Veins uses for highway studies (Sommer et al., IEEE TVT 2011;
 #: Nakagami parameters from Taliwal et al., VANET 2004); only per-reason counts are kept of receptions.
@@ -39,6 +45,7 @@ class CommConfig:
     shares: tuple[float, float, float] | None = None  # only for "mixed": types 1, 2, 3
     relay: bool = True  # type-3 vehicles relay between 802.11p and the server
     relay_max_messages: int = 32  # piggybacked messages per frame at most
+    relay_to_server: str = "frame"  # RELAY_TO_SERVER: what the server keeps of a relay's push
     access_category: str = "BE"  # EDCA access category of awareness messages
     ieee80211p: Ieee80211pConfig = field(default_factory=lambda: VEHICULAR_80211P)
     lte: LteConfig = field(default_factory=LteConfig)
@@ -54,6 +61,7 @@ class CommConfig:
         if self.relay_max_messages > MAX_PIGGYBACK:
             raise ConfigError("relay_max_messages", self.relay_max_messages, f"an integer in [0, {MAX_PIGGYBACK}]")
         check_choice("access_category", self.access_category, [ac.name for ac in AccessCategory])
+        check_choice("relay_to_server", self.relay_to_server, RELAY_TO_SERVER)
         if self.shares is not None:
             object.__setattr__(self, "shares", obu_shares(self.scenario, tuple(self.shares)))
 

@@ -123,6 +123,25 @@ def decode(payloads: Sequence[bytes], memo: dict[bytes, _Split] | None = None) -
     return Frames(rows, relayed, q)
 
 
+def unpiggyback(payload: bytes) -> tuple[bytes, np.ndarray, list[bytes]]:
+    """A frame cut, by slicing its bytes, into its head's own frame (with its Q-table), the piggybacked
+    rows (MESSAGE) and each of those as a plain frame of its own: `decode` of the pieces gives the frame's
+    rows back. `payload` is one that `encode` made."""
+    flags = payload[1]
+    if not flags & HAS_PIGGYBACK:
+        return payload, np.empty(0, MESSAGE), []
+    offset = PLAIN_FRAME_SIZE
+    if flags & HAS_Q:
+        n = int.from_bytes(payload[offset:offset + Q_COUNT.itemsize], "little")
+        entry_bytes = (4 if flags & Q_INDEX_32 else 2) + 4 + (4 if flags & Q_VISITS_32 else 2)
+        offset += Q_COUNT.itemsize + n * entry_bytes
+    head = payload[:1] + bytes((flags & ~HAS_PIGGYBACK,)) + payload[2:offset]
+    inner = payload[offset + 1:]
+    version = bytes((WIRE_VERSION,))
+    frames = [version + inner[i:i + RECORD_SIZE] for i in range(0, len(inner), RECORD_SIZE)]
+    return head, np.frombuffer(inner, RECORD)["message"], frames
+
+
 def _fail(why: str) -> ValueError:
     return ValueError(f"malformed awareness frame: {why}")
 

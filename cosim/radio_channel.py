@@ -207,21 +207,28 @@ class RadioChannel:
         return out
 
     def _pairs(self, arrivals: list[Arrival]) -> tuple[Frames, np.ndarray, np.ndarray, np.ndarray]:
-        """The parsed rows of `arrivals` and their (receiver, row) pairs: every receiver of an arrival with
-        every row of its payloads, and how many rows each arrival carries."""
+        """The parsed rows of `arrivals`, which of them came through a relay (piggybacked, or a payload a
+        relay pushed for its sender), and their (receiver, row) pairs: every receiver of an arrival with
+        every row of its payloads."""
         parsed = decode([p for a in arrivals for p in a.payloads], self._decoded)
+        relayed = parsed.relayed
+        if any(a.relayed is not None for a in arrivals):
+            by_payload = np.concatenate([np.zeros(len(a.payloads), bool) if a.relayed is None else a.relayed
+                                         for a in arrivals])
+            relayed = relayed | np.repeat(by_payload, parsed.sizes)
         per_arrival = np.fromiter((len(a.payloads) for a in arrivals), dtype=np.int64, count=len(arrivals))
         rows = np.bincount(np.repeat(np.arange(len(arrivals)), per_arrival), weights=parsed.sizes,
                            minlength=len(arrivals)).astype(np.int64)
         fanout = np.fromiter((a.receivers.size for a in arrivals), dtype=np.int64, count=len(arrivals))
         receiver, record = frame_pairs(fanout, rows)
-        return parsed, receiver, record, fanout * per_arrival
+        return parsed, relayed, receiver, record
 
     def _hand_over(self, name: str, route: Route, arrivals: list[Arrival]) -> Deliveries:
         """The pairs of what arrived on technology `name`: a payload's head is its sender's own message, the
-        rest piggybacked (counted by path)."""
-        parsed, receiver, record, heads = self._pairs(arrivals)
-        direct = int(heads.sum())
+        rest piggybacked, unless the whole payload came through a relay (counted by path)."""
+        parsed, relayed, receiver, record = self._pairs(arrivals)
+        paths = np.where(relayed, Route.RELAYED, route).astype(np.int8)
+        direct = int(np.count_nonzero(~relayed[record]))
         self.handed_over[route] += direct
         self.handed_over[Route.RELAYED] += receiver.size - direct
         receiver_ids = np.concatenate([a.receivers for a in arrivals])[receiver]
@@ -229,17 +236,16 @@ class RadioChannel:
         if self.config.relay:
             for target in self.technologies:
                 if target != name:
-                    self._queue_for_relay(receiver_ids, parsed, record, name, target)
-        paths = np.where(parsed.relayed, Route.RELAYED, route).astype(np.int8)
+                    self._queue_for_relay(receiver_ids, parsed, relayed, record, name, target)
         return Deliveries(receiver_ids, parsed, record, arrival_ns, paths)
 
-    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, record: np.ndarray, source: str,
-                         target: str) -> None:
+    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, relayed: np.ndarray, record: np.ndarray,
+                         source: str, target: str) -> None:
         """Note who each relay among the receivers heard on `source`; queue for `target` the messages whose
-        sender it does not hear there itself. Pair k: `receiver_ids[k]` got `record[k]`."""
+        sender it does not hear there itself (never a relayed one). Pair k: `receiver_ids[k]` got `record[k]`."""
         rec = parsed.rows
         relay = self._slots.slots_of(receiver_ids)
-        dual = (relay >= 0) & ~parsed.relayed[record]
+        dual = (relay >= 0) & ~relayed[record]
         obu = self.obu[relay[dual]]
         dual[dual] = self._relays[obu] & self._carries[target][obu]
         if not dual.any():
@@ -274,8 +280,8 @@ class RadioChannel:
         for technology in self.technologies.values():
             arrivals = technology.waiting()
             if any(a.payloads for a in arrivals):
-                parsed, _, record, _ = self._pairs(arrivals)
-                paths = np.where(parsed.relayed, Route.RELAYED, technology.route)[record]
+                _, relayed, _, record = self._pairs(arrivals)
+                paths = np.where(relayed, Route.RELAYED, technology.route)[record]
                 waiting += np.bincount(paths, minlength=len(Route))
         return waiting
 

@@ -14,11 +14,13 @@ from cosim.knowledge import Route
 class Arrival:
     """Payloads that reached receivers: each of `receivers` (node ids) got every payload, receiver k at
     `arrival_ns[k]`. An 802.11p frame is one payload with its receivers; an LTE pull response is the
-    messages served to its one puller."""
+    messages served to its one puller. `relayed` (per payload; None: none) marks the payloads that came
+    whole through a relay, such as a message a relay pushed to the server for its sender."""
 
     payloads: list[bytes]
     receivers: np.ndarray
     arrival_ns: np.ndarray
+    relayed: np.ndarray | None = None
 
 
 class RadioTechnology(Protocol):

@@ -1,5 +1,7 @@
 """LTE V2N as a channel technology: every send pushes the frame to the edge relay server and pulls the
-sender's area from it (`radios.relay`), over the cells of `radios.lte`."""
+sender's area from it (`radios.relay`), over the cells of `radios.lte`. With `relay_to_server="messages"`
+a relay's frame is pushed as its own message and, on behalf of their senders, the messages it piggybacks
+(`cosim.appconfig.RELAY_TO_SERVER`)."""
 
 from __future__ import annotations
 
@@ -8,14 +10,15 @@ from typing import Any
 import numpy as np
 import simpy
 
-from cosim.accounting import lte_outcomes, relay_server_fates, value_counts
+from cosim.accounting import lte_outcomes, relay_server_copies, relay_server_fates, value_counts
+from cosim.codec import unpiggyback
 from cosim.knowledge import Route
 from cosim.metrics import summary_ms
 from cosim.seeding import component_seed
 from cosim.technologies.base import Arrival
 from radios.lte.network import LteNetwork
 from radios.outcomes import Outcome
-from radios.relay import PullDelivery, RelayServer, V2nRelay
+from radios.relay import OnBehalf, PullDelivery, RelayServer, V2nRelay
 
 
 class LteV2nTechnology:
@@ -30,6 +33,7 @@ class LteV2nTechnology:
         self.v2n.on_deliveries = self._on_pulls
         self._pulls: list[PullDelivery] = []
         self._sent = {"lte_push": 0, "lte_pull": 0}
+        self._on_behalf = config.relay_to_server == "messages"
 
     def _on_pulls(self, deliveries: list[PullDelivery]) -> None:
         self._pulls.extend(deliveries)
@@ -45,15 +49,22 @@ class LteV2nTechnology:
 
     def send(self, node: int, payload: bytes) -> None:
         ue = self.lte.ue(node)
-        self.v2n.push(ue, payload)
+        if self._on_behalf:  # `relay_to_server="messages"`: a relay's piggybacks go as their senders' messages
+            own, rows, frames = unpiggyback(payload)
+            self.v2n.push(ue, own, [OnBehalf(*fields, frame) for *fields, frame in zip(
+                rows["sender_id"].tolist(), rows["timestamp_ns"].tolist(), rows["x_m"].tolist(),
+                rows["y_m"].tolist(), frames, strict=True)])
+        else:
+            self.v2n.push(ue, payload)
         self.v2n.pull(ue)
         self._sent["lte_push"] += 1
         self._sent["lte_pull"] += 1
 
-    @staticmethod
-    def _arrivals(pulls: list[PullDelivery]) -> list[Arrival]:
+    def _arrivals(self, pulls: list[PullDelivery]) -> list[Arrival]:
         return [Arrival([m.payload for m in d.messages], np.array([d.receiver], dtype=np.int64),
-                        np.array([d.delivered_ns], dtype=np.int64)) for d in pulls]
+                        np.array([d.delivered_ns], dtype=np.int64),
+                        np.fromiter((m.relayed_by >= 0 for m in d.messages), bool, len(d.messages))
+                        if self._on_behalf else None) for d in pulls]
 
     def take(self) -> list[Arrival]:
         pulls, self._pulls = self._pulls, []
@@ -70,7 +81,8 @@ class LteV2nTechnology:
         """Pushes and pulls by `Outcome`, and what became of every message the relay server stored."""
         return {"lte_pushes": {"sent": self._sent["lte_push"], **lte_outcomes(self.v2n.push_table()["outcome"])},
                 "lte_pulls": {"sent": self._sent["lte_pull"], **lte_outcomes(self.v2n.pull_table()["outcome"])},
-                "relay_server": relay_server_fates(self.v2n, self.env.now)}
+                "relay_server": relay_server_fates(self.v2n, self.env.now),
+                **({"relay_server_copies": relay_server_copies(self.v2n)} if self._on_behalf else {})}
 
     def metrics(self) -> dict[str, object]:
         """Push and pull outcomes by reason, uplink latency, pull round trip, message age through the server."""

@@ -5,6 +5,7 @@ over an `LteNetwork` and keeps their records (`radios.relay.v2n`).
 """
 
 from radios.relay.server import PullResponse, RelayConfig, RelayServer, StoredMessage, Tile
-from radios.relay.v2n import PullDelivery, V2nRelay
+from radios.relay.v2n import OnBehalf, PullDelivery, V2nRelay
 
-__all__ = ["PullDelivery", "PullResponse", "RelayConfig", "RelayServer", "StoredMessage", "Tile", "V2nRelay"]
+__all__ = ["OnBehalf", "PullDelivery", "PullResponse", "RelayConfig", "RelayServer", "StoredMessage", "Tile",
+           "V2nRelay"]

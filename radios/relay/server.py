@@ -3,7 +3,10 @@
 Vehicles push their latest message (stored under the tile of the position it was sent from; a newer
 message of the same vehicle replaces the older one, wherever it was) and pull every fresh message of
 their own and the neighbouring tiles except their own (Algorithm 1's PushMessageToCloud and
-PullCellularVehicle). Fresh means generated (pushed) at most `ttl_s` ago. During an outage the server
+PullCellularVehicle). A push may also carry messages a relay pushes on behalf of their senders (Table I,
+scenario 3); each is stored as its sender's, under the tile of the position it reports, unless the
+server holds that message or a newer one of the sender already, so one copy is served however many
+relays pushed it. Fresh means generated (pushed) at most `ttl_s` ago. During an outage the server
 answers nothing ("server down"); it restarts empty, so nothing stored before an outage is served
 afterwards as if fresh.
 
@@ -38,12 +41,14 @@ Tile = tuple[int, int]
 
 
 class StoredMessage(NamedTuple):
-    """A vehicle's latest message as the server keeps and serves it."""
+    """A vehicle's latest message as the server keeps and serves it (`relayed_by`: the vehicle that pushed
+    it on the sender's behalf; -1: the sender itself)."""
 
     sender: int
     push_ns: int
     server_ns: int
     payload: bytes
+    relayed_by: int = -1
 
 
 _push_ns = itemgetter(1)  # StoredMessage.push_ns, for C-level min()
@@ -157,14 +162,16 @@ class RelayServer:
         """True while the server is down."""
         return bool(self._outages) and self._outages.down_at(t_ns)
 
-    def store(self, sender: int, tile: Tile, push_ns: int, now_ns: int, payload: bytes) -> Outcome:
-        """Keep `payload` as `sender`'s latest message: DELIVERED, SUPERSEDED (older) or SERVER_DOWN."""
+    def store(self, sender: int, tile: Tile, push_ns: int, now_ns: int, payload: bytes,
+              relayed_by: int = -1) -> Outcome:
+        """Keep `payload` as `sender`'s latest message: DELIVERED, SUPERSEDED (older; for a copy a relay
+        pushed, `relayed_by`, also the same message again) or SERVER_DOWN."""
         if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return Outcome.SERVER_DOWN
         latest = self._latest.get(sender)
         if latest is not None:
             old_tile, old = latest
-            if old.push_ns > push_ns:
+            if old.push_ns > push_ns or (relayed_by >= 0 and old.push_ns == push_ns):
                 return Outcome.SUPERSEDED
             if old_tile != tile:
                 self._tiles[old_tile].take(sender)
@@ -172,7 +179,7 @@ class RelayServer:
         if place is None:
             place = self._tiles[tile] = _Tile()
             self._layout += 1
-        message = StoredMessage(sender, push_ns, now_ns, payload)
+        message = StoredMessage(sender, push_ns, now_ns, payload, relayed_by)
         place.put(message)
         self._latest[sender] = (tile, message)
         return Outcome.DELIVERED

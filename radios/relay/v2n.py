@@ -2,7 +2,9 @@
 
 Algorithm 1's PushMessageToCloud and PullCellularVehicle. A push carries the message's bytes uplink as
 one payload of its size; at the server it is stored under the tile of the position it was sent from
-(`RelayServer.store`). A pull carries a request of `RelayConfig.request_bytes` uplink; the server
+(`RelayServer.store`). A relay's push may also carry messages on behalf of their senders, each with a
+message header; the server stores each as its sender's (counted in `copies` by `Outcome`). A pull
+carries a request of `RelayConfig.request_bytes` uplink; the server
 answers it at once with the fresh messages of the puller's area (`RelayServer.serve`) and the response
 (`PullResponse.size_bytes`: header, messages and their headers) goes back downlink. The LTE layer
 (`radios.lte.network`) only carries the payloads and reports when each arrived or why it was lost;
@@ -12,7 +14,8 @@ and one row per delivered message.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections import Counter
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -32,6 +35,17 @@ PUSH_COLUMNS = (*_COMMON, "push_ns", "size_bytes", "server_ns")
 PULL_COLUMNS = (*_COMMON, "pull_ns", "served_ns", "dl_enb_ns", "delivered_ns", "dl_retx", "n_messages",
                 "response_bytes")
 DELIVERY_COLUMNS = deliveries.COLUMNS
+
+
+class OnBehalf(NamedTuple):
+    """A message a relay pushes for its sender: the sender, when it generated the message and where
+    from (the server stores it there), and its bytes."""
+
+    sender: int
+    generated_ns: int
+    x_m: float
+    y_m: float
+    payload: bytes
 
 
 class PullDelivery(NamedTuple):
@@ -63,15 +77,19 @@ class V2nRelay:
         self.pulls = Table(*PULL_COLUMNS)
         self._delivered = deliveries.DeliveryRows()
         self._tables = (self.pushes, self.pulls)
+        self._message_header_bytes = server.config.message_header_bytes
+        #: What the server made of the messages pushed on behalf of their senders that reached it.
+        self.copies: Counter[Outcome] = Counter()
 
     # -- the vehicle's side -----------------------------------------------------------------------
-    def push(self, ue: LteInterface, message: bytes) -> int:
-        """Send `message` (the latest awareness message) to the relay server; returns the push id."""
+    def push(self, ue: LteInterface, message: bytes, on_behalf: Sequence[OnBehalf] = ()) -> int:
+        """Send `message` (the latest awareness message) to the relay server, with the messages a relay
+        pushes for their senders (each with its message header); returns the push id."""
         now = self.lte.env.now
-        size = len(message)
+        size = len(message) + sum(self._message_header_bytes + len(m[-1]) for m in on_behalf)
         rec = self.pushes.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, size, UNSET))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
-        self.lte.send_up(ue, size, (_PUSH, rec, tile, message))
+        self.lte.send_up(ue, size, (_PUSH, rec, tile, message, on_behalf))
         return rec
 
     def pull(self, ue: LteInterface) -> int:
@@ -80,7 +98,7 @@ class V2nRelay:
         rec = self.pulls.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, UNSET, UNSET, UNSET,
                               0, 0, 0))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
-        self.lte.send_up(ue, self._request_bytes, (_PULL, rec, tile, b""))
+        self.lte.send_up(ue, self._request_bytes, (_PULL, rec, tile, b"", ()))
         return rec
 
     # -- the LTE network's reports (radios.lte.network.Endpoint) ----------------------------------
@@ -90,13 +108,16 @@ class V2nRelay:
 
     def uplink_arrived(self, sdu: Sdu, arrival_ns: int) -> None:
         """At the server: a push is stored, a pull served."""
-        kind, rec, tile, message = sdu.tag  # type: ignore[misc]
+        kind, rec, tile, message, on_behalf = sdu.tag  # type: ignore[misc]
         ue: LteInterface = sdu.ue  # type: ignore[assignment]
         if kind == _PUSH:
             outcome = self.server.store(ue.node_id, tile, sdu.created_ns, arrival_ns, message)
             server_ns = UNSET if outcome == Outcome.SERVER_DOWN else arrival_ns
             self.pushes.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, server_ns=server_ns, outcome=outcome,
                             end_ns=arrival_ns)
+            for sender, generated_ns, x_m, y_m, payload in on_behalf:
+                self.copies[self.server.store(sender, self.server.tile_of(x_m, y_m), generated_ns, arrival_ns,
+                                              payload, ue.node_id)] += 1
             return
         self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx)
         response = self.server.serve(ue.node_id, tile, arrival_ns)

@@ -106,3 +106,16 @@ def test_a_message_whose_sender_left_before_its_send_time_is_counted(env: simpy.
 def test_an_entry_that_does_not_add_up_is_reported() -> None:
     tree = {"a": {"sent": 3, "delivered": 2, PENDING: 1}, "b": {"c": {"sent": 2, "delivered": 1}}}
     assert unbalanced(tree) == ["b.c: sent 2, outcomes sum to 1"]
+
+
+def test_relays_pushing_messages_for_their_senders_balance_and_the_server_keeps_one_copy(scenario_cache) -> None:
+    whole = run(_v2x(40.0, 3), cache_dir=scenario_cache).metrics
+    split = run(_v2x(40.0, 3, relay_to_server="messages"), cache_dir=scenario_cache).metrics
+    acc = split["accounting"]
+    assert unbalanced(acc) == []
+    copies = acc["transport"]["relay_server_copies"]
+    assert copies["stored"] > 0 and copies["superseded"] > 0  # several relays pushed the same message
+    # one copy of a message at the server, not one per relay that heard it, and none served back to its sender
+    relayed, before = acc["application_deliveries"]["relayed"], whole["accounting"]["application_deliveries"]["relayed"]
+    assert 0 < relayed["sent"] < 0.75 * before["sent"]
+    assert relayed["own message"] < before["own message"] / 2

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cosim.awareness import FLOAT_FIELDS, MESSAGE, Frames, QTables, RoadCode
-from cosim.codec import HAS_PIGGYBACK, PLAIN_FRAME_SIZE, decode, encode
+from cosim.codec import HAS_PIGGYBACK, PLAIN_FRAME_SIZE, decode, encode, unpiggyback
 
 # --- the reference: one message at a time, straight from the documented layout -------------------
 
@@ -86,6 +86,16 @@ def test_encode_is_the_documented_layout_and_decode_gives_the_rows_back(frames):
         for got, want in zip(back.q, batch.q, strict=True):
             np.testing.assert_array_equal(got, np.asarray(want).astype(got.dtype))
     assert encode(back) == payloads
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.tuples(messages(), st.lists(messages(q=False), max_size=4)))
+def test_unpiggyback_cuts_a_frame_into_its_heads_frame_and_one_plain_frame_per_relayed_record(frame):
+    head, relayed = frame
+    own, rows, pieces = unpiggyback(reference_encode(head, relayed))
+    assert own == reference_encode(head, [])
+    assert pieces == [reference_encode(m, []) for m in relayed]
+    assert rows.tobytes() == np.array([m[:12] for m in relayed], dtype=MESSAGE).tobytes()
 
 
 def _plain(sender: int = 7, **over: float) -> Message:

@@ -136,3 +136,16 @@ def test_a_pull_area_sees_tiles_made_and_remade_after_its_first_pull():
     assert _senders(server, 9, (0, 0), int(2.6 * S)) == [4, 5]
     server.store(6, (0, 0), int(6.5 * S), int(6.5 * S), b"f")  # after the outage: restarted empty
     assert _senders(server, 9, (0, 0), int(6.6 * S)) == [6]
+
+
+def test_a_message_pushed_on_its_senders_behalf_is_kept_once_as_the_senders():
+    server = RelayServer()
+    assert server.store(7, (0, 0), 100, 150, b"copy", relayed_by=1) == Outcome.DELIVERED
+    assert server.store(7, (0, 0), 100, 160, b"copy", relayed_by=2) == Outcome.SUPERSEDED  # the same message
+    assert server.store(7, (0, 0), 90, 170, b"older", relayed_by=3) == Outcome.SUPERSEDED
+    (message,) = server.serve(4, (0, 0), 200).messages()
+    assert (message.sender, message.payload, message.server_ns, message.relayed_by) == (7, b"copy", 150, 1)
+    assert server.store(7, (0, 0), 120, 210, b"own") == Outcome.DELIVERED  # the sender's newer push replaces it
+    (message,) = server.serve(4, (0, 0), 220).messages()
+    assert (message.payload, message.relayed_by) == (b"own", -1)
+    assert _senders(server, 7, (0, 0), 230) == []  # nor is a copy of its own message served to the sender
