@@ -27,10 +27,13 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
                  safety: SafetyConfig | None = None, reward_form: str = "capped", t_u_s: float = DEFAULT_T_U_S,
                  penetration: float | None = None, initial_q: float | None = None, prior: str | Path | None = None,
                  decision_s: float | None = None, credit: str = "chosen", comm_kind: str | None = None,
-                 radio_scenario: str | None = None,
+                 radio_scenario: str | None = None, relay_to_server: str | None = None,
                  shares: tuple[float, ...] | None = None, bs_outages_s: tuple[tuple[float, float], ...] = (),
                  server_outages_s: tuple[tuple[float, float], ...] = ()) -> RunConfig:
     """The RunConfig of `mode` on the default scenario with these options (ConfigError names a bad field).
+
+    `relay_to_server`: what the relay server keeps of a relay's push (`cosim.appconfig.RELAY_TO_SERVER`;
+    None: the default, "frame").
 
     `decision_s` and `credit`: the learners' decision timing (`cosim.appconfig.AppConfig`; None and "chosen"
     are Algorithm 1 as printed).
@@ -42,7 +45,8 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
     traffic = make(DEFAULT_SCENARIO, flow_rate_veh_h=flow_rate_veh_h, departure_speed_m_s=departure_speed_m_s)
     comm, app = mode_preset(mode)
     comm = replace(comm, kind=comm_kind or comm.kind, scenario=radio_scenario or comm.scenario,
-                   shares=shares if shares is not None else comm.shares)
+                   shares=shares if shares is not None else comm.shares,
+                   relay_to_server=relay_to_server or comm.relay_to_server)
     if comm.kind == "radio" and (bs_outages_s or server_outages_s):
         comm = replace(comm, lte=replace(comm.lte, base_station_outages_s=tuple(bs_outages_s)),
                        relay_server=replace(comm.relay_server, outages_s=tuple(server_outages_s)))

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from cosim.appconfig import COMM_KINDS, MODES, mode_preset
+from cosim.appconfig import COMM_KINDS, MODES, RELAY_TO_SERVER, CommConfig, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.obu import RADIO_SCENARIOS
 from cosim.reward import REWARD_FORMS
@@ -54,6 +54,10 @@ def add_run_options(p: ArgumentParser) -> None:
     p.add_argument("--scenario", default=None,
                    help=f"Table I radio scenario: {', '.join(RADIO_SCENARIOS)} (default: the mode's)")
     p.add_argument("--shares", default=None, help="with --scenario mixed: shares of types 1,2,3, e.g. 0.5,0.25,0.25")
+    p.add_argument("--relay-to-server", default=None,
+                   help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (frame, "
+                   "the default: its frame whole, as the relay's; messages: each message it relays as its sender's, "
+                   "one copy however many relays heard it)")
     p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
     p.add_argument("--penetration", type=number(0, 1), default=1.0, help="share of learning vehicles (0 to 1)")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
@@ -94,6 +98,8 @@ def default_out(cfg: RunConfig, mode: str) -> Path:
         variant += f"_{cfg.app.decision_label}"
     if cfg.app is not None and cfg.app.qlearning.prior_path:
         variant += f"_prior-{Path(cfg.app.qlearning.prior_path).stem}"
+    if cfg.comm.relay_to_server != CommConfig.relay_to_server:
+        variant += f"_relay-{cfg.comm.relay_to_server}"
     outages = outage_name(cfg.comm.lte.base_station_outages_s, cfg.comm.relay_server.outages_s)
     outages = "" if outages == "none" else f"_{outages}"
     name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_{variant}_flow{t.flow_rate_veh_h:g}"
@@ -127,7 +133,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                        sim_time_s=args.sim_time, seed=int(args.seed), fedavg=args.fedavg, safety=safety,
                        reward_form=args.reward, t_u_s=args.t_u, penetration=args.penetration,
                        initial_q=args.initial_q, prior=args.prior, **decision_from_args(args), comm_kind=args.comm,
-                       radio_scenario=args.scenario, shares=_shares(args.shares),
+                       radio_scenario=args.scenario, relay_to_server=args.relay_to_server,
+                       shares=_shares(args.shares),
                        bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
     check_run_prior(cfg, args.mode, args.prior)
     return cfg

@@ -8,6 +8,7 @@ import statistics
 import time
 from collections.abc import Callable
 
+from cosim.appconfig import RELAY_TO_SERVER
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES
@@ -47,7 +48,7 @@ def median_wall_s(fn: Callable[[], object], repeats: int) -> tuple[float, list[f
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options of the benchmarks that time a whole run: repeats, simulated time, mode, safety layer (and its
-    model choices), decision timing, reward and prior."""
+    model choices), decision timing, reward, prior and what the relay server keeps of a relay's push."""
     p.add_argument("--repeats", type=number(1, MAX_REPEATS, integer=True), default=3, help="runs of each (median)")
     p.add_argument("--sim-time", type=number(MIN_TIME_S, MAX_TIME_S), default=300.0, help="simulated s")
     p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
@@ -59,6 +60,8 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
                    help="none (an empty table: the fleet barely moves behind `informed`) or trained (the "
                         "committed model of the mode, safety and reward, as the sweeps run; with --reward "
                         "flow_merge)")
+    p.add_argument("--relay-to-server", default=None,
+                   help=f"what the relay server keeps of a relay's push: {', '.join(RELAY_TO_SERVER)} (default frame)")
 
 
 def run_config(args: argparse.Namespace) -> RunConfig:
@@ -67,6 +70,6 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     check_choice("prior", args.prior, PRIORS)
     config = build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
                           safety=layer_from_args(args, mode=args.safety), reward_form=args.reward, prior=args.prior,
-                          **decision_from_args(args))
+                          relay_to_server=args.relay_to_server, **decision_from_args(args))
     check_run_prior(config, args.mode, args.prior)
     return config

@@ -90,7 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     total = sum(shares.values())
     runs = ", ".join(f"{w:.2f}" for w in walls)
     print(f"{args.mode} run of {args.sim_time:g} s, safety {cfg.app.safety.label}, decisions {cfg.app.decision_label}, "
-          f"reward {args.reward}, prior {args.prior}: "
+          f"reward {args.reward}, prior {args.prior}, relay to server {cfg.comm.relay_to_server}: "
           f"median wall {wall:.2f} s ({runs})"
           f"; bare SUMO {bare:.2f} s; ratio {wall / bare:.1f}x")
     print("split (cProfile): " + ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in shares.items()))

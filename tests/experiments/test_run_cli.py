@@ -79,6 +79,7 @@ def test_default_record_goes_under_results(tmp_path):
     (["--sim-time", "20", "--bs-outage", "1:2", "--bs-outage", "15:25"], "--bs-outage"),
     (["--mode", "none", "--bs-outage", "1:2"], "--bs-outage"),
     (["--mode", "v2x", "--comm", "oracle", "--server-outage", "1:2"], "--server-outage"),
+    (["--relay-to-server", "copies"], "relay_to_server"),
     # outputs that cannot be written are refused before the run
     (["--out", "."], "--out"),
     (["--out", "file/rec.json"], "--out"),
@@ -125,3 +126,11 @@ def test_an_outage_names_the_default_record(tmp_path):
     records = list((tmp_path / "results").rglob("*.json"))
     assert len(records) == 1 and records[0].stem.endswith("_seed0_server0.5-1_server1.5-2")
     assert len(done.stdout.strip().splitlines()) == 3
+
+
+def test_relaying_messages_to_the_server_is_in_the_record_and_its_name(tmp_path):
+    done = _run("--sim-time", "2", "--relay-to-server", "messages", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    (record,) = (tmp_path / "results").rglob("*.json")
+    assert "_relay-messages_" in record.name
+    assert json.loads(record.read_text())["config"]["comm"]["relay_to_server"] == "messages"
