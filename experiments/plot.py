@@ -23,7 +23,7 @@ import pandas as pd
 from cosim.safety import SafetyConfig
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
 from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, decision_tag, t_u_tag
-from experiments.sweeps import SWEEPS, Sweep
+from experiments.sweeps import SWEEPS, Sweep, relay_tag
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
 T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -61,16 +61,18 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
 
 
 def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = DEFAULT_T_U_S,
-                decision: str = DEFAULT_DECISION) -> Path:
+                decision: str = DEFAULT_DECISION, relay_to_server: str = "frame") -> Path:
     """Where the figure of the sweep run as `name` goes (a `-quick` sweep, runs with outages, at another update
-    interval and with another decision timing have their own)."""
+    interval, with another decision timing and with another relay server have their own)."""
     figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
-    return out / figure.replace(".png", f"{variant_suffix(outages, t_u_s, decision)}.png")
+    return out / figure.replace(".png", f"{variant_suffix(outages, t_u_s, decision, relay_to_server)}.png")
 
 
-def variant_suffix(outages: str = "none", t_u_s: float = DEFAULT_T_U_S, decision: str = DEFAULT_DECISION) -> str:
-    """What a figure's name adds for a variant: `-tu1`, `-1s-made`, `-bs100-130` (nothing for the defaults)."""
-    tags = (t_u_tag(t_u_s), decision_tag(decision), "" if outages == "none" else outages)
+def variant_suffix(outages: str = "none", t_u_s: float = DEFAULT_T_U_S, decision: str = DEFAULT_DECISION,
+                   relay_to_server: str = "frame") -> str:
+    """What a figure's name adds for a variant: `-tu1`, `-1s-made`, `-relay-messages`, `-bs100-130` (nothing
+    for the defaults)."""
+    tags = (t_u_tag(t_u_s), decision_tag(decision), relay_tag(relay_to_server), "" if outages == "none" else outages)
     return "".join(f"-{tag}" for tag in tags if tag)
 
 
@@ -104,12 +106,15 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 #: The columns that tell one variant of a run from another, with the value of the records made before
 #: each existed (no safety layer, Eq. (1), empty tables, no outages), and the default a figure shows otherwise.
 VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none",
-                                           "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION}
+                                           "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION,
+                                           "relay_to_server": "frame"}
 VARIANT_DEFAULTS: dict[str, str | float] = {"safety": "informed", "reward": "flow_merge", "prior": "trained",
-                                            "outages": "none", "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION}
+                                            "outages": "none", "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION,
+                                            "relay_to_server": "frame"}
 #: The plot command's option of each variant column.
 VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),
-                   "outages": ("--outages", str), "t_u_s": ("--t-u", float), "decision": ("--decision", str)}
+                   "outages": ("--outages", str), "t_u_s": ("--t-u", float), "decision": ("--decision", str),
+                   "relay_to_server": ("--relay-to-server", str)}
 
 
 def with_variants(table: pd.DataFrame) -> pd.DataFrame:
@@ -135,8 +140,12 @@ def variant_label(variant: dict[str, str | float]) -> str:
     def say(column: str, value: str | float) -> str:
         if column == "t_u_s":
             return f"t_u {float(value):g} s"
+        if column == "relay_to_server":
+            return f"relay to server {value}"
         return f"decisions {value}" if column == "decision" else f"{column} {value}"
-    text = ", ".join(say(c, variant[c]) for c in VARIANT_COLUMNS if c in variant)
+    # (a relay server keeping frames, which every record before the option had, goes unsaid)
+    said = [c for c in VARIANT_COLUMNS if c in variant and (c != "relay_to_server" or variant[c] != "frame")]
+    text = ", ".join(say(c, variant[c]) for c in said)
     return "\n".join(textwrap.wrap(text, TITLE_WIDTH))
 
 
@@ -145,7 +154,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
     table (default: `default_variant`); returns the PNG path."""
     variant = {**default_variant(table), **(variant or {})}
     path = figure_path(sweep, str(table["sweep"].iloc[0]), out, str(variant["outages"]), float(variant["t_u_s"]),
-                       str(variant["decision"]))
+                       str(variant["decision"]), str(variant["relay_to_server"]))
     table = of_variant(table, variant)
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
@@ -200,7 +209,8 @@ def safety_path(out: Path, variant: dict[str, str | float]) -> Path:
     layer = prior.removeprefix("trained-")
     tag = "" if layer in (prior, "informed") else f"-{layer}"
     suffix = variant_suffix(str(variant.get("outages", "none")), float(variant.get("t_u_s", DEFAULT_T_U_S)),
-                            str(variant.get("decision", DEFAULT_DECISION)))
+                            str(variant.get("decision", DEFAULT_DECISION)),
+                            str(variant.get("relay_to_server", "frame")))
     return out / SAFETY_FIGURE.replace(".png", f"{tag}{suffix}.png")
 
 
@@ -266,7 +276,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant
         check_output("--out", figure_path(sweep, name, args.out, str(variant["outages"]), float(variant["t_u_s"]),
-                                          str(variant["decision"])))
+                                          str(variant["decision"]), str(variant["relay_to_server"])))
         if name == "reward":
             check_output("--out", safety_path(args.out, variant))
     for name, (table, variant) in tables.items():

@@ -32,6 +32,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
+from cosim.appconfig import RELAY_TO_SERVER
 from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
@@ -51,7 +52,8 @@ SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.valu
 CAUSE_COLUMNS = tuple(f"accidents_{cause}" for cause in CAUSES)
 #: Throughput, so that a road that jams does not look safer (from the record's `traffic`).
 TRAFFIC_COLUMNS = ("accidents_per_1000_departed", "insertion_backlog", "mean_speed_m_s")
-COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "outages", "x", "seed_index",
+COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "relay_to_server", "outages",
+           "x", "seed_index",
            "seed", "flow_rate_veh_h", "departure_speed_m_s", "sim_time_s", "status", "accidents", *SECTION_COLUMNS,
            *CAUSE_COLUMNS, "cumulative_reward", "departed", "arrived", *TRAFFIC_COLUMNS, "learners",
            "merge_gap_known_share", "safety_override_share", "wall_s", "error")
@@ -232,7 +234,8 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "outages", "seed_index"]
+    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "relay_to_server", "outages",
+             "seed_index"]
     table = table.sort_values(order, kind="stable", ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
@@ -244,7 +247,7 @@ def figure_variant(spec: RunSpec, prior: str) -> dict[str, str | float]:
     """The variant a sweep's figures draw and are named by: its runs' columns, with the prior as asked (a
     layer's own `trained-<layer>` is `trained` in the specs)."""
     return {"safety": spec.safety, "reward": spec.reward, "prior": prior, "outages": spec.outages,
-            "t_u_s": spec.t_u_s, "decision": spec.decision}
+            "t_u_s": spec.t_u_s, "decision": spec.decision, "relay_to_server": spec.relay_to_server}
 
 
 def parser() -> ArgumentParser:
@@ -273,6 +276,9 @@ def parser() -> ArgumentParser:
                    help="every LTE base station down from START to END s in every radio run (repeatable)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="the relay server down from START to END s in every radio run (repeatable)")
+    p.add_argument("--relay-to-server", default="frame",
+                   help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (default "
+                   "frame, as every committed record; messages: one copy of each relayed message)")
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
     p.add_argument("--workers", type=number(1, MAX_WORKERS, integer=True), default=os.cpu_count() or 1,
@@ -312,7 +318,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
                      safety=layer, reward=args.reward, prior=args.prior, t_u_s=args.t_u, **decision_from_args(args),
-                     bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
+                     relay_to_server=args.relay_to_server, bs_outages_s=tuple(args.bs_outage),
+                     server_outages_s=tuple(args.server_outage))
         shortest = min(spec.sim_time_s for spec in specs)
         check_intervals("--bs-outage", args.bs_outage, shortest)
         check_intervals("--server-outage", args.server_outage, shortest)
@@ -322,7 +329,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, specs in plans.items():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
                      figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages, specs[0].t_u_s,
-                                 specs[0].decision),
+                                 specs[0].decision, specs[0].relay_to_server),
                      *([safety_path(args.out, figure_variant(specs[0], args.prior))] if name == "reward" else [])):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))

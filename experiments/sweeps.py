@@ -85,6 +85,9 @@ class RunSpec:
     server_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) of the relay server's outages
     decision_s: float | None = None  # the learners' decision interval (None: every t_u, Algorithm 1 as printed)
     credit: str = "chosen"  # the action a Q-update credits (cosim.appconfig.CREDITS)
+    #: What the relay server keeps of a relay's push (cosim.appconfig.RELAY_TO_SERVER; records made before it
+    #: existed are `frame` runs, whatever the default becomes).
+    relay_to_server: str = "frame"
     #: True: this seed index's runs at every simulated time of the sim_time sweep are one run, read at each
     #: time (`cosim.simulation.run_to`, the same as a run of that length), so the seed does not depend on x.
     #: (False in records made before, each time then a run of its own.)
@@ -118,7 +121,8 @@ class RunSpec:
     def key(self) -> str:
         variant = "".join(f"_{v}" for v, default in ((self.safety, "off"), (self.reward, "capped"),
                                                       (self.prior, "none"), (t_u_tag(self.t_u_s), ""),
-                                                      (self.decision, DEFAULT_DECISION))
+                                                      (self.decision, DEFAULT_DECISION),
+                                                      (relay_tag(self.relay_to_server), ""))
                           if v != default)
         outages = "" if self.outages == "none" else f"_{self.outages}"
         return (f"{self.mode}_{self.fedavg}{variant}_x{self.x:g}_t{self.sim_time_s:g}_seed{self.seed_index}"
@@ -131,7 +135,13 @@ class RunSpec:
                             seed=self.seed, fedavg=None if self.mode == "none" else self.fedavg,  # none: no FL
                             safety=SafetyConfig.from_label(self.safety), reward_form=self.reward, t_u_s=self.t_u_s,
                             prior=self.prior, decision_s=self.decision_s, credit=self.credit,
-                            bs_outages_s=self.bs_outages_s, server_outages_s=self.server_outages_s)
+                            relay_to_server=self.relay_to_server, bs_outages_s=self.bs_outages_s,
+                            server_outages_s=self.server_outages_s)
+
+
+def relay_tag(relay_to_server: str) -> str:
+    """What names add for what the relay server keeps: "" for `frame`, else e.g. "relay-messages"."""
+    return "" if relay_to_server == "frame" else f"relay-{relay_to_server}"
 
 
 def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: Sequence[tuple[float, float]]) -> str:
@@ -145,7 +155,7 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
          long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none",
          t_u_s: float = DEFAULT_T_U_S, decision_s: float | None = None, credit: str = "chosen",
-         bs_outages_s: tuple[tuple[float, float], ...] = (),
+         relay_to_server: str = "frame", bs_outages_s: tuple[tuple[float, float], ...] = (),
          server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
     if seeds < 1:
@@ -172,7 +182,7 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
                 for i in range(seeds):
                     specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
                                          reward, prior, t_u_s, bs_outages_s, server_outages_s, decision_s,
-                                         credit, one_run=sweep.parameter == "sim_time"))
+                                         credit, relay_to_server, one_run=sweep.parameter == "sim_time"))
     for spec in specs:
         check_run_prior(spec.run_config(), spec.mode, spec.prior)  # validates every value before anything runs
     return specs

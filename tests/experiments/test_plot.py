@@ -111,3 +111,15 @@ def test_the_safety_figure_of_a_labelled_layers_models_orders_the_layers_and_has
     assert not (tmp_path / "safety.png").exists()
     default = {"reward": "flow_merge", "prior": "trained-informed", "outages": "none", "t_u_s": 0.1, "decision": "t_u"}
     assert plot.safety_path(tmp_path, default) == tmp_path / "safety.png"
+
+
+def test_a_relay_server_variant_is_drawn_alone_named_and_said_and_frames_go_unsaid(tmp_path):
+    table = _table("reward").assign(x=1400.0, reward="flow_merge", safety="informed", prior="trained")
+    split = table.assign(relay_to_server="messages", cumulative_reward=table["cumulative_reward"] + 1)
+    both = pd.concat([table, split])  # the table's own rows have no relay_to_server: made before it
+    variant = {**plot.default_variant(both), "relay_to_server": "messages"}
+    assert set(plot.of_variant(both, variant)["relay_to_server"]) == {"messages"}
+    assert plot.plot_sweep(plot.SWEEPS["reward"], both, tmp_path, variant) == tmp_path / "reward-relay-messages.png"
+    assert "relay to server messages" in plot.variant_label(variant)
+    assert "relay" not in plot.variant_label({**variant, "relay_to_server": "frame"})  # as before the option
+    assert plot.default_variant(table)["relay_to_server"] == "frame"  # a table from before it has frames

@@ -269,6 +269,22 @@ def test_a_decision_timing_is_in_the_key_the_run_the_model_the_row_and_the_figur
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), decision_s=0.25)
 
 
+def test_what_the_relay_server_keeps_is_in_the_key_the_run_the_row_and_the_figure_and_keeps_the_seed():
+    plain = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none")[0]
+    split = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none",
+                 relay_to_server="messages")[0]
+    assert split.key == plain.key.replace("_informed", "_informed_relay-messages") and split.seed == plain.seed
+    assert split.run_config().comm.relay_to_server == "messages" and plain.run_config().comm.relay_to_server == "frame"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, "none", 0.1, split.decision,
+                       split.relay_to_server).name == "reward-relay-messages.png"
+    assert sweep_module.row(split, {"status": "failed", "error": "x"})["relay_to_server"] == "messages"
+    assert spec_of(json.loads(json.dumps({"spec": asdict(split)}))) == split
+    old = {k: v for k, v in asdict(plain).items() if k != "relay_to_server"}  # a record from before: frames
+    assert spec_of({"spec": old}) == plain
+    with pytest.raises(ConfigError, match="relay_to_server"):
+        plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), relay_to_server="copies")
+
+
 def test_a_labelled_layers_model_can_drive_behind_another_layer():
     """`--safety off --prior trained-informed-stopline-lanes`: the run starts from the model trained behind that
     layer (with the run's own decision timing), and its safety figure is named for it."""
