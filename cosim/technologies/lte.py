@@ -51,9 +51,10 @@ class LteV2nTechnology:
         ue = self.lte.ue(node)
         if self._on_behalf:  # `relay_to_server="messages"`: a relay's piggybacks go as their senders' messages
             own, rows, frames = unpiggyback(payload)
-            self.v2n.push(ue, own, [OnBehalf(*fields, frame) for *fields, frame in zip(
-                rows["sender_id"].tolist(), rows["timestamp_ns"].tolist(), rows["x_m"].tolist(),
-                rows["y_m"].tolist(), frames, strict=True)])
+            self.v2n.push(ue, own, [OnBehalf(sender, generated_ns, x_m, y_m, frame)
+                                    for sender, generated_ns, x_m, y_m, frame in zip(
+                                        rows["sender_id"].tolist(), rows["timestamp_ns"].tolist(),
+                                        rows["x_m"].tolist(), rows["y_m"].tolist(), frames, strict=True)])
         else:
             self.v2n.push(ue, payload)
         self.v2n.pull(ue)

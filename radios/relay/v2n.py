@@ -3,9 +3,9 @@
 Algorithm 1's PushMessageToCloud and PullCellularVehicle. A push carries the message's bytes uplink as
 one payload of its size; at the server it is stored under the tile of the position it was sent from
 (`RelayServer.store`). A relay's push may also carry messages on behalf of their senders, each with a
-message header; the server stores each as its sender's (counted in `copies` by `Outcome`). A pull
-carries a request of `RelayConfig.request_bytes` uplink; the server
-answers it at once with the fresh messages of the puller's area (`RelayServer.serve`) and the response
+message header; the server stores each as its sender's (counted in `copies` by `Outcome`). A pull carries
+a request of `RelayConfig.request_bytes` uplink; the server answers it at once with the fresh messages of
+the puller's area (`RelayServer.serve`) and the response
 (`PullResponse.size_bytes`: header, messages and their headers) goes back downlink. The LTE layer
 (`radios.lte.network`) only carries the payloads and reports when each arrived or why it was lost;
 this module turns those reports into one record per push and per pull (exact times, an `Outcome`)
@@ -86,7 +86,7 @@ class V2nRelay:
         """Send `message` (the latest awareness message) to the relay server, with the messages a relay
         pushes for their senders (each with its message header); returns the push id."""
         now = self.lte.env.now
-        size = len(message) + sum(self._message_header_bytes + len(m[-1]) for m in on_behalf)
+        size = len(message) + sum(self._message_header_bytes + len(m.payload) for m in on_behalf)
         rec = self.pushes.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, size, UNSET))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
         self.lte.send_up(ue, size, (_PUSH, rec, tile, message, on_behalf))
