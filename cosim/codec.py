@@ -130,11 +130,7 @@ def unpiggyback(payload: bytes) -> tuple[bytes, np.ndarray, list[bytes]]:
     flags = payload[1]
     if not flags & HAS_PIGGYBACK:
         return payload, np.empty(0, MESSAGE), []
-    offset = PLAIN_FRAME_SIZE
-    if flags & HAS_Q:
-        n = int.from_bytes(payload[offset:offset + Q_COUNT.itemsize], "little")
-        entry_bytes = (4 if flags & Q_INDEX_32 else 2) + 4 + (4 if flags & Q_VISITS_32 else 2)
-        offset += Q_COUNT.itemsize + n * entry_bytes
+    offset = _q_table(payload, PLAIN_FRAME_SIZE, flags)[1] if flags & HAS_Q else PLAIN_FRAME_SIZE
     head = payload[:1] + bytes((flags & ~HAS_PIGGYBACK,)) + payload[2:offset]
     inner = payload[offset + 1:]
     version = bytes((WIRE_VERSION,))
