@@ -1,4 +1,5 @@
-"""The awareness frames' compact binary codec: one `encode`, one `decode` (the length is what the radios send).
+"""The awareness frames' compact binary codec: one `encode`, one `decode` (the length is what the radios send),
+and `unpiggyback`, which cuts a relay's frame into its messages' own frames by slicing (no re-encoding).
 
 Wire format, version 1, little-endian. A frame is::
 
