@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from cosim.appconfig import COMM_KINDS, MODES, RELAY_TO_SERVER, CommConfig, mode_preset
+from cosim.appconfig import COMM_KINDS, MODES, RELAY_TO_SERVER, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.obu import RADIO_SCENARIOS
 from cosim.reward import REWARD_FORMS
@@ -30,7 +30,7 @@ from experiments.configs import (
 )
 from experiments.models import check_run_prior, decision_tag
 from experiments.records import provenance, write_record
-from experiments.sweeps import outage_name
+from experiments.sweeps import outage_name, relay_tag
 from radios.config import check_choice
 
 
@@ -98,8 +98,8 @@ def default_out(cfg: RunConfig, mode: str) -> Path:
         variant += f"_{cfg.app.decision_label}"
     if cfg.app is not None and cfg.app.qlearning.prior_path:
         variant += f"_prior-{Path(cfg.app.qlearning.prior_path).stem}"
-    if cfg.comm.relay_to_server != CommConfig.relay_to_server:
-        variant += f"_relay-{cfg.comm.relay_to_server}"
+    if relay_tag(cfg.comm.relay_to_server):
+        variant += f"_{relay_tag(cfg.comm.relay_to_server)}"
     outages = outage_name(cfg.comm.lte.base_station_outages_s, cfg.comm.relay_server.outages_s)
     outages = "" if outages == "none" else f"_{outages}"
     name = (f"{mode}_{cfg.comm.kind}-{cfg.comm.scenario}_{fedavg}_{variant}_flow{t.flow_rate_veh_h:g}"

@@ -32,7 +32,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from cosim.appconfig import RELAY_TO_SERVER
+from cosim.appconfig import RELAY_TO_SERVER, CommConfig
 from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
@@ -276,9 +276,9 @@ def parser() -> ArgumentParser:
                    help="every LTE base station down from START to END s in every radio run (repeatable)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="the relay server down from START to END s in every radio run (repeatable)")
-    p.add_argument("--relay-to-server", default="frame",
+    p.add_argument("--relay-to-server", default=CommConfig.relay_to_server,
                    help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (default "
-                   "frame, as every committed record; messages: one copy of each relayed message)")
+                   f"{CommConfig.relay_to_server}, the runs' own; messages: one copy of each relayed message)")
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
     p.add_argument("--workers", type=number(1, MAX_WORKERS, integer=True), default=os.cpu_count() or 1,

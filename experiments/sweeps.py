@@ -14,7 +14,7 @@ import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from cosim.appconfig import MODES, AppConfig
+from cosim.appconfig import MODES, AppConfig, CommConfig
 from cosim.fedavg import FEDAVG_MODES
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
@@ -155,7 +155,7 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
          long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none",
          t_u_s: float = DEFAULT_T_U_S, decision_s: float | None = None, credit: str = "chosen",
-         relay_to_server: str = "frame", bs_outages_s: tuple[tuple[float, float], ...] = (),
+         relay_to_server: str = CommConfig.relay_to_server, bs_outages_s: tuple[tuple[float, float], ...] = (),
          server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
     if seeds < 1:
