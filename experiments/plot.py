@@ -136,7 +136,7 @@ def of_variant(table: pd.DataFrame, variant: dict[str, str | float]) -> pd.DataF
 
 
 def variant_label(variant: dict[str, str | float]) -> str:
-    """The variant's columns as a figure says them, in the table's order (those given), in lines that fit a title."""
+    """The variant's columns as a figure says them, in the table's order (those given), on one line."""
     def say(column: str, value: str | float) -> str:
         if column == "t_u_s":
             return f"t_u {float(value):g} s"
@@ -144,9 +144,13 @@ def variant_label(variant: dict[str, str | float]) -> str:
             return f"relay to server {value}"
         return f"decisions {value}" if column == "decision" else f"{column} {value}"
     # (a relay server keeping frames, which every record before the option had, goes unsaid)
-    said = [c for c in VARIANT_COLUMNS if c in variant and (c != "relay_to_server" or variant[c] != "frame")]
-    text = ", ".join(say(c, variant[c]) for c in said)
-    return "\n".join(textwrap.wrap(text, TITLE_WIDTH))
+    said = [c for c in VARIANT_COLUMNS if c in variant and (c != "relay_to_server" or relay_tag(str(variant[c])))]
+    return ", ".join(say(c, variant[c]) for c in said)
+
+
+def title_label(variant: dict[str, str | float]) -> str:
+    """`variant_label` in lines that fit a figure's title."""
+    return "\n".join(textwrap.wrap(variant_label(variant), TITLE_WIDTH))
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
@@ -172,7 +176,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
                      bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none"})
         ax.set_xticks(range(len(s)), labels, fontsize=9)
         ax.set_ylabel("cumulative reward (all vehicles, 5 min)")
-        ax.set_title(f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min\n({variant_label(variant)})")
+        ax.set_title(f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min\n({title_label(variant)})")
     else:
         s = summary(table, "accidents")
         scale = sweep.x_scale
@@ -188,7 +192,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
                         alpha=0.75 if fedavg == "qtable" else 1.0, label=_label(mode, fedavg, fedavgs))
         ax.set_xlabel(sweep.x_label)
         ax.set_ylabel("accidents per run (mean, 95 % CI)")
-        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]}\n({variant_label(variant)})")
+        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]}\n({title_label(variant)})")
         ax.legend(fontsize=9)
         ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
@@ -242,7 +246,7 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
         ax.bar_label(bars, labels=[f"{v:.1f}" for v in s["mean"]], fontsize=7, padding=2)
     ax.set_xticks(range(len(ORDER)), [SHORT[m] for m in ORDER])
     ax.set_ylabel("accidents per run (mean, 95 % CI)")
-    ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n({variant_label(others)})")
+    ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n({title_label(others)})")
     ax.legend(fontsize=9)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, axis="y")

@@ -68,6 +68,15 @@ def test_a_bad_table_or_figure_path_is_one_line_exit_2_and_nothing_drawn(tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # no figure, not even the good one's
 
 
+@pytest.mark.parametrize("option", [["--relay-to-server", "copies"], ["--decision", "2s-made"]])
+def test_a_variant_the_table_has_no_runs_of_is_one_line_exit_2(tmp_path, capsys, option):
+    _table("reward").to_csv(tmp_path / "reward.csv", index=False)
+    status = run_cli("experiments.plot", plot.main, ["reward", "--out", str(tmp_path), *option])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "has no runs of" in err and option[1] in err
+    assert not (tmp_path / "reward.png").exists()
+
+
 def test_the_safety_figure_needs_two_safety_layers_in_the_reward_table(tmp_path):
     one = _table("reward").assign(x=1400.0)
     one.to_csv(tmp_path / "reward.csv", index=False)
