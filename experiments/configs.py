@@ -55,7 +55,8 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
                   t_u_s=t_u_s, penetration=app.penetration if penetration is None else penetration,
                   qlearning=qlearning, decision_s=decision_s, credit=credit)
     if prior is not None and prior != "none":
-        model = model_path(mode, prior_app(app, prior)) if prior in PRIORS else Path(prior)
+        model = (model_path(mode, prior_app(app, prior), relay_to_server=comm.relay_to_server) if prior in PRIORS
+                 else Path(prior))
         app = replace(app, qlearning=replace(app.qlearning, prior_path=str(model)))
     return RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), seed=seed, app=app, comm=comm)
 

@@ -13,7 +13,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from cosim.appconfig import AppConfig, mode_preset
+from cosim.appconfig import AppConfig, CommConfig, mode_preset
 from cosim.learners import learner_kind
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
@@ -39,12 +39,31 @@ def t_u_tag(t_u_s: float) -> str:
     return "" if t_u_s == DEFAULT_T_U_S else f"tu{t_u_s:g}"
 
 
-def model_name(mode: str, app: AppConfig) -> str:
-    """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s and
-    `_<decision>` for decisions other than every t_u crediting the action chosen (`AppConfig.decision_label`):
-    one trained model per mode, federation, safety layer (`SafetyConfig.label`), reward, update interval and
-    decision timing (what a table learnt depends on all of them)."""
-    return f"{mode}_{app.fedavg}_{app.safety.label}_{app.reward_form}{timing_suffix(app)}"
+def model_name(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:
+    """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s,
+    `_<decision>` for decisions other than every t_u crediting the action chosen (`AppConfig.decision_label`)
+    and `_relay-<setting>` for a mode with relays whose server keeps other than frames: one trained model per
+    mode, federation, safety layer (`SafetyConfig.label`), reward, update interval, decision timing and, where
+    relays carry messages, what the server keeps of them (what a table learnt depends on all of them)."""
+    relay = relay_tag(relay_to_server) if has_relays(mode) else ""
+    return f"{mode}_{app.fedavg}_{app.safety.label}_{app.reward_form}{timing_suffix(app)}{f'_{relay}' if relay else ''}"
+
+
+def relay_tag(relay_to_server: str) -> str:
+    """What names add for what the relay server keeps: "" for `frame`, else e.g. "relay-messages"."""
+    return "" if relay_to_server == "frame" else f"relay-{relay_to_server}"
+
+
+def has_relays(mode: str) -> bool:
+    """Whether the mode's fleet has dual-radio (type 3) vehicles that relay, so that `relay_to_server` matters."""
+    comm, _ = mode_preset(mode)
+    return comm.kind == "radio" and comm.relay and comm.obu_shares[2] > 0
+
+
+def trained_relay_to_server(training: dict[str, Any]) -> str:
+    """What the relay server kept in a model's episodes, from its sidecar's training settings (`frame` in
+    sidecars from before the option existed)."""
+    return training.get("run_config", {}).get("comm", {}).get("relay_to_server", "frame")
 
 
 def timing_suffix(app: AppConfig) -> str:
@@ -70,8 +89,9 @@ def trained_app(training: dict[str, Any]) -> AppConfig:
                    decision_s=stored.get("decision_s"), credit=stored.get("credit", AppConfig.credit))
 
 
-def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR) -> Path:
-    return models_dir / f"{model_name(mode, app)}.npz"
+def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR, *,
+               relay_to_server: str = CommConfig.relay_to_server) -> Path:
+    return models_dir / f"{model_name(mode, app, relay_to_server)}.npz"
 
 
 def sidecar_path(model: Path) -> Path:
@@ -88,11 +108,12 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
             "training": training, "curve": curve}
 
 
-def train_command(mode: str, app: AppConfig) -> str:
+def train_command(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:
     """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
     t_u = f" --t-u {app.t_u_s:g}" if t_u_tag(app.t_u_s) else ""
     t_u += f" --decision {app.decision_s:g}" if app.decision_s is not None else ""
     t_u += f" --credit {app.credit}" if app.credit != AppConfig.credit else ""
+    t_u += f" --relay-to-server {relay_to_server}" if relay_tag(relay_to_server) and has_relays(mode) else ""
     defaults = SafetyConfig()
     layer = "".join(f" --{name.replace('_', '-')} {getattr(app.safety, name)}" for name in ("yield_at", "junction")
                     if getattr(app.safety, name) != getattr(defaults, name))
@@ -100,12 +121,14 @@ def train_command(mode: str, app: AppConfig) -> str:
             f"{layer} --reward {app.reward_form}{t_u} --episodes K --episode-time S")
 
 
-def checked_prior(option: str, model: Path, mode: str, app: AppConfig) -> Path:
+def checked_prior(option: str, model: Path, mode: str, app: AppConfig,
+                  relay_to_server: str = CommConfig.relay_to_server) -> Path:
     """`model` if it is a whole model of `app`'s learner trained for its state space; else UsageError naming
     `option` (and, for a missing model, the command that trains it)."""
     states = app.states
     if not model.is_file():
-        raise UsageError(f"argument {option}: no trained model {model}: train it with `{train_command(mode, app)}`")
+        command = train_command(mode, app, relay_to_server)
+        raise UsageError(f"argument {option}: no trained model {model}: train it with `{command}`")
     side = sidecar_path(model)
     try:
         meta = json.loads(side.read_text())
@@ -140,4 +163,4 @@ def check_run_prior(config: RunConfig, mode: str, prior: str = "trained") -> Non
     `prior` is what was asked for (PRIORS or a path), so a missing model names the right train command."""
     if config.app is not None and config.app.qlearning.prior_path is not None:
         app = prior_app(config.app, prior) if prior in PRIORS else config.app
-        checked_prior("--prior", Path(config.app.qlearning.prior_path), mode, app)
+        checked_prior("--prior", Path(config.app.qlearning.prior_path), mode, app, config.comm.relay_to_server)

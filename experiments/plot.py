@@ -22,8 +22,8 @@ import pandas as pd
 
 from cosim.safety import SafetyConfig
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
-from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, decision_tag, t_u_tag
-from experiments.sweeps import SWEEPS, Sweep, relay_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, decision_tag, relay_tag, t_u_tag
+from experiments.sweeps import SWEEPS, Sweep
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
 T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,

@@ -28,9 +28,9 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
-from experiments.models import check_run_prior, decision_tag
+from experiments.models import check_run_prior, decision_tag, relay_tag
 from experiments.records import provenance, write_record
-from experiments.sweeps import outage_name, relay_tag
+from experiments.sweeps import outage_name
 from radios.config import check_choice
 
 

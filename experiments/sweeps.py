@@ -19,7 +19,7 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
 from experiments.configs import build_config
-from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, PRIORS, check_run_prior, t_u_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, PRIORS, check_run_prior, relay_tag, t_u_tag
 from radios.config import ConfigError, check_choice
 
 
@@ -137,11 +137,6 @@ class RunSpec:
                             prior=self.prior, decision_s=self.decision_s, credit=self.credit,
                             relay_to_server=self.relay_to_server, bs_outages_s=self.bs_outages_s,
                             server_outages_s=self.server_outages_s)
-
-
-def relay_tag(relay_to_server: str) -> str:
-    """What names add for what the relay server keeps: "" for `frame`, else e.g. "relay-messages"."""
-    return "" if relay_to_server == "frame" else f"relay-{relay_to_server}"
 
 
 def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: Sequence[tuple[float, float]]) -> str:

@@ -39,7 +39,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from cosim.appconfig import MODES, AppConfig
+from cosim.appconfig import MODES, RELAY_TO_SERVER, AppConfig, CommConfig
 from cosim.fedavg import FEDAVG_MODES
 from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
@@ -54,7 +54,18 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
-from experiments.models import DEFAULT_T_U_S, file_sha256, model_path, sidecar, sidecar_path, timing_suffix, trained_app
+from experiments.models import (
+    DEFAULT_T_U_S,
+    file_sha256,
+    has_relays,
+    model_path,
+    relay_tag,
+    sidecar,
+    sidecar_path,
+    timing_suffix,
+    trained_app,
+    trained_relay_to_server,
+)
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
 from radios.config import MAX_TIME_S
@@ -76,6 +87,9 @@ def parser() -> ArgumentParser:
                    "Eq. (1))")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
+    p.add_argument("--relay-to-server", default=CommConfig.relay_to_server,
+                   help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (default "
+                   f"{CommConfig.relay_to_server}; the model of a mode with relays is named by it)")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
                    help="every entry of the first model (> 0: optimistic; default 0)")
     p.add_argument("--episodes", type=number(1, MAX_EPISODES, integer=True), required=True, help="episodes (>= 1)")
@@ -112,7 +126,8 @@ def episode_config(args: Any, seed: int, episode: int, prior: Path | None) -> Ru
                         sim_time_s=args.episode_time, seed=episode_seed(seed, episode),
                         fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
                         safety=layer_from_args(args, mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
-                        initial_q=args.initial_q, prior=prior, **decision_from_args(args))
+                        initial_q=args.initial_q, prior=prior, relay_to_server=args.relay_to_server,
+                        **decision_from_args(args))
 
 
 def training_settings(args: Any, seed: int) -> dict[str, Any]:
@@ -129,7 +144,7 @@ def training_settings(args: Any, seed: int) -> dict[str, Any]:
 def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     """Train (or reuse) each seed's model, pool them; return the model's path and its curve."""
     first = episode_config(args, args.seeds[0], 0, None)  # every value is checked before anything runs or is written
-    model = model_path(args.mode, first.app, args.out / "models")
+    model = model_path(args.mode, first.app, args.out / "models", relay_to_server=first.comm.relay_to_server)
     seed_models = [model] if len(args.seeds) == 1 else [seed_model_path(model, seed) for seed in args.seeds]
     for path in (*seed_models, model, *map(sidecar_path, (*seed_models, model)),
                  curves_path(args.out, first.app)):
@@ -244,7 +259,8 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
         if timing_suffix(trained_app(training)) != timing_suffix(app):  # (the glob matched the layer)
             continue
         episodes = [row["episode"] for row in meta["curve"]]
-        label = f"{training['mode']} ({training['fedavg']}, {training['reward']})"
+        relay = relay_tag(trained_relay_to_server(training)) if has_relays(training["mode"]) else ""
+        label = f"{training['mode']} ({training['fedavg']}, {training['reward']}{f', {relay}' if relay else ''})"
         seeds = training.get("seeds")
         label += f", {len(seeds)} seeds" if seeds else ""
         for ax, metric in ((reward_ax, "mean_reward"), (accident_ax, "accidents")):

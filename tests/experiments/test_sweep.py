@@ -19,8 +19,8 @@ from distributed import Client
 
 import experiments.sweep as sweep_module
 from cosim.safety import SafetyConfig
-from experiments.cli import run_cli
-from experiments.models import model_path
+from experiments.cli import UsageError, run_cli
+from experiments.models import checked_prior, model_path
 from experiments.plot import figure_path, safety_path
 from experiments.record_check import record_problem, spec_of
 from experiments.sweep import aggregate, run_sweep
@@ -281,6 +281,12 @@ def test_what_the_relay_server_keeps_is_in_the_key_the_run_the_row_and_the_figur
     assert spec_of(json.loads(json.dumps({"spec": asdict(split)}))) == split
     old = {k: v for k, v in asdict(plain).items() if k != "relay_to_server"}  # a record from before: frames
     assert spec_of({"spec": old}) == plain
+    trained = replace(split, prior="trained").run_config()
+    assert Path(trained.app.qlearning.prior_path).name == "v2x_scalars_informed_capped_relay-messages.npz"
+    v2n = replace(split, mode="v2n", prior="trained").run_config()  # no relays: the setting changes nothing
+    assert Path(v2n.app.qlearning.prior_path).name == "v2n_scalars_informed_capped.npz"
+    with pytest.raises(UsageError, match="--relay-to-server messages"):
+        checked_prior("--prior", REPO / "no-such.npz", "v2x", trained.app, "messages")
     with pytest.raises(ConfigError, match="relay_to_server"):
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), relay_to_server="copies")
 

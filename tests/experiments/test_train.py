@@ -17,7 +17,7 @@ from cosim.appconfig import mode_preset
 from cosim.qtable_file import load_q_table, visit_weighted
 from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
-from experiments.models import checked_prior, model_path, trained_app
+from experiments.models import checked_prior, model_path, trained_app, trained_relay_to_server
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -113,6 +113,7 @@ def test_a_decision_timing_trains_its_own_model_and_runs_find_it_by_that_timing(
     (["--episodes", "2", "--episode-time", "30", "--decision", "0"], "--decision"),
     (["--episodes", "2", "--episode-time", "30", "--decision", "0.15"], "decision_s"),
     (["--episodes", "2", "--episode-time", "30", "--credit", "taken"], "credit"),
+    (["--episodes", "2", "--episode-time", "30", "--relay-to-server", "copies"], "relay_to_server"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, names):
     (tmp_path / "file").write_text("")
@@ -151,10 +152,10 @@ def test_every_committed_model_is_whole_and_named_for_what_it_was_trained_for():
     assert sidecars
     for side in sidecars:
         training = json.loads(side.read_text())["training"]
-        app = trained_app(training)
+        app, relay = trained_app(training), trained_relay_to_server(training)
         model = side.with_suffix(".npz")
-        assert model_path(training["mode"], app, side.parent) == model
-        assert checked_prior("--prior", model, training["mode"], app) == model
+        assert model_path(training["mode"], app, side.parent, relay_to_server=relay) == model
+        assert checked_prior("--prior", model, training["mode"], app, relay) == model
 
 
 def test_several_training_seeds_are_pooled_visit_weighted_and_reused(tmp_path):
