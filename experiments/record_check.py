@@ -14,9 +14,11 @@ from typing import Any
 from experiments.records import checksum_problem
 from experiments.sweeps import RunSpec
 
-#: The configuration fields (as paths into the record's `config`) that must be the spec's own.
+#: The configuration fields (as paths into the record's `config`) that must be the spec's own: among them the
+#: model its vehicles started from, which names every setting it was trained for (`experiments.models`).
 CONFIG_FIELDS = (("seed",), ("traffic", "flow_rate_veh_h"), ("traffic", "departure_speed_m_s"),
-                 ("kernel", "sim_time_s"), ("comm", "kind"), ("comm", "scenario"), ("app", "fedavg"))
+                 ("kernel", "sim_time_s"), ("comm", "kind"), ("comm", "scenario"), ("app", "fedavg"),
+                 ("app", "qlearning", "prior_path"))
 COUNTS = ("loaded", "departed", "arrived", "accidents")
 
 

@@ -23,6 +23,7 @@ from experiments.cli import UsageError, run_cli
 from experiments.models import checked_prior, model_path
 from experiments.plot import figure_path, safety_path
 from experiments.record_check import record_problem, spec_of
+from experiments.records import content_checksum
 from experiments.sweep import aggregate, run_sweep
 from experiments.sweeps import SWEEPS, RunSpec, plan
 from radios.config import ConfigError
@@ -387,6 +388,15 @@ def test_a_corrupt_record_is_redone_and_reported_never_used(tmp_path, client, ge
         _without(genuine[SPEC], "wall_s", "real_time_factor", "checksum")  # the run itself, done again
     table = aggregate([SPEC], tmp_path)
     assert table["accidents"].tolist() == [genuine[SPEC]["accidents"]] and table.attrs["invalid"] == []
+
+
+def test_a_record_of_vehicles_that_started_from_another_model_is_not_this_runs(genuine):
+    """The model a run starts from is part of what its record must match: a record made from another model
+    (e.g. one trained under another setting that the model's name now tells apart) is run again."""
+    record = json.loads(json.dumps(genuine[SPEC]))
+    record["config"]["app"]["qlearning"]["prior_path"] = "results/models/none_none_informed_flow_merge.npz"
+    record["checksum"] = content_checksum(record)
+    assert record_problem(record, SPEC) == "config app.qlearning.prior_path is not this run's"
 
 
 def test_a_corrupt_record_of_another_run_is_left_out_of_the_table_and_reported(tmp_path, genuine):
