@@ -12,7 +12,7 @@ from cosim.obu import RADIO_SCENARIOS, obu_shares
 from cosim.reward import REWARD_FORMS
 from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
-from radios.config import ConfigError, check_choice, check_finite, check_int, check_positive, check_range
+from radios.config import ConfigError, check_choice, check_finite, check_int, check_positive, check_range, check_time_s
 from radios.ieee80211p.config import ChannelConfig, Ieee80211pConfig
 from radios.ieee80211p.frames import AccessCategory
 from radios.lte.config import LteConfig
@@ -97,9 +97,9 @@ class AppConfig:
     credit: str = "chosen"
 
     def __post_init__(self) -> None:
-        check_positive("t_u_s", self.t_u_s)
+        check_time_s("t_u_s", self.t_u_s)  # (integer nanoseconds hold it: the decision interval's check converts it)
         if self.decision_s is not None:
-            check_positive("decision_s", self.decision_s)
+            check_time_s("decision_s", self.decision_s)
             if s_to_ns(self.decision_s) % s_to_ns(self.t_u_s):
                 raise ConfigError("decision_s", self.decision_s, f"None or a multiple of t_u_s ({self.t_u_s:g} s)")
         check_choice("credit", self.credit, CREDITS)

@@ -56,6 +56,8 @@ def test_default_record_goes_under_results(tmp_path):
     (["--sim-time", "1e300"], "sim_time_s"),
     (["--t-u", "1e300"], "t_u_s"),
     (["--t-u", "1e-12"], "t_u_s"),
+    (["--decision", "soon"], "--decision"),
+    (["--decision", "0.15"], "decision_s"),
     (["--flow-rate", "1e9"], "flow_rate_veh_h"),
     (["--flow-rate", "10001"], "flow_rate_veh_h"),
     (["--shares", "-0.5,1,0.5"], "shares"),
