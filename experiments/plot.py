@@ -224,7 +224,7 @@ def safety_runs(table: pd.DataFrame, others: dict[str, str | float]) -> pd.DataF
     table = with_variants(table)
     own = (table["prior"] == "trained") & (str(others.get("prior")) == "trained-" + table["safety"])
     table = of_variant(table.assign(prior=table["prior"].where(~own, str(others.get("prior")))), others)
-    return table[table["fedavg"].isin(("none", "scalars"))]
+    return table[(table["mode"] == "none") | (table["fedavg"] == "scalars")]  # (a radio mode's `none` is no FL)
 
 
 def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float]) -> Path | None:

@@ -91,6 +91,17 @@ def test_the_safety_figure_needs_two_safety_layers_in_the_reward_table(tmp_path)
     assert drawn is None  # no run of that reward: nothing to compare
 
 
+def test_the_safety_figure_takes_the_papers_federation_when_a_radio_mode_also_ran_without_it(tmp_path):
+    """A reward table that also holds V2X without federation (`--fedavg none`) draws V2X's scalars runs."""
+    one = _table("reward").assign(x=1400.0)
+    alone = one[one["mode"] == "v2x"].assign(fedavg="none", accidents=1e6)
+    table = pd.concat([one.assign(safety="off"), one.assign(safety="informed-stopline-lanes"),
+                       alone.assign(safety="off")])
+    runs = plot.safety_runs(table, {"reward": "capped", "prior": "none", "outages": "none"})
+    assert set(zip(runs["mode"], runs["fedavg"], strict=True)) == {("none", "none"), ("v2x", "scalars")}
+    assert plot.plot_safety(table, tmp_path, plot.default_variant(table)) == tmp_path / "safety.png"
+
+
 def test_the_safety_figure_of_borrowed_models_takes_the_lenders_own_runs():
     """Under `--prior trained-informed` the off and sumo runs drive the informed layer's model; the informed
     runs that drive it are its own `trained` ones."""
