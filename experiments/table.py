@@ -27,15 +27,17 @@ from experiments.plot import (
     read_table,
     variant_label,
 )
+from experiments.sweep import CAUSE_COLUMNS, SECTION_COLUMNS
 from experiments.sweeps import SWEEPS, Sweep
 
 #: What the README calls each mode.
 MODE_NAMES = {"none": "none", "v2n": "V2N", "v2x": "V2X", "oracle": "oracle"}
 #: Decimals of each metric's mean and interval (0 for the others: counts and rewards).
-DECIMALS = {"accidents": 1, "mean_speed_m_s": 1, "accidents_per_1000_departed": 1, "merge_gap_known_share": 2,
-            "safety_override_share": 2}
-NUMERIC_METRICS = ("accidents", "departed", "arrived", "cumulative_reward", "mean_speed_m_s", "insertion_backlog",
-                   "accidents_per_1000_departed", "merge_gap_known_share", "safety_override_share")
+DECIMALS = {"accidents": 1, **{c: 1 for c in (*CAUSE_COLUMNS, *SECTION_COLUMNS)}, "mean_speed_m_s": 1,
+            "accidents_per_1000_departed": 1, "merge_gap_known_share": 2, "safety_override_share": 2}
+NUMERIC_METRICS = ("accidents", *CAUSE_COLUMNS, *SECTION_COLUMNS, "departed", "arrived", "cumulative_reward",
+                   "mean_speed_m_s", "insertion_backlog", "accidents_per_1000_departed", "merge_gap_known_share",
+                   "safety_override_share")
 
 
 def cell(values: pd.Series, decimals: int) -> str:

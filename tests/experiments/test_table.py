@@ -40,6 +40,14 @@ def test_the_federation_chosen_is_that_of_the_modes_with_fl(tmp_path, capsys):
     assert capsys.readouterr().out.splitlines()[2] == f"| 1000 | 4.0 ± {T95_1:.1f} | 7.0 ± 0.0 |"
 
 
+def test_accidents_by_cause_and_section_are_metrics_too(tmp_path, capsys):
+    _csv(tmp_path, _rows("none", "none", 1000.0, [3, 5], [10, 12]))
+    table = pd.read_csv(tmp_path / "flow_rate.csv").assign(accidents_merge_unknown=[3, 5], accidents_junction=[2, 2])
+    table.to_csv(tmp_path / "flow_rate.csv", index=False)
+    assert main(["flow_rate", "--out", str(tmp_path), "--metrics", "accidents_merge_unknown,accidents_junction"]) == 0
+    assert capsys.readouterr().out.splitlines()[2] == f"| 1000 | 4.0 ± {T95_1:.1f} | 2.0 ± 0.0 |"
+
+
 def test_an_unknown_metric_is_one_line_and_status_2(tmp_path):
     _csv(tmp_path, _rows("none", "none", 1000.0, [3, 5], [10, 12]))
     done = subprocess.run([sys.executable, "-m", "experiments.table", "flow_rate", "--out", str(tmp_path),
