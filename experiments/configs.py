@@ -12,12 +12,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from cosim.appconfig import CREDITS, AppConfig, mode_preset
+from cosim.appconfig import CREDITS, RELAY_TO_SERVER, AppConfig, CommConfig, mode_preset
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, YIELD_POINTS, SafetyConfig
 from experiments.cli import number
 from experiments.models import DEFAULT_T_U_S, PRIORS, model_path, prior_app
+from experiments.study import STUDY
 from radios.config import MAX_TIME_S
 from scenarios.registry import DEFAULT_SCENARIO, make
 
@@ -62,26 +63,56 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
 
 
 def layer_from_args(args: argparse.Namespace, **fields: Any) -> SafetyConfig:
-    """The layer that `add_layer_options` (and `fields`: the mode, ...) describe."""
-    return SafetyConfig(yield_at=args.yield_at, junction=args.junction, **fields)
+    """The layer that `add_layer_options` (and `fields`: the mode, ...) describe; the yield point and the
+    junction are `informed`'s choices, so another layer keeps their defaults (and its plain label, `off`)."""
+    layer = SafetyConfig(yield_at=args.yield_at, junction=args.junction, **fields)
+    return layer if layer.mode == "informed" else replace(layer, yield_at=SafetyConfig.yield_at,
+                                                          junction=SafetyConfig.junction)
 
 
 def add_layer_options(p: argparse.ArgumentParser) -> None:
     """The `informed` layer's model choices (`cosim.safety.SafetyConfig`): --yield-at and --junction."""
-    p.add_argument("--yield-at", default=SafetyConfig.yield_at, help=f"informed: where a vehicle waits for a foe "
-                   f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default at_once; cosim.safety)")
-    p.add_argument("--junction", default=SafetyConfig.junction, help=f"informed: where a vehicle stops counting as "
-                   f"before the merge: {', '.join(JUNCTION_MODELS)} (default point; cosim.safety)")
+    p.add_argument("--yield-at", default=STUDY.yield_at, help=f"informed: where a vehicle waits for a foe "
+                   f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default {STUDY.yield_at}, the "
+                   f"study's; {SafetyConfig.yield_at} without the layer's choices; cosim.safety)")
+    p.add_argument("--junction", default=STUDY.junction, help=f"informed: where a vehicle stops counting as "
+                   f"before the merge: {', '.join(JUNCTION_MODELS)} (default {STUDY.junction}, the study's; "
+                   f"{SafetyConfig.junction} without the layer's choices; cosim.safety)")
 
 
 def add_decision_options(p: argparse.ArgumentParser) -> None:
     """The learners' decision timing (`cosim.appconfig.AppConfig.decision_s` and `credit`): --decision, --credit."""
-    p.add_argument("--decision", type=number(0, MAX_TIME_S, strict_low=True), default=None, metavar="S",
-                   help="the learners decide (update and choose) every S s, a multiple of t_u, while they observe and "
-                   "send every t_u (default: every t_u, Algorithm 1 as printed; Flow's RL step is 1 s)")
-    p.add_argument("--credit", default=AppConfig.credit, help=f"which action a Q-update credits: {', '.join(CREDITS)} "
-                   "(chosen, the default, as Algorithm 1; made: the one nearest the speed change the safety layer let "
-                   "through, post-posed shielding)")
+    p.add_argument("--decision", type=decision_interval, default=STUDY.decision_s, metavar="S|t_u",
+                   help=f"the learners decide (update and choose) every S s, a multiple of t_u, while they observe and "
+                   f"send every t_u (default {STUDY.decision_s:g}, the study's and Flow's RL step; t_u: every t_u, "
+                   "Algorithm 1 as printed)")
+    p.add_argument("--credit", default=STUDY.credit, help=f"which action a Q-update credits: {', '.join(CREDITS)} "
+                   f"(default {STUDY.credit}, the study's: the one nearest the speed change the safety layer let "
+                   f"through, post-posed shielding; {AppConfig.credit}: the one chosen, as Algorithm 1)")
+
+
+def add_relay_option(p: argparse.ArgumentParser) -> None:
+    """What the relay server keeps of a type-3 relay's push (`cosim.appconfig.RELAY_TO_SERVER`): --relay-to-server."""
+    p.add_argument("--relay-to-server", default=STUDY.relay_to_server,
+                   help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (default "
+                   f"{STUDY.relay_to_server}, the study's: each message it relays once, as its sender's; "
+                   f"{CommConfig.relay_to_server}: the relay's frame whole, as the relay's)")
+
+
+_DECISION_NUMBER = number(0, MAX_TIME_S, strict_low=True)
+
+
+def decision_interval(text: str) -> float | None:
+    """An argparse type: a decision interval in seconds, or `t_u` (None: a decision every t_u)."""
+    if text == "t_u":
+        return None
+    try:
+        return _DECISION_NUMBER(text)
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"{exc}, nor t_u") from None
+
+
+decision_interval.__name__ = "decision interval"
 
 
 def decision_from_args(args: argparse.Namespace) -> dict[str, Any]:

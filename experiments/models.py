@@ -19,6 +19,7 @@ from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.state import StateSpace
 from experiments.cli import UsageError
+from experiments.study import STUDY
 
 MODELS_DIR = Path("results") / "models"
 
@@ -109,16 +110,18 @@ def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: li
 
 
 def train_command(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:
-    """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`."""
-    t_u = f" --t-u {app.t_u_s:g}" if t_u_tag(app.t_u_s) else ""
-    t_u += f" --decision {app.decision_s:g}" if app.decision_s is not None else ""
-    t_u += f" --credit {app.credit}" if app.credit != AppConfig.credit else ""
-    t_u += f" --relay-to-server {relay_to_server}" if relay_tag(relay_to_server) and has_relays(mode) else ""
-    defaults = SafetyConfig()
+    """The command that trains the model a run of `mode` with `app` starts from under `--prior trained`: the
+    options where `app` differs from `experiments.train`'s defaults (the study's, `experiments.study`)."""
+    options = f" --t-u {app.t_u_s:g}" if t_u_tag(app.t_u_s) else ""
+    if app.decision_s != STUDY.decision_s:
+        options += " --decision " + ("t_u" if app.decision_s is None else f"{app.decision_s:g}")
+    options += f" --credit {app.credit}" if app.credit != STUDY.credit else ""
+    options += (f" --relay-to-server {relay_to_server}" if relay_to_server != STUDY.relay_to_server and has_relays(mode)
+                else "")
     layer = "".join(f" --{name.replace('_', '-')} {getattr(app.safety, name)}" for name in ("yield_at", "junction")
-                    if getattr(app.safety, name) != getattr(defaults, name))
+                    if app.safety.mode == "informed" and getattr(app.safety, name) != getattr(STUDY.layer, name))
     return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode}"
-            f"{layer} --reward {app.reward_form}{t_u} --episodes K --episode-time S")
+            f"{layer} --reward {app.reward_form}{options} --episodes K --episode-time S")
 
 
 def checked_prior(option: str, model: Path, mode: str, app: AppConfig,

@@ -22,7 +22,8 @@ import pandas as pd
 
 from cosim.safety import SafetyConfig
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
-from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, decision_tag, relay_tag, t_u_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, t_u_tag
+from experiments.study import STUDY
 from experiments.sweeps import SWEEPS, Sweep
 
 #: Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (any statistics table).
@@ -60,19 +61,22 @@ def _label(mode: str, fedavg: str, fedavgs: set[str]) -> str:
     return f"{label}, {FED_NAMES[fedavg]}" if mode != "none" and len(fedavgs) > 1 else label
 
 
-def figure_path(sweep: Sweep, name: str, out: Path, outages: str = "none", t_u_s: float = DEFAULT_T_U_S,
-                decision: str = DEFAULT_DECISION, relay_to_server: str = "frame") -> Path:
-    """Where the figure of the sweep run as `name` goes (a `-quick` sweep, runs with outages, at another update
-    interval, with another decision timing and with another relay server have their own)."""
+def figure_path(sweep: Sweep, name: str, out: Path, variant: dict[str, str | float] | None = None) -> Path:
+    """Where the figure of the sweep run as `name` of `variant` goes (a `-quick` sweep and every variant other
+    than the study's have their own, `variant_suffix`)."""
     figure = sweep.figure.replace(".png", "-quick.png") if name.endswith("-quick") else sweep.figure
-    return out / figure.replace(".png", f"{variant_suffix(outages, t_u_s, decision, relay_to_server)}.png")
+    return out / figure.replace(".png", f"{variant_suffix(variant or {})}.png")
 
 
-def variant_suffix(outages: str = "none", t_u_s: float = DEFAULT_T_U_S, decision: str = DEFAULT_DECISION,
-                   relay_to_server: str = "frame") -> str:
-    """What a figure's name adds for a variant: `-tu1`, `-1s-made`, `-relay-messages`, `-bs100-130` (nothing
-    for the defaults)."""
-    tags = (t_u_tag(t_u_s), decision_tag(decision), relay_tag(relay_to_server), "" if outages == "none" else outages)
+def variant_suffix(variant: dict[str, str | float]) -> str:
+    """What a figure's name adds where its runs differ from the study's (`experiments.study`; a column left out
+    is the study's): another safety layer (`-informed`, `-off`), t_u (`-tu1`), decision timing (`-t_u`), relay
+    server (`-relay-frame`) and outages (`-bs100-130`). Records and models keep their own names, which tag
+    what differs from the paper's Algorithm 1."""
+    study = {**STUDY_VARIANT, "outages": "none"}
+    differs = {c: str(variant[c]) for c in study if c in variant and variant[c] != study[c]}
+    tags = (differs.get("safety", ""), t_u_tag(float(variant.get("t_u_s", DEFAULT_T_U_S))), differs.get("decision", ""),
+            f"relay-{differs['relay_to_server']}" if "relay_to_server" in differs else "", differs.get("outages", ""))
     return "".join(f"-{tag}" for tag in tags if tag)
 
 
@@ -108,9 +112,11 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none",
                                            "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION,
                                            "relay_to_server": "frame"}
-VARIANT_DEFAULTS: dict[str, str | float] = {"safety": "informed", "reward": "flow_merge", "prior": "trained",
-                                            "outages": "none", "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION,
-                                            "relay_to_server": "frame"}
+#: The study's runs (`experiments.study`), which a figure shows when its table holds several of a column.
+STUDY_VARIANT: dict[str, str | float] = {"safety": STUDY.layer.label, "reward": STUDY.reward, "prior": "trained",
+                                         "t_u_s": DEFAULT_T_U_S, "decision": STUDY.decision_label,
+                                         "relay_to_server": STUDY.relay_to_server}
+VARIANT_DEFAULTS: dict[str, str | float] = {**STUDY_VARIANT, "outages": "none"}
 #: The plot command's option of each variant column.
 VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),
                    "outages": ("--outages", str), "t_u_s": ("--t-u", float), "decision": ("--decision", str),
@@ -143,9 +149,7 @@ def variant_label(variant: dict[str, str | float]) -> str:
         if column == "relay_to_server":
             return f"relay to server {value}"
         return f"decisions {value}" if column == "decision" else f"{column} {value}"
-    # (a relay server keeping frames, which every record before the option had, goes unsaid)
-    said = [c for c in VARIANT_COLUMNS if c in variant and (c != "relay_to_server" or relay_tag(str(variant[c])))]
-    return ", ".join(say(c, variant[c]) for c in said)
+    return ", ".join(say(c, variant[c]) for c in VARIANT_COLUMNS if c in variant)
 
 
 def title_label(variant: dict[str, str | float]) -> str:
@@ -157,8 +161,7 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
     """Draw one sweep's figure from the runs of one variant (safety layer, reward, prior, outages) of its tidy
     table (default: `default_variant`); returns the PNG path."""
     variant = {**default_variant(table), **(variant or {})}
-    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, str(variant["outages"]), float(variant["t_u_s"]),
-                       str(variant["decision"]), str(variant["relay_to_server"]))
+    path = figure_path(sweep, str(table["sweep"].iloc[0]), out, variant)
     table = of_variant(table, variant)
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
@@ -207,15 +210,12 @@ SAFETY_FIGURE = "safety.png"
 
 
 def safety_path(out: Path, variant: dict[str, str | float]) -> Path:
-    """Where `safety.png` of a variant goes: the default's is `safety.png`; the learners of another layer
-    (prior `trained-informed-stopline-lanes`) and another t_u, decision timing or outages add their tags."""
+    """Where `safety.png` of a variant goes: the study's is `safety.png`; learners trained behind another layer
+    (prior `trained-informed`) and another t_u, decision timing, relay server or outages add their tags."""
     prior = str(variant.get("prior", ""))
     layer = prior.removeprefix("trained-")
-    tag = "" if layer in (prior, "informed") else f"-{layer}"
-    suffix = variant_suffix(str(variant.get("outages", "none")), float(variant.get("t_u_s", DEFAULT_T_U_S)),
-                            str(variant.get("decision", DEFAULT_DECISION)),
-                            str(variant.get("relay_to_server", "frame")))
-    return out / SAFETY_FIGURE.replace(".png", f"{tag}{suffix}.png")
+    tag = "" if layer in (prior, STUDY.layer.label) else f"-{layer}"
+    return out / SAFETY_FIGURE.replace(".png", f"{tag}{variant_suffix({**variant, 'safety': STUDY.layer.label})}.png")
 
 
 def safety_runs(table: pd.DataFrame, others: dict[str, str | float]) -> pd.DataFrame:
@@ -279,8 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if of_variant(table, variant).empty:
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant
-        check_output("--out", figure_path(sweep, name, args.out, str(variant["outages"]), float(variant["t_u_s"]),
-                                          str(variant["decision"]), str(variant["relay_to_server"])))
+        check_output("--out", figure_path(sweep, name, args.out, variant))
         if name == "reward":
             check_output("--out", safety_path(args.out, variant))
     for name, (table, variant) in tables.items():

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from cosim.appconfig import COMM_KINDS, MODES, RELAY_TO_SERVER, mode_preset
+from cosim.appconfig import COMM_KINDS, MODES, mode_preset
 from cosim.fedavg import FEDAVG_MODES
 from cosim.obu import RADIO_SCENARIOS
 from cosim.reward import REWARD_FORMS
@@ -24,12 +24,14 @@ from experiments.cli import ArgumentParser, UsageError, check_intervals, check_o
 from experiments.configs import (
     add_decision_options,
     add_layer_options,
+    add_relay_option,
     build_config,
     decision_from_args,
     layer_from_args,
 )
 from experiments.models import check_run_prior, decision_tag, relay_tag
 from experiments.records import provenance, write_record
+from experiments.study import STUDY
 from experiments.sweeps import outage_name
 from radios.config import check_choice
 
@@ -54,10 +56,7 @@ def add_run_options(p: ArgumentParser) -> None:
     p.add_argument("--scenario", default=None,
                    help=f"Table I radio scenario: {', '.join(RADIO_SCENARIOS)} (default: the mode's)")
     p.add_argument("--shares", default=None, help="with --scenario mixed: shares of types 1,2,3, e.g. 0.5,0.25,0.25")
-    p.add_argument("--relay-to-server", default=None,
-                   help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (frame, "
-                   "the default: its frame whole, as the relay's; messages: each message it relays as its sender's, "
-                   "one copy however many relays heard it)")
+    add_relay_option(p)
     p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
     p.add_argument("--penetration", type=number(0, 1), default=1.0, help="share of learning vehicles (0 to 1)")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
@@ -70,8 +69,8 @@ def add_run_options(p: ArgumentParser) -> None:
                    help="informed: the radar's range, m (> 0)")
     add_layer_options(p)
     add_decision_options(p)
-    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
-                   "Eq. (1))")
+    p.add_argument("--reward", default=STUDY.reward, help=f"reward form: {', '.join(REWARD_FORMS)} (default "
+                   f"{STUDY.reward}, the study's, Flow's merge reward; capped: the paper's Eq. (1))")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
                    help="every entry of a fresh table without prior (> 0: optimistic; default 0)")
     p.add_argument("--prior", default="none",

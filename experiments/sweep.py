@@ -32,17 +32,23 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from cosim.appconfig import RELAY_TO_SERVER, CommConfig
 from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run_to
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
-from experiments.configs import add_decision_options, add_layer_options, decision_from_args, layer_from_args
+from experiments.configs import (
+    add_decision_options,
+    add_layer_options,
+    add_relay_option,
+    decision_from_args,
+    layer_from_args,
+)
 from experiments.models import DEFAULT_T_U_S
 from experiments.plot import figure_path, plot_safety, plot_sweep, safety_path
 from experiments.record_check import record_problem, spec_of
 from experiments.records import provenance, write_record
+from experiments.study import STUDY
 from experiments.sweeps import QUICK_SEEDS, QUICK_SIM_TIME_S, SWEEPS, RunSpec, plan
 from scenarios.merge import ROAD_SECTIONS, road_section
 
@@ -263,8 +269,8 @@ def parser() -> ArgumentParser:
                    help=f"safety layer of the runs: {', '.join(SAFETY_MODES)} (default informed)")
     add_layer_options(p)
     add_decision_options(p)
-    p.add_argument("--reward", default="flow_merge", help=f"reward form: {', '.join(REWARD_FORMS)} (default "
-                   "flow_merge, Flow's merge reward, which the committed models are trained with; capped is the "
+    p.add_argument("--reward", default=STUDY.reward, help=f"reward form: {', '.join(REWARD_FORMS)} (default "
+                   f"{STUDY.reward}, Flow's merge reward, which the committed models are trained with; capped is the "
                    "paper's Eq. (1), behind which the fleet learns to stand still)")
     p.add_argument("--prior", default="trained", help="what every vehicle starts from: trained (the default: "
                    "results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train, with _tu<t_u> for "
@@ -276,9 +282,7 @@ def parser() -> ArgumentParser:
                    help="every LTE base station down from START to END s in every radio run (repeatable)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="the relay server down from START to END s in every radio run (repeatable)")
-    p.add_argument("--relay-to-server", default=CommConfig.relay_to_server,
-                   help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (default "
-                   f"{CommConfig.relay_to_server}, the runs' own; messages: one copy of each relayed message)")
+    add_relay_option(p)
     p.add_argument("--values", default=None, help="comma-separated x values instead of the paper's")
     p.add_argument("--long", action="store_true", help="sim_time: add the 45 min point")
     p.add_argument("--workers", type=number(1, MAX_WORKERS, integer=True), default=os.cpu_count() or 1,
@@ -328,8 +332,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         plans[name] = specs
     for name, specs in plans.items():  # before the cluster starts or anything runs
         for path in (record_path(args.out, specs[0]), args.out / f"{specs[0].sweep}.csv",
-                     figure_path(SWEEPS[name], specs[0].sweep, args.out, specs[0].outages, specs[0].t_u_s,
-                                 specs[0].decision, specs[0].relay_to_server),
+                     figure_path(SWEEPS[name], specs[0].sweep, args.out, figure_variant(specs[0], args.prior)),
                      *([safety_path(args.out, figure_variant(specs[0], args.prior))] if name == "reward" else [])):
             check_output("--out", path)
     client = connect(args.scheduler, int(args.workers))

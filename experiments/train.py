@@ -5,12 +5,14 @@ Table II merge, with the mode's own information in the state. Every vehicle of a
 the model so far and learns online as in a run; at the end of the episode the fleet's tables are pooled
 (visit-weighted over every vehicle of the episode) into the next model: the fleet's experience is
 shared between episodes, as Flow trains one policy for all its RL vehicles. `--pooling cumulative`
-(default) makes the model the visit-weighted average of every episode's pooled table so far (the
+makes the model the visit-weighted average of every episode's pooled table so far (the
 sample average of Sutton and Barto, 2nd ed., 2.4: each episode moves an entry by its share of all
-visits, so the model settles instead of following the last episode's traffic); `last` keeps the
-last episode's table alone (the models trained before this option existed). `--decision 1 --credit made`
-trains learners that decide every 1 s and credit the action the safety layer let through
-(`cosim.appconfig.AppConfig`). Writes `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>].npz`
+visits, so the model settles instead of following the last episode's traffic); `last` (the default)
+keeps the last episode's table alone. The defaults are the study's (`experiments.study`): learners that
+decide every 1 s and credit the action the safety layer let through (`--decision t_u --credit chosen` is
+Algorithm 1 as printed; `cosim.appconfig.AppConfig`), behind `informed` with `--yield-at stop_line
+--junction lanes`, Flow's merge reward, tables starting at 10 (`--initial-q`).
+Writes `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>].npz`
 with a JSON sidecar (digest, state space, settings, curve) and `<out>/train_<safety>[_tu<t_u>][_<decision>].png`,
 the learning curves of every model of that safety layer, t_u and decision timing. `--seeds 0,1,2,3` trains
 one model per training seed (each its own episodes' traffic), kept under `<out>/models/seeds/` and reused
@@ -39,7 +41,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from cosim.appconfig import MODES, RELAY_TO_SERVER, AppConfig, CommConfig
+from cosim.appconfig import MODES, AppConfig
 from cosim.fedavg import FEDAVG_MODES
 from cosim.learners import learner_kind
 from cosim.reward import REWARD_FORMS
@@ -50,6 +52,7 @@ from experiments.cli import ArgumentParser, UsageError, check_output, number, ru
 from experiments.configs import (
     add_decision_options,
     add_layer_options,
+    add_relay_option,
     build_config,
     decision_from_args,
     layer_from_args,
@@ -68,6 +71,7 @@ from experiments.models import (
 )
 from experiments.plot import ci95
 from experiments.records import provenance, write_record
+from experiments.study import STUDY
 from radios.config import MAX_TIME_S
 
 MAX_EPISODES = 10_000
@@ -83,23 +87,21 @@ def parser() -> ArgumentParser:
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
     add_layer_options(p)
     add_decision_options(p)
-    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped, "
-                   "Eq. (1))")
+    p.add_argument("--reward", default=STUDY.reward, help=f"reward form: {', '.join(REWARD_FORMS)} (default "
+                   f"{STUDY.reward}, the study's, Flow's merge reward; capped: the paper's Eq. (1))")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
-    p.add_argument("--relay-to-server", default=CommConfig.relay_to_server,
-                   help=f"what the relay server keeps of a type-3 relay's push: {', '.join(RELAY_TO_SERVER)} (default "
-                   f"{CommConfig.relay_to_server}; the model of a mode with relays is named by it)")
-    p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
-                   help="every entry of the first model (> 0: optimistic; default 0)")
+    add_relay_option(p)
+    p.add_argument("--initial-q", type=number(-1e6, 1e6), default=STUDY.initial_q,
+                   help=f"every entry of the first model (> 0: optimistic; default {STUDY.initial_q:g}, the study's)")
     p.add_argument("--episodes", type=number(1, MAX_EPISODES, integer=True), required=True, help="episodes (>= 1)")
     p.add_argument("--episode-time", type=number(0, MAX_TIME_S, strict_low=True), required=True,
                    help="simulated seconds per episode (> 0)")
     p.add_argument("--flow-rate", type=number(0, 10_000), default=1400.0, help="merge-lane inflow, veh/h")
     p.add_argument("--departure-speed", type=number(0, 20), default=7.5, help="merge-lane departure speed, m/s")
-    p.add_argument("--pooling", default="cumulative", choices=POOLINGS,
-                   help="the next model: the visit-weighted average of every episode so far (cumulative, default) "
-                   "or the last episode's table (last)")
+    p.add_argument("--pooling", default=STUDY.pooling, choices=POOLINGS,
+                   help=f"the next model: the visit-weighted average of every episode so far (cumulative) or the last "
+                   f"episode's table (last) (default {STUDY.pooling}, the study's)")
     p.add_argument("--seeds", "--seed", type=seed_list, default=(0,),
                    help="training seed, or comma-separated seeds whose models are pooled (integers >= 0; default 0)")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (models/ and the figure)")

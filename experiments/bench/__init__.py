@@ -8,7 +8,6 @@ import statistics
 import time
 from collections.abc import Callable
 
-from cosim.appconfig import RELAY_TO_SERVER
 from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES
@@ -16,11 +15,13 @@ from experiments.cli import number
 from experiments.configs import (
     add_decision_options,
     add_layer_options,
+    add_relay_option,
     build_config,
     decision_from_args,
     layer_from_args,
 )
 from experiments.models import PRIORS, check_run_prior
+from experiments.study import STUDY
 from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
 
 #: Upper bounds of the benchmarks' options (their lower bounds are in their parsers): a day simulated, ten
@@ -55,13 +56,12 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--safety", default="informed", help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed)")
     add_layer_options(p)
     add_decision_options(p)
-    p.add_argument("--reward", default="capped", help=f"reward form: {', '.join(REWARD_FORMS)} (default capped)")
+    p.add_argument("--reward", default=STUDY.reward, help=f"reward form: {', '.join(REWARD_FORMS)} (default "
+                   f"{STUDY.reward}, the study's)")
     p.add_argument("--prior", default="none",
                    help="none (an empty table: the fleet barely moves behind `informed`) or trained (the "
-                        "committed model of the mode, safety and reward, as the sweeps run; with --reward "
-                        "flow_merge)")
-    p.add_argument("--relay-to-server", default=None,
-                   help=f"what the relay server keeps of a relay's push: {', '.join(RELAY_TO_SERVER)} (default frame)")
+                        "committed model of the mode, safety and reward, as the sweeps run)")
+    add_relay_option(p)
 
 
 def run_config(args: argparse.Namespace) -> RunConfig:

@@ -2,8 +2,8 @@
 
 Under the default `informed` safety layer the untrained fleet (`--prior none`, the default) barely moves
 and keeps ~50 learners on the road (a V2X sweep run took ~110 s against ~22 s under `off`, the workload
-measured before the layer); `--prior trained --reward flow_merge` times the committed model's moving
-fleet instead, the sweeps' workload.
+measured before the layer); `--prior trained` times the committed model's moving fleet instead, the
+sweeps' workload (the other defaults are the study's, `experiments.study`).
 
 Prints the wall time of the run (median of `--repeats`; the whole call: start, run and metrics), its
 ratio to a bare SUMO run of the same scenario (the kernel benchmark's, median of 3) and the split of the

@@ -67,7 +67,7 @@ def learners_own(agent, info, step):
 
 
 @pytest.mark.parametrize("options", [V2X_20S, ("--sim-time", "20", "--seed", "1", "--mode", "oracle", "--t-u", "0.3",
-                                                "--penetration", "0.6", "--safety", "off"),
+                                                "--decision", "t_u", "--penetration", "0.6", "--safety", "off"),
                                      ("--sim-time", "20", "--seed", "2", "--mode", "oracle", "--decision", "1",
                                       "--credit", "made")])
 def test_learners_own_actions_reproduce_the_run_record(options, open_env, scenario_cache):
@@ -104,7 +104,7 @@ def test_box_actions_of_the_learners_accelerations_reproduce_the_run(open_env, s
 
 
 def test_the_callers_actions_drive_the_learners(open_env, scenario_cache):
-    config = cli_config("--sim-time", "20", "--seed", "3", "--safety", "off")
+    config = cli_config("--sim-time", "20", "--seed", "3", "--safety", "off", "--decision", "t_u")  # a step a t_u
     env = open_env(MergeParallelEnv, config, cache_dir=scenario_cache)
     speeds = {}
     for action in (0, 2):
@@ -141,7 +141,7 @@ def test_reset_without_seed_runs_the_next_seed(open_env, scenario_cache):
 
 
 def test_rewards_observations_and_infos_follow_the_documented_layout(open_env, scenario_cache):
-    config = cli_config(*V2X_20S)
+    config = cli_config(*V2X_20S, "--reward", "capped")  # the paper's Eq. (1), which the check below computes
     env = open_env(MergeParallelEnv, config, cache_dir=scenario_cache)
     obs, infos = env.reset(seed=3)
     space = env.observation_space(env.agents[0])

@@ -10,13 +10,15 @@ from experiments.cli import run_cli
 
 
 def _table(sweep: str) -> pd.DataFrame:
+    """A sweep's table of runs made with the study's settings (`experiments.study`)."""
     rows = []
     for mode, fedavgs in (("none", ("none",)), ("v2x", ("scalars", "qtable"))):
         for fedavg in fedavgs:
             for x in (1000.0, 1400.0):
                 for seed, accidents in enumerate((10, 14)):
                     rows.append({"sweep": sweep, "mode": mode, "fedavg": fedavg, "x": x, "seed_index": seed,
-                                 "status": "ok", "accidents": accidents + x / 100, "cumulative_reward": 5.0})
+                                 "status": "ok", "accidents": accidents + x / 100, "cumulative_reward": 5.0,
+                                 **plot.VARIANT_DEFAULTS})
     rows.append({**rows[0], "seed_index": 2, "status": "failed", "accidents": 1e9})
     return pd.DataFrame(rows)
 
@@ -82,7 +84,7 @@ def test_the_safety_figure_needs_two_safety_layers_in_the_reward_table(tmp_path)
     one.to_csv(tmp_path / "reward.csv", index=False)
     assert plot.main(["reward", "--out", str(tmp_path)]) == 0
     assert not (tmp_path / "safety.png").exists()  # records of one layer only: no comparison to draw
-    both = pd.concat([one.assign(safety="off", accidents=one["accidents"] + 50), one.assign(safety="informed")])
+    both = pd.concat([one.assign(safety="off", accidents=one["accidents"] + 50), one])
     both.to_csv(tmp_path / "reward.csv", index=False)
     assert plot.main(["reward", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "safety.png").stat().st_size > 10_000
@@ -97,7 +99,7 @@ def test_the_safety_figure_takes_the_papers_federation_when_a_radio_mode_also_ra
     alone = one[one["mode"] == "v2x"].assign(fedavg="none", accidents=1e6)
     table = pd.concat([one.assign(safety="off"), one.assign(safety="informed-stopline-lanes"),
                        alone.assign(safety="off")])
-    runs = plot.safety_runs(table, {"reward": "capped", "prior": "none", "outages": "none"})
+    runs = plot.safety_runs(table, {"reward": "flow_merge", "prior": "trained", "outages": "none"})
     assert set(zip(runs["mode"], runs["fedavg"], strict=True)) == {("none", "none"), ("v2x", "scalars")}
     assert plot.plot_safety(table, tmp_path, plot.default_variant(table)) == tmp_path / "safety.png"
 
@@ -115,31 +117,34 @@ def test_the_safety_figure_of_borrowed_models_takes_the_lenders_own_runs():
     assert set(plot.safety_runs(table, {**variant, "prior": "trained"})["safety"]) == {"informed"}
 
 
-def test_the_safety_figure_of_a_labelled_layers_models_orders_the_layers_and_has_its_own_name(tmp_path):
-    """Learners trained behind informed-stopline-lanes with 1 s decisions, driven behind off and sumo too:
-    the figure orders the layers off, sumo, then the labelled informed one, and leaves `safety.png` alone."""
-    one = _table("reward").assign(x=1400.0, reward="flow_merge", decision="1s-made")
+def test_the_safety_figure_of_the_studys_layer_is_safety_png_and_another_layers_has_its_own_name(tmp_path):
+    """Learners trained behind the study's layer (informed-stopline-lanes, 1 s decisions), driven behind off and
+    sumo too: the figure orders the layers off, sumo, then the labelled informed one, as `safety.png`; the
+    learners of another layer and timing get a name that says so."""
     lender = "informed-stopline-lanes"
+    one = _table("reward").assign(x=1400.0)
     table = pd.concat([one.assign(safety="informed", prior="trained", decision="t_u"),  # another variant's
                        one.assign(safety=lender, prior="trained"), one.assign(safety="sumo", prior=f"trained-{lender}"),
                        one.assign(safety="off", prior=f"trained-{lender}")])
     variant = {"reward": "flow_merge", "prior": f"trained-{lender}", "outages": "none", "t_u_s": 0.1,
-               "decision": "1s-made"}
+               "decision": "1s-made", "relay_to_server": "messages"}
     assert sorted(set(plot.safety_runs(table, variant)["safety"])) == [lender, "off", "sumo"]
     drawn = plot.plot_safety(table, tmp_path, variant)
-    assert drawn == tmp_path / f"safety-{lender}-1s-made.png" and drawn.stat().st_size > 10_000
-    assert not (tmp_path / "safety.png").exists()
-    default = {"reward": "flow_merge", "prior": "trained-informed", "outages": "none", "t_u_s": 0.1, "decision": "t_u"}
-    assert plot.safety_path(tmp_path, default) == tmp_path / "safety.png"
+    assert drawn == tmp_path / "safety.png" and drawn.stat().st_size > 10_000
+    other = {"reward": "flow_merge", "prior": "trained-informed", "outages": "none", "t_u_s": 0.1, "decision": "t_u",
+             "relay_to_server": "frame"}
+    assert plot.safety_path(tmp_path, other) == tmp_path / "safety-informed-t_u-relay-frame.png"
 
 
-def test_a_relay_server_variant_is_drawn_alone_named_and_said_and_frames_go_unsaid(tmp_path):
-    table = _table("reward").assign(x=1400.0, reward="flow_merge", safety="informed", prior="trained")
+def test_a_relay_server_variant_is_drawn_alone_named_and_said(tmp_path):
+    table = _table("reward").assign(x=1400.0).drop(columns="relay_to_server")  # made before the option: frames
     split = table.assign(relay_to_server="messages", cumulative_reward=table["cumulative_reward"] + 1)
-    both = pd.concat([table, split])  # the table's own rows have no relay_to_server: made before it
-    variant = {**plot.default_variant(both), "relay_to_server": "messages"}
+    both = pd.concat([table, split])
+    variant = plot.default_variant(both)  # the study's: messages
     assert set(plot.of_variant(both, variant)["relay_to_server"]) == {"messages"}
-    assert plot.plot_sweep(plot.SWEEPS["reward"], both, tmp_path, variant) == tmp_path / "reward-relay-messages.png"
+    assert plot.plot_sweep(plot.SWEEPS["reward"], both, tmp_path, variant) == tmp_path / "reward.png"
+    frames = {**variant, "relay_to_server": "frame"}
+    assert plot.plot_sweep(plot.SWEEPS["reward"], both, tmp_path, frames) == tmp_path / "reward-relay-frame.png"
     assert "relay to server messages" in plot.variant_label(variant)
-    assert "relay" not in plot.variant_label({**variant, "relay_to_server": "frame"})  # as before the option
+    assert "relay to server frame" in plot.variant_label(frames)
     assert plot.default_variant(table)["relay_to_server"] == "frame"  # a table from before it has frames

@@ -24,6 +24,7 @@ from experiments.models import checked_prior, model_path
 from experiments.plot import figure_path, safety_path
 from experiments.record_check import record_problem, spec_of
 from experiments.records import content_checksum
+from experiments.study import STUDY
 from experiments.sweep import aggregate, run_sweep
 from experiments.sweeps import SWEEPS, RunSpec, plan
 from radios.config import ConfigError
@@ -54,9 +55,9 @@ def test_quick_sweep_writes_one_row_per_run_and_the_figure(tmp_path):
     # every accident is placed on one section of the road
     assert table["accidents"].sum() > 0
     assert table[list(sweep_module.SECTION_COLUMNS)].sum(axis=1).tolist() == table["accidents"].tolist()
-    # ...and has a cause; the default safety layer is `informed`, and throughput is reported beside it
+    # ...and has a cause; the default safety layer is the study's, and throughput is reported beside it
     assert table[list(sweep_module.CAUSE_COLUMNS)].sum(axis=1).tolist() == table["accidents"].tolist()
-    assert (table["safety"] == "informed").all()
+    assert (table["safety"] == STUDY.layer.label).all() and (table["decision"] == STUDY.decision_label).all()
     assert (table["accidents_per_1000_departed"] == 1000 * table["accidents"] / table["departed"]).all()
     assert (table["mean_speed_m_s"] > 0).all() and (table["insertion_backlog"] >= 0).all()
     assert (tmp_path / "fig5_flow_rate-quick.png").stat().st_size > 10_000
@@ -235,7 +236,7 @@ def test_outages_are_in_the_key_and_the_radio_runs_only_and_keep_the_fault_free_
     for bad in ([[1, 2, 3]], [["a", 2]], 5):  # a corrupt record names no spec
         assert spec_of({"spec": {**asdict(faulty[1]), "bs_outages_s": bad}}) is None
     assert sweep_module.row(faulty[1], {"status": "failed", "error": "x"})["outages"] == faulty[1].outages
-    assert figure_path(SWEEPS["flow_rate"], "flow_rate", REPO, faulty[1].outages).name == \
+    assert figure_path(SWEEPS["flow_rate"], "flow_rate", REPO, {"outages": faulty[1].outages}).name == \
         "fig5_flow_rate-bs100-130_server200-230_server250-260.png"
 
 
@@ -246,7 +247,7 @@ def test_another_update_interval_is_in_the_key_the_run_the_model_and_the_figure_
     assert slow.run_config().app.t_u_s == 1.0 and plain.run_config().app.t_u_s == 0.1
     assert model_path("v2x", slow.run_config().app).name == "v2x_scalars_informed_capped_tu1.npz"
     assert model_path("v2x", plain.run_config().app).name == "v2x_scalars_informed_capped.npz"
-    assert figure_path(SWEEPS["reward"], "reward", REPO, "none", 1.0).name == "reward-tu1.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"t_u_s": 1.0}).name == "reward-tu1.png"
     assert sweep_module.row(slow, {"status": "failed", "error": "x"})["t_u_s"] == 1.0
     assert spec_of(json.loads(json.dumps({"spec": asdict(slow)}))) == slow
     with pytest.raises(ConfigError, match="t_u_s"):
@@ -260,7 +261,8 @@ def test_a_decision_timing_is_in_the_key_the_run_the_model_the_row_and_the_figur
     app = timed.run_config().app
     assert (app.decision_s, app.credit) == (1.0, "made") and plain.run_config().app.decision_s is None
     assert model_path("v2x", app).name == "v2x_scalars_informed_capped_1s-made.npz"
-    assert figure_path(SWEEPS["reward"], "reward", REPO, "none", 0.1, timed.decision).name == "reward-1s-made.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"decision": timed.decision}).name == "reward.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"decision": plain.decision}).name == "reward-t_u.png"
     assert sweep_module.row(timed, {"status": "failed", "error": "x"})["decision"] == "1s-made"
     assert sweep_module.row(plain, {"status": "failed", "error": "x"})["decision"] == "t_u"
     assert spec_of(json.loads(json.dumps({"spec": asdict(timed)}))) == timed
@@ -276,8 +278,10 @@ def test_what_the_relay_server_keeps_is_in_the_key_the_run_the_row_and_the_figur
                  relay_to_server="messages")[0]
     assert split.key == plain.key.replace("_informed", "_informed_relay-messages") and split.seed == plain.seed
     assert split.run_config().comm.relay_to_server == "messages" and plain.run_config().comm.relay_to_server == "frame"
-    assert figure_path(SWEEPS["reward"], "reward", REPO, "none", 0.1, split.decision,
-                       split.relay_to_server).name == "reward-relay-messages.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"relay_to_server": split.relay_to_server}).name == \
+        "reward.png"  # the study's
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"relay_to_server": plain.relay_to_server}).name == \
+        "reward-relay-frame.png"
     assert sweep_module.row(split, {"status": "failed", "error": "x"})["relay_to_server"] == "messages"
     assert spec_of(json.loads(json.dumps({"spec": asdict(split)}))) == split
     old = {k: v for k, v in asdict(plain).items() if k != "relay_to_server"}  # a record from before: frames
@@ -286,8 +290,8 @@ def test_what_the_relay_server_keeps_is_in_the_key_the_run_the_row_and_the_figur
     assert Path(trained.app.qlearning.prior_path).name == "v2x_scalars_informed_capped_relay-messages.npz"
     v2n = replace(split, mode="v2n", prior="trained").run_config()  # no relays: the setting changes nothing
     assert Path(v2n.app.qlearning.prior_path).name == "v2n_scalars_informed_capped.npz"
-    with pytest.raises(UsageError, match="--relay-to-server messages"):
-        checked_prior("--prior", REPO / "no-such.npz", "v2x", trained.app, "messages")
+    with pytest.raises(UsageError, match="--relay-to-server frame"):  # (messages is the study's, train's default)
+        checked_prior("--prior", REPO / "no-such.npz", "v2x", trained.app, "frame")
     with pytest.raises(ConfigError, match="relay_to_server"):
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), relay_to_server="copies")
 
@@ -300,8 +304,12 @@ def test_a_labelled_layers_model_can_drive_behind_another_layer():
     app = spec.run_config().app
     assert Path(app.qlearning.prior_path).name == "v2x_scalars_informed-stopline-lanes_flow_merge_1s-made.npz"
     assert app.safety.mode == "off" and app.decision_s == 1.0
-    assert safety_path(REPO, sweep_module.figure_variant(spec, spec.prior)).name == \
-        "safety-informed-stopline-lanes-1s-made.png"
+    assert safety_path(REPO, sweep_module.figure_variant(spec, spec.prior)).name == "safety-relay-frame.png"
+    study = replace(spec, relay_to_server="messages")  # the study's layer, timing and relay server
+    assert safety_path(REPO, sweep_module.figure_variant(study, study.prior)).name == "safety.png"
+    behind = replace(spec, prior="trained-informed", decision_s=None, credit="chosen")
+    assert safety_path(REPO, sweep_module.figure_variant(behind, behind.prior)).name == \
+        "safety-informed-t_u-relay-frame.png"
     own = RunSpec(**{**asdict(spec), "safety": "informed-stopline-lanes"})
     assert own.prior == "trained"  # the layer's own model: the same run as the sweep of that layer makes
     assert own.key == "v2x_scalars_informed-stopline-lanes_flow_merge_trained_1s-made_x1400_t300_seed0"

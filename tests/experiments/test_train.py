@@ -15,11 +15,13 @@ import pytest
 
 from cosim.appconfig import mode_preset
 from cosim.qtable_file import load_q_table, visit_weighted
-from cosim.safety import SafetyConfig
 from cosim.state import StateSpace
 from experiments.models import checked_prior, model_path, trained_app, trained_relay_to_server
+from experiments.study import STUDY
 
 REPO = Path(__file__).resolve().parents[2]
+#: The V2X model `experiments.train --mode v2x` writes with its defaults, the study's (`experiments.study`).
+STUDY_V2X = "v2x_scalars_informed-stopline-lanes_flow_merge_1s-made_relay-messages"
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 
@@ -38,7 +40,7 @@ def trained(tmp_path_factory) -> Path:
 
 
 def test_training_writes_the_model_its_sidecar_and_the_curves(trained):
-    model = trained / "results" / "models" / "v2x_scalars_informed_capped.npz"
+    model = trained / "results" / "models" / f"{STUDY_V2X}.npz"
     meta = json.loads(model.with_suffix(".json").read_text())
     q, visits = load_q_table(model)
     assert visits.sum() > 0 and q.shape == (StateSpace().n_states, 3)
@@ -46,7 +48,9 @@ def test_training_writes_the_model_its_sidecar_and_the_curves(trained):
     assert [row["episode"] for row in meta["curve"]] == [0, 1]
     assert len({row["seed"] for row in meta["curve"]}) == 2  # each episode its own traffic
     assert meta["training"]["mode"] == "v2x" and meta["training"]["safety"] == "informed"
-    assert (trained / "results" / "train_informed.png").stat().st_size > 10_000
+    assert meta["training"]["run_config"]["app"]["safety"]["yield_at"] == STUDY.yield_at
+    assert (meta["training"]["initial_q"], meta["training"]["pooling"]) == (STUDY.initial_q, STUDY.pooling)
+    assert (trained / "results" / "train_informed-stopline-lanes_1s-made.png").stat().st_size > 10_000
 
 
 def test_a_run_starts_from_the_trained_model(trained):
@@ -54,11 +58,11 @@ def test_a_run_starts_from_the_trained_model(trained):
                 cwd=trained)
     assert done.returncode == 0, done.stderr
     record = json.loads((trained / "run.json").read_text())
-    assert record["config"]["app"]["qlearning"]["prior_path"] == "results/models/v2x_scalars_informed_capped.npz"
+    assert record["config"]["app"]["qlearning"]["prior_path"] == f"results/models/{STUDY_V2X}.npz"
 
 
 def test_a_model_for_another_state_space_or_a_changed_file_is_refused(trained, tmp_path):
-    model = trained / "results" / "models" / "v2x_scalars_informed_capped.npz"
+    model = trained / "results" / "models" / f"{STUDY_V2X}.npz"
     meta = json.loads(model.with_suffix(".json").read_text())
     (tmp_path / "other.npz").write_bytes(model.read_bytes())
     meta["state_space"]["headway_edges_s"] = [1.0, 2.0]
@@ -75,31 +79,33 @@ def test_a_model_for_another_state_space_or_a_changed_file_is_refused(trained, t
 def test_a_missing_trained_model_names_the_train_command(tmp_path):
     done = _cli("experiments.run", "--mode", "oracle", "--prior", "trained", cwd=tmp_path)
     assert done.returncode == 2
-    assert "python -m experiments.train --mode oracle --fedavg scalars --safety informed --reward capped" in done.stderr
+    command = "experiments.train --mode oracle --fedavg scalars --safety informed --reward flow_merge --episodes"
+    assert command in done.stderr  # the study's settings are train's defaults
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_decision_timing_trains_its_own_model_and_runs_find_it_by_that_timing(tmp_path):
-    """`--decision 1 --credit made`: the model and its curves carry the timing in their names; a run with the
-    same timing starts from it, one without asks for the model of Algorithm 1's timing, naming its command."""
-    timing = ("--decision", "1", "--credit", "made")
+    """`--decision t_u --credit chosen` (Algorithm 1 as printed, not the study's): the model and its curves
+    carry the timing in their names (here none: names tag what differs from Algorithm 1); a run with the same
+    timing starts from it, one with another asks for that timing's model, naming its command."""
+    timing = ("--decision", "t_u", "--credit", "chosen")
     done = _cli("experiments.train", "--mode", "oracle", "--episodes", "1", "--episode-time", "10", *timing,
                 cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    model = tmp_path / "results" / "models" / "oracle_scalars_informed_capped_1s-made.npz"
+    model = tmp_path / "results" / "models" / "oracle_scalars_informed-stopline-lanes_flow_merge.npz"
     meta = json.loads(model.with_suffix(".json").read_text())
-    assert meta["training"]["run_config"]["app"]["decision_s"] == 1.0
-    assert meta["training"]["run_config"]["app"]["credit"] == "made"
-    assert (tmp_path / "results" / "train_informed_1s-made.png").is_file()
+    assert meta["training"]["run_config"]["app"]["decision_s"] is None
+    assert meta["training"]["run_config"]["app"]["credit"] == "chosen"
+    assert (tmp_path / "results" / "train_informed-stopline-lanes.png").is_file()
     done = _cli("experiments.run", "--mode", "oracle", "--sim-time", "5", "--prior", "trained", *timing,
                 "--out", "run.json", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     app = json.loads((tmp_path / "run.json").read_text())["config"]["app"]
-    assert app["qlearning"]["prior_path"] == f"results/models/{model.name}" and app["decision_s"] == 1.0
-    done = _cli("experiments.run", "--mode", "oracle", "--sim-time", "5", "--prior", "trained", "--decision", "1",
+    assert app["qlearning"]["prior_path"] == f"results/models/{model.name}" and app["decision_s"] is None
+    done = _cli("experiments.run", "--mode", "oracle", "--sim-time", "5", "--prior", "trained", "--decision", "t_u",
                 cwd=tmp_path)
-    assert done.returncode == 2 and "oracle_scalars_informed_capped_1s.npz" in done.stderr
-    assert "--reward capped --decision 1 --episodes K" in done.stderr
+    assert done.returncode == 2 and "oracle_scalars_informed-stopline-lanes_flow_merge_t_u-made.npz" in done.stderr
+    assert "--reward flow_merge --decision t_u --episodes K" in done.stderr
 
 
 @pytest.mark.parametrize(("args", "names"), [
@@ -125,10 +131,14 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, names)
 
 
 def test_training_improves_the_oracle_fleet(tmp_path):
-    """Five 60 s episodes in mode oracle with Flow's merge reward (which does not reward standing still):
-    the last two episodes earn more per update than the first, because each starts from the pooled model."""
-    done = _cli("experiments.train", "--mode", "oracle", "--episodes", "5", "--episode-time", "60", "--reward",
-                "flow_merge", cwd=tmp_path)
+    """Five 60 s episodes in mode oracle with Flow's merge reward (which does not reward standing still), a
+    decision every t_u and the visit-weighted average of the episodes: the last two episodes earn more per
+    update than the first, because each starts from the pooled model. (With the study's 1 s decisions five
+    episodes make too few updates to show it: 4.04 first, 3.39 over the last two; its models train 60 episodes
+    of 120 s.)"""
+    budget = ("--episodes", "5", "--episode-time", "60", "--decision", "t_u", "--credit", "chosen", "--pooling",
+              "cumulative", "--initial-q", "0", "--yield-at", "at_once", "--junction", "point")
+    done = _cli("experiments.train", "--mode", "oracle", *budget, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     model = tmp_path / "results" / "models" / "oracle_scalars_informed_flow_merge.json"
     curve = json.loads(model.read_text())["curve"]
@@ -161,7 +171,7 @@ def test_every_committed_model_is_whole_and_named_for_what_it_was_trained_for():
 def test_several_training_seeds_are_pooled_visit_weighted_and_reused(tmp_path):
     """`--seeds 0,1`: each seed's model is the one `--seed` alone trains, the model is their visit-weighted
     average, its curve their mean; asked again, the seeds' models are reused, not retrained."""
-    quick = ("--mode", "none", "--episodes", "2", "--episode-time", "20", "--reward", "flow_merge")
+    quick = ("--mode", "none", "--episodes", "2", "--episode-time", "20")
     pooled_root, alone_root = tmp_path / "pooled", tmp_path / "alone"
     pooled_root.mkdir()
     alone_root.mkdir()
@@ -169,7 +179,7 @@ def test_several_training_seeds_are_pooled_visit_weighted_and_reused(tmp_path):
     assert done.returncode == 0, done.stderr
     assert _cli("experiments.train", *quick, "--seed", "1", cwd=alone_root).returncode == 0
     models = pooled_root / "results" / "models"
-    name = "none_none_informed_flow_merge"
+    name = "none_none_informed-stopline-lanes_flow_merge_1s-made"
     seed0, seed1 = (load_q_table(models / "seeds" / f"{name}_seed{k}.npz") for k in (0, 1))
     alone = load_q_table(alone_root / "results" / "models" / f"{name}.npz")
     assert np.array_equal(seed1[0], alone[0]) and np.array_equal(seed1[1], alone[1])
@@ -182,16 +192,16 @@ def test_several_training_seeds_are_pooled_visit_weighted_and_reused(tmp_path):
         per_seed = [curve[episode]["mean_reward"] for curve in meta["seed_curves"]]
         assert row["mean_reward"] == pytest.approx(sum(per_seed) / 2) and row["mean_reward_ci95"] > 0
     model = models / f"{name}.npz"
-    assert checked_prior("--prior", model, "none", _informed_app("none", "flow_merge")) == model
+    assert checked_prior("--prior", model, "none", _study_app("none")) == model
     again = _cli("experiments.train", *quick, "--seeds", "0,1", cwd=pooled_root)
     assert again.returncode == 0 and again.stderr.count("reusing") == 2 and "episode" not in again.stderr
     assert load_q_table(model)[0].tobytes() == q.tobytes()
 
 
-def _informed_app(mode: str, reward: str):
+def _study_app(mode: str):
     _, app = mode_preset(mode)
-    return replace(app, fedavg="none" if mode == "none" else app.fedavg, safety=SafetyConfig(mode="informed"),
-                   reward_form=reward)
+    return replace(app, fedavg="none" if mode == "none" else app.fedavg, safety=STUDY.layer, reward_form=STUDY.reward,
+                   decision_s=STUDY.decision_s, credit=STUDY.credit)
 
 
 @pytest.mark.parametrize("seeds", ["1,1", "a", "-1", "0,,1"])

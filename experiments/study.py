@@ -1,0 +1,46 @@
+"""The settings of the study the committed results are made with: the command lines' defaults.
+
+Each is a documented model choice; the paper-faithful one (Algorithm 1 as printed, no layer choices) stays
+one option away, and names of files and figures tag a setting only where it differs from the study's.
+
+- `yield_at` stop_line, `junction` lanes (`cosim.safety`): under at_once the first ramp vehicle that hears
+  the highway is braked to a stop after its departure and blocks the ramp for good (README, "Safety layer").
+- `decision_s` 1 s, `credit` made (`cosim.appconfig.AppConfig`): Flow's RL step in its merge example, and a
+  Q-update that credits the speed change the layer let through (post-posed shielding, Alshiekh et al.,
+  AAAI 2018); with decisions every t_u crediting the action chosen the trained fleets queue at 1.4-2.0 m/s.
+- `relay_to_server` messages (`cosim.appconfig.RELAY_TO_SERVER`): the relay server keeps each relayed
+  message once, as its sender's; keeping each relay's frame whole made the cellular downlink 0.65-1.2 s late.
+- `reward` flow_merge, and training with `initial_q` 10 and `pooling` last (README, "Training").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from cosim.appconfig import AppConfig
+from cosim.safety import SafetyConfig
+
+
+@dataclass(frozen=True)
+class Study:
+    yield_at: str = "stop_line"
+    junction: str = "lanes"
+    decision_s: float | None = 1.0
+    credit: str = "made"
+    relay_to_server: str = "messages"
+    reward: str = "flow_merge"
+    initial_q: float = 10.0
+    pooling: str = "last"
+
+    @property
+    def layer(self) -> SafetyConfig:
+        """The `informed` layer with the study's choices."""
+        return SafetyConfig(mode="informed", yield_at=self.yield_at, junction=self.junction)
+
+    @property
+    def decision_label(self) -> str:
+        """The study's decision timing as names say it (`AppConfig.decision_label`: `1s-made`)."""
+        return AppConfig(decision_s=self.decision_s, credit=self.credit).decision_label
+
+
+STUDY = Study()
