@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import pytest
 
 from cosim.appconfig import mode_preset
 from cosim.safety import SafetyConfig
-from experiments.configs import build_config
+from experiments.configs import (
+    add_decision_options,
+    add_layer_options,
+    add_relay_option,
+    build_config,
+    decision_from_args,
+    layer_from_args,
+)
 from experiments.models import model_path
+from experiments.study import STUDY
 from radios.config import ConfigError
 
 
@@ -46,3 +55,21 @@ def test_a_trained_prior_is_the_model_of_this_mode_and_application():
 def test_a_bad_value_is_named():
     with pytest.raises(ConfigError, match="mode"):
         build_config("v3x")
+
+
+def test_the_command_lines_default_to_the_studys_settings_and_name_algorithm_1s_timing_t_u():
+    p = argparse.ArgumentParser()
+    add_layer_options(p)
+    add_decision_options(p)
+    add_relay_option(p)
+    args = p.parse_args([])
+    assert layer_from_args(args, mode="informed") == STUDY.layer and STUDY.layer.label == "informed-stopline-lanes"
+    assert (args.decision, args.credit, args.relay_to_server) == (1.0, "made", "messages")
+    assert build_config("v2x", safety=STUDY.layer, **decision_from_args(args)).app.decision_label == "1s-made"
+    assert p.parse_args(["--decision", "t_u"]).decision is None  # a decision every t_u, Algorithm 1 as printed
+    # the yield point and the junction are informed's choices: another layer keeps its plain label
+    assert layer_from_args(args, mode="off").label == "off" and layer_from_args(args, mode="sumo").label == "sumo"
+    assert layer_from_args(p.parse_args(["--yield-at", "at_once", "--junction", "point"]), mode="informed").label == \
+        "informed"
+    with pytest.raises(ConfigError, match="yield_at"):  # a bad choice is refused whatever the layer
+        layer_from_args(p.parse_args(["--yield-at", "never"]), mode="off")
