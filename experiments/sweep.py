@@ -273,8 +273,9 @@ def parser() -> ArgumentParser:
                    f"{STUDY.reward}, Flow's merge reward, which the committed models are trained with; capped is the "
                    "paper's Eq. (1), behind which the fleet learns to stand still)")
     p.add_argument("--prior", default="trained", help="what every vehicle starts from: trained (the default: "
-                   "results/models/<mode>_<fedavg>_<safety>_<reward>.npz of experiments.train, with _tu<t_u> for "
-                   "another --t-u), trained-<safety> (that model trained behind another safety layer, as "
+                   "results/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>][_relay-<setting>].npz of "
+                   "experiments.train, e.g. v2x_scalars_informed-stopline-lanes_flow_merge_1s-made_relay-messages.npz "
+                   "for the defaults), trained-<safety> (that model trained behind another safety layer, as "
                    "safety.png compares layers) or none (an empty table)")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
