@@ -1,7 +1,9 @@
 """The settings of the study the committed results are made with: the command lines' defaults.
 
 Each is a documented model choice; the paper-faithful one (Algorithm 1 as printed, no layer choices) stays
-one option away, and names of files and figures tag a setting only where it differs from the study's.
+one option away. Figures are named by what differs from the study (`experiments.plot.variant_suffix`), so
+its figures have the plain names; records and models keep names that tag what differs from Algorithm 1, so
+that a key never changes meaning when a default does.
 
 - `yield_at` stop_line, `junction` lanes (`cosim.safety`): under at_once the first ramp vehicle that hears
   the highway is braked to a stop after its departure and blocks the ramp for good (README, "Safety layer").
@@ -23,6 +25,9 @@ from cosim.safety import SafetyConfig
 
 @dataclass(frozen=True)
 class Study:
+    """The study's settings: the `informed` layer's choices, the decision timing, the relay server, the reward
+    and how `experiments.train` starts and pools its tables."""
+
     yield_at: str = "stop_line"
     junction: str = "lanes"
     decision_s: float | None = 1.0
