@@ -73,8 +73,7 @@ def variant_suffix(variant: dict[str, str | float]) -> str:
     is the study's): another safety layer (`-informed`, `-off`), t_u (`-tu1`), decision timing (`-t_u`), relay
     server (`-relay-frame`) and outages (`-bs100-130`). Records and models keep their own names, which tag
     what differs from the paper's Algorithm 1."""
-    study = {**STUDY_VARIANT, "outages": "none"}
-    differs = {c: str(variant[c]) for c in study if c in variant and variant[c] != study[c]}
+    differs = {c: str(variant[c]) for c in VARIANT_DEFAULTS if c in variant and variant[c] != VARIANT_DEFAULTS[c]}
     tags = (differs.get("safety", ""), t_u_tag(float(variant.get("t_u_s", DEFAULT_T_U_S))), differs.get("decision", ""),
             f"relay-{differs['relay_to_server']}" if "relay_to_server" in differs else "", differs.get("outages", ""))
     return "".join(f"-{tag}" for tag in tags if tag)

@@ -12,7 +12,7 @@ keeps the last episode's table alone. The defaults are the study's (`experiments
 decide every 1 s and credit the action the safety layer let through (`--decision t_u --credit chosen` is
 Algorithm 1 as printed; `cosim.appconfig.AppConfig`), behind `informed` with `--yield-at stop_line
 --junction lanes`, Flow's merge reward, tables starting at 10 (`--initial-q`).
-Writes `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>].npz`
+Writes `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>][_relay-<setting>].npz`
 with a JSON sidecar (digest, state space, settings, curve) and `<out>/train_<safety>[_tu<t_u>][_<decision>].png`,
 the learning curves of every model of that safety layer, t_u and decision timing. `--seeds 0,1,2,3` trains
 one model per training seed (each its own episodes' traffic), kept under `<out>/models/seeds/` and reused
