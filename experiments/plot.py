@@ -112,10 +112,9 @@ VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", 
                                            "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION,
                                            "relay_to_server": "frame"}
 #: The study's runs (`experiments.study`), which a figure shows when its table holds several of a column.
-STUDY_VARIANT: dict[str, str | float] = {"safety": STUDY.layer.label, "reward": STUDY.reward, "prior": "trained",
-                                         "t_u_s": DEFAULT_T_U_S, "decision": STUDY.decision_label,
-                                         "relay_to_server": STUDY.relay_to_server}
-VARIANT_DEFAULTS: dict[str, str | float] = {**STUDY_VARIANT, "outages": "none"}
+VARIANT_DEFAULTS: dict[str, str | float] = {"safety": STUDY.layer.label, "reward": STUDY.reward, "prior": "trained",
+                                            "outages": "none", "t_u_s": DEFAULT_T_U_S,
+                                            "decision": STUDY.decision_label, "relay_to_server": STUDY.relay_to_server}
 #: The plot command's option of each variant column.
 VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),
                    "outages": ("--outages", str), "t_u_s": ("--t-u", float), "decision": ("--decision", str),
