@@ -29,6 +29,9 @@ SAFETY_MODES = ("informed", "sumo", "off")
 MERGE_RULES = ("priority", "first_come")
 JUNCTION_MODELS = ("point", "lanes")
 YIELD_POINTS = ("at_once", "stop_line")
+PRECEDENCES = ("rule", "radar")
+#: The `informed` layer's model choices beyond its mode (each tagged in its label when not the default).
+LAYER_CHOICES = ("yield_at", "junction", "precedence")
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,14 @@ class SafetyConfig:
     that the ramp stays blocked behind it. `stop_line` waits at the end of the ego's approach lane
     instead (a standing obstacle there), as a yielding driver and SUMO's junction model do, and follows
     as a virtual leader only a foe ahead of it.
+
+    `precedence` says who goes first where the merge rule and the radar disagree. The radar (SUMO's leader
+    relation) orders the two vehicles on the junction's converging internal lanes by their distance to where
+    the lanes join, the merge rule by their straight-line distance to the junction's centre, and the rule is
+    re-evaluated every step: a ramp vehicle that entered the junction first can be made to yield to a highway
+    vehicle whose radar leader it is, and each then waits for the other for good (Fig. 7's frozen runs:
+    README). `rule` (default; every committed record) follows whomever the rule says; `radar` follows no foe
+    whose radar leader is the ego: that foe already follows the ego, on the radar's order.
     """
 
     mode: str = "informed"
@@ -66,6 +77,7 @@ class SafetyConfig:
     committed_distance_m: float = 30.0
     junction: str = "point"
     yield_at: str = "at_once"
+    precedence: str = "rule"
 
     def __post_init__(self) -> None:
         check_choice("safety", self.mode, SAFETY_MODES)
@@ -76,23 +88,26 @@ class SafetyConfig:
         check_positive("committed_distance_m", self.committed_distance_m)
         check_choice("junction", self.junction, JUNCTION_MODELS)
         check_choice("yield_at", self.yield_at, YIELD_POINTS)
+        check_choice("precedence", self.precedence, PRECEDENCES)
 
     @property
     def label(self) -> str:
         """The layer's name in sweep keys, tables and model files: its mode, then `-stopline` for `yield_at`
-        stop_line and `-lanes` for `junction` lanes (what a fleet does and learns depends on both)."""
+        stop_line, `-lanes` for `junction` lanes and `-radar` for `precedence` radar (what a fleet does and
+        learns depends on each)."""
         return (self.mode + ("-stopline" if self.yield_at == "stop_line" else "")
-                + ("-lanes" if self.junction == "lanes" else ""))
+                + ("-lanes" if self.junction == "lanes" else "") + ("-radar" if self.precedence == "radar" else ""))
 
     @classmethod
     def from_label(cls, label: str) -> SafetyConfig:
         """The layer a `label` names (its other fields the defaults); ConfigError naming `safety` otherwise."""
         mode, *flags = label.split("-")
         config = cls(mode=mode, yield_at="stop_line" if "stopline" in flags else cls.yield_at,
-                     junction="lanes" if "lanes" in flags else cls.junction)
+                     junction="lanes" if "lanes" in flags else cls.junction,
+                     precedence="radar" if "radar" in flags else cls.precedence)
         if config.label != label:
             raise ConfigError("safety", label, f"one of {', '.join(SAFETY_MODES)}, optionally followed by "
-                              "-stopline, then -lanes")
+                              "-stopline, then -lanes, then -radar")
         return config
 
     @property
@@ -147,9 +162,11 @@ class SafetyLayer:
         virtual_gap = np.full((rows.size, knowledge.capacity), np.inf)  # (past the merge: no virtual leader)
         virtual_speed = np.zeros_like(virtual_gap)
         if approaching.size:
+            followers = (self.radar_followers(kin, rows[approaching], rows, slots, knowledge.capacity)
+                         if self.config.precedence == "radar" else None)
             virtual_gap[approaching], virtual_speed[approaching] = self.virtual_leaders(
                 knowledge, slots[approaching], road[approaching], distance[approaching], speed[approaching],
-                kin.time_ns)
+                kin.time_ns, followers=followers)
         return self.cap(wanted_m_s, speed, kin.leader_gap_m[rows], radar_speed, virtual_gap, virtual_speed)
 
     def cap(self, wanted_m_s: np.ndarray, speed_m_s: np.ndarray, radar_gap_m: np.ndarray,
@@ -170,12 +187,23 @@ class SafetyLayer:
         self.totals.overrides += int(np.count_nonzero(commanded < wanted_m_s))
         return commanded
 
+    def radar_followers(self, kin: Kinematics, ego_rows: np.ndarray, rows: np.ndarray, slots: np.ndarray,
+                        capacity: int) -> np.ndarray:
+        """(len(ego_rows), capacity) mask: the learner in each slot (the learners present are at `rows`,
+        `slots`) has the ego as its radar leader, within `sensor_range_m`."""
+        sensed = kin.leader_gap_m[rows] <= self.config.sensor_range_m
+        leader_of_slot = np.full(capacity, -1, dtype=np.intp)
+        leader_of_slot[slots] = np.where(sensed, kin.leader_row[rows], -1)
+        return leader_of_slot[None, :] == ego_rows[:, None]
+
     def virtual_leaders(self, knowledge: Knowledge, slots: np.ndarray, road: np.ndarray, distance_m: np.ndarray,
-                        speed_m_s: np.ndarray, now_ns: int) -> tuple[np.ndarray, np.ndarray]:
+                        speed_m_s: np.ndarray, now_ns: int, followers: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
         """(gap_m, speed_m_s), each (len(slots), capacity): every known other-road vehicle that each
         vehicle before the merge follows virtually, its rear mapped onto the ego's approach by distance
         to the merge point (gap +inf where none). A vehicle still counts until its rear clears the merge
-        point, by its message extrapolated at its reported speed."""
+        point, by its message extrapolated at its reported speed. `followers` (same shape; `precedence`
+        radar) masks the foes that follow the ego on their radar: the ego never follows them."""
         length = self.vehicle_length_m
         foes = other_road_vehicles(self.geometry, knowledge, slots, road, now_ns, self.freshness_ns,
                                    clearance_m=length)
@@ -194,6 +222,8 @@ class SafetyLayer:
             follow = np.where(on_ramp, ~ramp_committed & (foe_t <= ego_t + self.config.ramp_yield_margin_s),
                               ramp_committed)
         follow &= foes.known
+        if followers is not None:
+            follow &= ~followers
         gap = np.where(follow, ego_d - foes.remaining_m - length, np.inf)
         if self.config.yield_at == "at_once":
             return gap, foes.speed_m_s

@@ -15,7 +15,7 @@ from typing import Any
 from cosim.appconfig import CREDITS, RELAY_TO_SERVER, AppConfig, CommConfig, mode_preset
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
-from cosim.safety import JUNCTION_MODELS, YIELD_POINTS, SafetyConfig
+from cosim.safety import JUNCTION_MODELS, LAYER_CHOICES, PRECEDENCES, YIELD_POINTS, SafetyConfig
 from experiments.cli import number
 from experiments.models import DEFAULT_T_U_S, PRIORS, model_path, prior_app
 from experiments.study import STUDY
@@ -63,21 +63,26 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
 
 
 def layer_from_args(args: argparse.Namespace, **fields: Any) -> SafetyConfig:
-    """The layer that `add_layer_options` (and `fields`: the mode, ...) describe; the yield point and the
-    junction are `informed`'s choices, so another layer keeps their defaults (and its plain label, `off`)."""
-    layer = SafetyConfig(yield_at=args.yield_at, junction=args.junction, **fields)
-    return layer if layer.mode == "informed" else replace(layer, yield_at=SafetyConfig.yield_at,
-                                                          junction=SafetyConfig.junction)
+    """The layer that `add_layer_options` (and `fields`: the mode, ...) describe; the yield point, the
+    junction and the precedence are `informed`'s choices, so another layer keeps their defaults (and its plain
+    label, `off`)."""
+    layer = SafetyConfig(**{name: getattr(args, name) for name in LAYER_CHOICES}, **fields)
+    return layer if layer.mode == "informed" else replace(layer, **{name: getattr(SafetyConfig, name)
+                                                                    for name in LAYER_CHOICES})
 
 
 def add_layer_options(p: argparse.ArgumentParser) -> None:
-    """The `informed` layer's model choices (`cosim.safety.SafetyConfig`): --yield-at and --junction."""
+    """The `informed` layer's model choices (`cosim.safety.SafetyConfig`): --yield-at, --junction, --precedence."""
     p.add_argument("--yield-at", default=STUDY.yield_at, help=f"informed: where a vehicle waits for a foe "
                    f"due first that is not ahead of it: {', '.join(YIELD_POINTS)} (default {STUDY.yield_at}, the "
                    f"study's; {SafetyConfig.yield_at} without the layer's choices; cosim.safety)")
     p.add_argument("--junction", default=STUDY.junction, help=f"informed: where a vehicle stops counting as "
                    f"before the merge: {', '.join(JUNCTION_MODELS)} (default {STUDY.junction}, the study's; "
                    f"{SafetyConfig.junction} without the layer's choices; cosim.safety)")
+    p.add_argument("--precedence", default=STUDY.precedence, help=f"informed: who goes first where the merge rule "
+                   f"and the radar disagree on the junction: {', '.join(PRECEDENCES)} (default {STUDY.precedence}, "
+                   f"the study's; radar: no vehicle waits for one that follows it on its radar, which ends the "
+                   f"junction's deadlock; cosim.safety)")
 
 
 def add_decision_options(p: argparse.ArgumentParser) -> None:

@@ -16,7 +16,7 @@ from typing import Any
 from cosim.appconfig import AppConfig, CommConfig, mode_preset
 from cosim.learners import learner_kind
 from cosim.runconfig import RunConfig
-from cosim.safety import JUNCTION_MODELS, SAFETY_MODES, YIELD_POINTS, SafetyConfig
+from cosim.safety import JUNCTION_MODELS, LAYER_CHOICES, PRECEDENCES, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.state import StateSpace
 from experiments.cli import UsageError
 from experiments.study import STUDY
@@ -26,9 +26,11 @@ MODELS_DIR = Path("results") / "models"
 
 DEFAULT_T_U_S = AppConfig().t_u_s
 DEFAULT_DECISION = AppConfig().decision_label
-#: Every safety layer's label (`SafetyConfig.label`: its mode, then -stopline and -lanes for those choices).
-LAYER_LABELS = tuple(SafetyConfig(mode=mode, yield_at=at, junction=junction).label for mode in SAFETY_MODES
-                     for at in YIELD_POINTS for junction in JUNCTION_MODELS)
+#: Every safety layer's label (`SafetyConfig.label`: its mode, then -stopline, -lanes and -radar for those
+#: choices).
+LAYER_LABELS = tuple(SafetyConfig(mode=mode, yield_at=at, junction=junction, precedence=first).label
+                     for mode in SAFETY_MODES for at in YIELD_POINTS for junction in JUNCTION_MODELS
+                     for first in PRECEDENCES)
 #: What a run's vehicles start from: an empty table, the model trained for the run's own settings, or the
 #: model trained for them behind another safety layer (`trained-informed` under `off`: the same learners
 #: without the layer they were trained behind; `trained-informed-stopline-lanes`: behind that layer).
@@ -83,7 +85,7 @@ def trained_app(training: dict[str, Any]) -> AppConfig:
     """The application a model's episodes ran, from its sidecar's training settings (the layer's choices and the
     decision timing from its run config; a sidecar from before a field existed holds runs with its default)."""
     stored = training.get("run_config", {}).get("app", {})
-    layer = {k: v for k, v in stored.get("safety", {}).items() if k in ("yield_at", "junction")}
+    layer = {k: v for k, v in stored.get("safety", {}).items() if k in LAYER_CHOICES}
     _, app = mode_preset(training["mode"])
     return replace(app, fedavg=training["fedavg"], safety=SafetyConfig(mode=training["safety"], **layer),
                    reward_form=training["reward"], t_u_s=training.get("t_u_s", DEFAULT_T_U_S),
@@ -118,7 +120,7 @@ def train_command(mode: str, app: AppConfig, relay_to_server: str = CommConfig.r
     options += f" --credit {app.credit}" if app.credit != STUDY.credit else ""
     options += (f" --relay-to-server {relay_to_server}" if relay_to_server != STUDY.relay_to_server and has_relays(mode)
                 else "")
-    layer = "".join(f" --{name.replace('_', '-')} {getattr(app.safety, name)}" for name in ("yield_at", "junction")
+    layer = "".join(f" --{name.replace('_', '-')} {getattr(app.safety, name)}" for name in LAYER_CHOICES
                     if app.safety.mode == "informed" and getattr(app.safety, name) != getattr(STUDY.layer, name))
     return (f"python -m experiments.train --mode {mode} --fedavg {app.fedavg} --safety {app.safety.mode}"
             f"{layer} --reward {app.reward_form}{options} --episodes K --episode-time S")

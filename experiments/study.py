@@ -30,6 +30,7 @@ class Study:
 
     yield_at: str = "stop_line"
     junction: str = "lanes"
+    precedence: str = "rule"
     decision_s: float | None = 1.0
     credit: str = "made"
     relay_to_server: str = "messages"
@@ -40,7 +41,8 @@ class Study:
     @property
     def layer(self) -> SafetyConfig:
         """The `informed` layer with the study's choices."""
-        return SafetyConfig(mode="informed", yield_at=self.yield_at, junction=self.junction)
+        return SafetyConfig(mode="informed", yield_at=self.yield_at, junction=self.junction,
+                            precedence=self.precedence)
 
     @property
     def decision_label(self) -> str:

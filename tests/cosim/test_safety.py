@@ -145,24 +145,27 @@ def test_the_cap_bounds_braking_and_top_speed_and_counts_overrides():
 @pytest.mark.parametrize(("field", "value"), [("mode", "strict"), ("emergency_decel_m_s2", 0.0),
                                               ("emergency_decel_m_s2", float("nan")), ("sensor_range_m", -1.0),
                                               ("merge_rule", "zipper"), ("junction", "area"),
-                                              ("yield_at", "later")])
+                                              ("yield_at", "later"), ("precedence", "ramp")])
 def test_safety_config_rejects_bad_values(field, value):
     with pytest.raises(ConfigError, match="safety" if field == "mode" else field):
         SafetyConfig(**{field: value})
 
 
+@pytest.mark.parametrize("precedence", ["rule", "radar"])
 @pytest.mark.parametrize("yield_at", ["at_once", "stop_line"])
 @pytest.mark.parametrize("junction", ["point", "lanes"])
 @pytest.mark.parametrize("mode", ["informed", "sumo", "off"])
-def test_a_layer_s_label_names_it_and_reads_back(mode, junction, yield_at):
-    layer = SafetyConfig(mode=mode, junction=junction, yield_at=yield_at)
+def test_a_layer_s_label_names_it_and_reads_back(mode, junction, yield_at, precedence):
+    layer = SafetyConfig(mode=mode, junction=junction, yield_at=yield_at, precedence=precedence)
     assert SafetyConfig.from_label(layer.label) == layer
     assert layer.label.startswith(mode) and ("stopline" in layer.label) == (yield_at == "stop_line")
+    assert layer.label.endswith("-radar") == (precedence == "radar")
     assert SafetyConfig(yield_at="stop_line", junction="lanes").label == "informed-stopline-lanes"
     assert SafetyConfig().label == "informed"
 
 
-@pytest.mark.parametrize("label", ["informed-lanes-stopline", "informed-fast", "fast", "informed-", ""])
+@pytest.mark.parametrize("label", ["informed-lanes-stopline", "informed-radar-lanes", "informed-fast", "fast",
+                                   "informed-", ""])
 def test_a_label_that_names_no_layer_is_refused(label):
     with pytest.raises(ConfigError, match="safety"):
         SafetyConfig.from_label(label)
@@ -190,6 +193,23 @@ def test_lanes_keep_a_vehicle_on_the_junction_on_its_approach_until_the_merge_po
     known = _knowledge(0, 1, other_x_m, 5.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
     commanded = layer.commanded_speeds(_one_learner(":merge_0", x_m, 5.0), np.array([0]), np.array([0]),
                                        np.array([5.5]), known)
+    assert commanded[0] == (pytest.approx(5.0 - 4.5 * STEP_S) if capped else 5.5)
+
+
+@pytest.mark.parametrize(("precedence", "foe_radar_gap_m", "capped"),
+                         [("rule", 3.0, True), ("radar", 3.0, False), ("radar", 151.0, True)])
+def test_radar_precedence_follows_no_foe_whose_radar_leader_is_the_ego(precedence, foe_radar_gap_m, capped):
+    """The same junction as above, the known highway vehicle now a learner whose radar leader is the ego: under
+    `radar` the ego does not yield to it, unless the ego is beyond that vehicle's sensor range (150 m)."""
+    layer = SafetyLayer(SafetyConfig(junction="lanes", precedence=precedence), MergeGeometry(600.0, 0.0, LANES),
+                        step_s=STEP_S, vehicle_length_m=5.0, min_gap_m=2.5, max_speed_m_s=20.0,
+                        freshness_ns=1_000_000_000)
+    kin = Kinematics(time_ns=0, ids=("ego", "foe"), x_m=np.array([598.0, 599.0]), y_m=np.zeros(2),
+                     speed_m_s=np.full(2, 5.0), accel_m_s2=np.zeros(2), heading_deg=np.zeros(2),
+                     lane=(":merge_0_0", ":merge_1_0"), edge=(":merge_0", ":merge_1"), leader=("", "ego"),
+                     leader_gap_m=np.array([np.inf, foe_radar_gap_m]))
+    known = _knowledge(0, 1, 599.0, 5.0, RoadCode.HIGHWAY_BEFORE_MERGE, 0)
+    commanded = layer.commanded_speeds(kin, np.array([0, 1]), np.array([0, 1]), np.array([5.5, 5.5]), known)
     assert commanded[0] == (pytest.approx(5.0 - 4.5 * STEP_S) if capped else 5.5)
 
 
@@ -237,13 +257,16 @@ def _keep_speed_prior(tmp_path) -> str:
     return str(path)
 
 
-def _scripted(tmp_path, cache, mode: str, safety: str, vehicles: dict[str, tuple[str, float, float]],
-              sim_time_s: float = 45.0, yield_at: str = "at_once"):
+def _scripted(tmp_path, cache, mode: str, safety: str | SafetyConfig, vehicles: dict[str, tuple[str, float, float]],
+              sim_time_s: float = 45.0, yield_at: str = "at_once", policy: str = "keep", lanes: dict | None = None):
     """Run the empty merge with the given vehicles (id -> route, metres to the merge point, speed) inserted at
-    0.1 s; return (kernel, app, each vehicle's speeds step by step)."""
+    0.1 s, learners keeping their speed (or `policy`'s, `experiments.layer_probe`); return (kernel, app, each
+    vehicle's speeds step by step), and each vehicle's last lane in `lanes`."""
     comm, app = mode_preset(mode)
-    app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=_keep_speed_prior(tmp_path)),
-                  safety=SafetyConfig(mode=safety, yield_at=yield_at))
+    table = (_keep_speed_prior(tmp_path) if policy == "keep"
+             else policy_table(tmp_path / f"{policy}.npz", policy, app.states, app.t_min_s))
+    layer = safety if isinstance(safety, SafetyConfig) else SafetyConfig(mode=safety, yield_at=yield_at)
+    app = replace(app, qlearning=QLearningConfig(frozen=True, prior_path=table), safety=layer)
     traffic = MergeConfig(flow_rate_veh_h=0, highway_flow_veh_h=0)
     cfg = RunConfig(traffic=traffic, kernel=KernelConfig(sim_time_s=sim_time_s), app=app, comm=comm)
     kernel = make_kernel(cfg, cache_dir=cache)
@@ -259,6 +282,8 @@ def _scripted(tmp_path, cache, mode: str, safety: str, vehicles: dict[str, tuple
         for vid, seen in speeds.items():
             if vid in kin.row:
                 seen.append(float(kin.speed_m_s[kin.row[vid]]))
+                if lanes is not None:
+                    lanes[vid] = kin.lane[kin.row[vid]]
 
     kernel.hooks.stepped.append(step)
     kernel.run()
@@ -327,6 +352,30 @@ def test_behind_stop_line_the_ramp_merges_its_demand_and_behind_at_once_it_stays
     departed = sum(v.startswith("ramp") for v in kernel.departed)
     assert kernel.collisions == [] and loaded >= 15
     assert departed <= 2 if yield_at == "at_once" else departed >= loaded - 3
+
+
+#: The ramp vehicle, 10 m out at 4.5 m/s, enters the junction first, the highway one (5 m out at 1 m/s) right
+#: behind it: SUMO's leader relation on the converging internal lanes makes the ramp vehicle the highway one's
+#: radar leader, while the priority rule, by distance to the junction's centre, has the ramp vehicle yield.
+ENTERING_TOGETHER = {"h": ("highway", 5.0, 1.0), "r": ("ramp", 10.0, 4.5)}
+
+
+@pytest.mark.parametrize("precedence", ["rule", "radar"])
+def test_under_radar_precedence_two_vehicles_entering_the_junction_together_both_leave(tmp_path, scenario_cache,
+                                                                                      precedence):
+    """Oracle knowledge, the study's layer (stop_line, lanes), learners that always want to accelerate: under
+    `rule` the pair stands on the junction's two internal lanes, each waiting for the other, to the end; under
+    `radar` the ramp vehicle goes on (the highway one follows it on its radar) and both arrive, no collision."""
+    layer = SafetyConfig(yield_at="stop_line", junction="lanes", precedence=precedence)
+    lanes: dict[str, str] = {}
+    kernel, _, speeds = _scripted(tmp_path, scenario_cache, "oracle", layer, ENTERING_TOGETHER, sim_time_s=40.0,
+                                  policy="accelerate", lanes=lanes)
+    assert kernel.collisions == []
+    if precedence == "rule":
+        assert kernel.arrived == [] and speeds["h"][-1] == speeds["r"][-1] == 0.0
+        assert sorted(lanes.values()) == sorted(f"{edge}_0" for edge, _ in LANES)
+    else:
+        assert set(kernel.arrived) == {"h", "r"}
 
 
 def test_informed_vehicles_that_heard_nothing_collide(tmp_path, scenario_cache):

@@ -17,7 +17,7 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
-from experiments.models import model_path
+from experiments.models import model_path, train_command
 from experiments.study import STUDY
 from radios.config import ConfigError
 
@@ -73,3 +73,9 @@ def test_the_command_lines_default_to_the_studys_settings_and_name_algorithm_1s_
         "informed"
     with pytest.raises(ConfigError, match="yield_at"):  # a bad choice is refused whatever the layer
         layer_from_args(p.parse_args(["--yield-at", "never"]), mode="off")
+    radar = layer_from_args(p.parse_args(["--precedence", "radar"]), mode="informed")
+    assert radar.label == "informed-stopline-lanes-radar" and SafetyConfig.from_label(radar.label) == radar
+    assert layer_from_args(p.parse_args(["--precedence", "radar"]), mode="sumo").label == "sumo"
+    # a run behind it asks for its own model, by the command that trains it
+    command = train_command("v2x", build_config("v2x", safety=radar, **decision_from_args(args)).app, "messages")
+    assert " --precedence radar " in command and "--yield-at" not in command
