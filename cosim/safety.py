@@ -61,12 +61,12 @@ class SafetyConfig:
     as a virtual leader only a foe ahead of it.
 
     `precedence` says who goes first where the merge rule and the radar disagree. The radar (SUMO's leader
-    relation) orders the two vehicles on the junction's converging internal lanes by their distance to where
-    the lanes join, the merge rule by their straight-line distance to the junction's centre, and the rule is
-    re-evaluated every step: a ramp vehicle that entered the junction first can be made to yield to a highway
-    vehicle whose radar leader it is, and each then waits for the other for good (Fig. 7's frozen runs:
-    README). `rule` (default; every committed record) follows whomever the rule says; `radar` follows no foe
-    whose radar leader is the ego: that foe already follows the ego, on the radar's order.
+    relation) orders the two vehicles on the junction's converging internal lanes along those lanes, the merge
+    rule by their straight-line distance to the junction's centre, and the rule is re-evaluated every step: a
+    ramp vehicle that entered the junction first can be made to yield to a highway vehicle whose radar leader
+    it is, and each then waits for the other for good (Fig. 7's frozen runs: README). `rule` (default; every
+    committed record) follows whomever the rule says; `radar` follows no foe whose radar leader is the ego:
+    that foe already follows the ego, on the radar's order.
     """
 
     mode: str = "informed"
