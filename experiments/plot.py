@@ -225,13 +225,25 @@ def safety_runs(table: pd.DataFrame, others: dict[str, str | float]) -> pd.DataF
     return table[(table["mode"] == "none") | (table["fedavg"] == "scalars")]  # (a radio mode's `none` is no FL)
 
 
+def one_label_per_layer(labels: set[str], own: object) -> set[str]:
+    """One label of each layer mode (off, sumo, informed): where a mode has several, as `informed` has under two
+    precedences, the variant's own `own`, else the study's; a mode with several and neither is left out."""
+    by_mode: dict[str, set[str]] = {}
+    for label in labels:
+        by_mode.setdefault(SafetyConfig.from_label(label).mode, set()).add(label)
+    preferred = (own, STUDY.layer.label)
+    return {next(iter(several)) if len(several) == 1 else next((p for p in preferred if p in several), "")
+            for several in by_mode.values()} - {""}
+
+
 def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float]) -> Path | None:
     """`safety.png` from the reward sweep's table (1400 veh/h, 7.5 m/s, 5 min): accidents per run by mode,
     one bar per safety layer, of the paper's federation (scalars) and the variant's reward, prior and outages;
     None when the table holds fewer than two safety layers."""
     others = {c: v for c, v in variant.items() if c != "safety"}
     table = safety_runs(table, others)
-    layers = sorted(set(table["safety"]), key=lambda label: SAFETY_ORDER.index(SafetyConfig.from_label(label).mode))
+    layers = sorted(one_label_per_layer(set(table["safety"]), variant.get("safety")),
+                    key=lambda label: SAFETY_ORDER.index(SafetyConfig.from_label(label).mode))
     if len(layers) < 2:
         return None
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)

@@ -136,6 +136,27 @@ def test_the_safety_figure_of_the_studys_layer_is_safety_png_and_another_layers_
     assert plot.safety_path(tmp_path, other) == tmp_path / "safety-informed-t_u-relay-frame.png"
 
 
+def test_the_safety_figure_compares_layers_not_one_layers_precedences(tmp_path):
+    """The reward table holds the study's layer and the same layer under `--precedence radar`, each from its own
+    model (`trained`): the default sweep draws no safety figure (one layer), rather than the two precedences
+    over `safety.png`; the off/sumo runs of the study's learners still draw it with the study's informed runs."""
+    lender = "informed-stopline-lanes"
+    one = _table("reward").assign(x=1400.0, decision="1s-made", relay_to_server="messages")
+    table = pd.concat([one.assign(safety=lender, prior="trained"),
+                       one.assign(safety=f"{lender}-radar", prior="trained"),
+                       one.assign(safety="off", prior=f"trained-{lender}"),
+                       one.assign(safety="sumo", prior=f"trained-{lender}")])
+    variant = {"reward": "flow_merge", "prior": "trained", "outages": "none", "t_u_s": 0.1, "decision": "1s-made",
+               "relay_to_server": "messages"}
+    assert plot.plot_safety(table, tmp_path, {**variant, "safety": lender}) is None
+    assert plot.plot_safety(table, tmp_path, {**variant, "safety": f"{lender}-radar"}) is None
+    assert not (tmp_path / "safety.png").exists()
+    assert plot.one_label_per_layer({lender, f"{lender}-radar", "off"}, f"{lender}-radar") == {f"{lender}-radar", "off"}
+    assert plot.one_label_per_layer({lender, f"{lender}-radar", "off"}, "off") == {lender, "off"}
+    drawn = plot.plot_safety(table, tmp_path, {**variant, "safety": "off", "prior": f"trained-{lender}"})
+    assert drawn == tmp_path / "safety.png" and drawn.stat().st_size > 10_000
+
+
 def test_a_relay_server_variant_is_drawn_alone_named_and_said(tmp_path):
     table = _table("reward").assign(x=1400.0).drop(columns="relay_to_server")  # made before the option: frames
     split = table.assign(relay_to_server="messages", cumulative_reward=table["cumulative_reward"] + 1)
