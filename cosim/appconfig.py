@@ -70,7 +70,7 @@ class CommConfig:
         return obu_shares(self.scenario, self.shares)
 
 
-CREDITS = ("chosen", "made")
+CREDITS = ("chosen", "made", "shielded")
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,9 @@ class AppConfig:
     # a multiple of t_u holds each action that long while messages still go every t_u (Flow's RL step is 1 s).
     decision_s: float | None = None
     # Which action an update credits: the one `chosen`, or the one nearest the speed change `made` over the
-    # decision interval, i.e. what the safety layer let through (post-posed shielding, Alshiekh et al., AAAI 2018).
+    # decision interval, i.e. what the safety layer let through (post-posed shielding, Alshiekh et al., AAAI 2018),
+    # or `shielded`: made where the layer capped the speed, chosen where only the 0 m/s floor or the top speed
+    # held it (under `made` a decelerate at a standstill is credited to keep speed, so its entry never learns).
     credit: str = "chosen"
 
     def __post_init__(self) -> None:
@@ -117,9 +119,9 @@ class AppConfig:
     @property
     def decision_label(self) -> str:
         """The decision timing as names say it: `t_u` for Algorithm 1 as printed (a decision every t_u, crediting
-        the action chosen), else the interval (`1s`) and/or `-made` (`1s-made`, `t_u-made`)."""
+        the action chosen), else the interval (`1s`) and/or the credit (`1s-made`, `t_u-made`, `1s-shielded`)."""
         interval = "t_u" if self.decision_s is None else f"{self.decision_s:g}s"
-        return interval + ("-made" if self.credit == "made" else "")
+        return interval + ("" if self.credit == "chosen" else f"-{self.credit}")
 
 
 #: The paper's modes as presets: (communication, federation).

@@ -34,6 +34,9 @@ from radios.units import ns_to_s, s_to_ns
 
 #: Below this speed the time headway is infinite (a standing vehicle cannot reach its leader).
 STANDSTILL_M_S = 0.1
+#: Credit `shielded`: a speed this near what the chosen action gives (clipped to [0, top speed]) was not capped
+#: by the layer (far below the 0.15 m/s one step of the gentlest action changes).
+UNCAPPED_TOLERANCE_M_S = 1e-3
 
 
 @dataclass
@@ -257,7 +260,7 @@ class FleetApplication:
 
     def _decide(self, now_ns: int, slots: np.ndarray, obs: dict[str, np.ndarray]) -> None:
         """Steps 4-5 at a decision: Q-update with the federated values (Algorithm 2), then the next action."""
-        if self.config.credit == "made":
+        if self.config.credit != "chosen":
             self._credit_made(slots, obs["speed"])
         fed_reward, fed_alpha, fed_gamma = self.federation.federate(now_ns, slots, self.own_reward[slots],
                                                                     self.learner, self.knowledge,
@@ -278,11 +281,19 @@ class FleetApplication:
 
     def _credit_made(self, slots: np.ndarray, speed_m_s: np.ndarray) -> None:
         """Credit `made`: each learner's last action becomes the one nearest the mean acceleration it made
-        since its last decision (what the safety layer let through)."""
+        since its last decision (what the safety layer let through). Under `shielded` it stays the one chosen
+        where the speed is what that action gives clipped to [0, top speed]: the floor and the top speed are
+        no shield, and crediting "keep speed" for a decelerate at a standstill would leave that entry unlearnt."""
         learned = self.prev_state[slots] >= 0
         s = slots[learned]
-        made = (speed_m_s[learned] - self.decided_speed[s]) / self.decision_s
-        self.prev_action[s] = np.abs(made[:, None] - self.action_accel[None, :]).argmin(axis=1)
+        speed = speed_m_s[learned]
+        made = (speed - self.decided_speed[s]) / self.decision_s
+        nearest = np.abs(made[:, None] - self.action_accel[None, :]).argmin(axis=1)
+        if self.config.credit == "shielded":
+            chosen = self.prev_action[s]
+            free = np.clip(self.decided_speed[s] + self.action_accel[chosen] * self.decision_s, 0.0, self.max_speed_m_s)
+            nearest = np.where(np.abs(speed - free) <= UNCAPPED_TOLERANCE_M_S, chosen, nearest)
+        self.prev_action[s] = nearest
 
     def command(self, slots: np.ndarray, accel_m_s2: np.ndarray, action: np.ndarray) -> None:
         """An outside policy (an RL environment's caller) replaces the actions just chosen for `slots`:

@@ -93,7 +93,8 @@ def add_decision_options(p: argparse.ArgumentParser) -> None:
                    "Algorithm 1 as printed)")
     p.add_argument("--credit", default=STUDY.credit, help=f"which action a Q-update credits: {', '.join(CREDITS)} "
                    f"(default {STUDY.credit}, the study's: the one nearest the speed change the safety layer let "
-                   f"through, post-posed shielding; {AppConfig.credit}: the one chosen, as Algorithm 1)")
+                   f"through, post-posed shielding; shielded: that where the layer capped the speed, else the one "
+                   f"chosen; {AppConfig.credit}: the one chosen, as Algorithm 1)")
 
 
 def add_relay_option(p: argparse.ArgumentParser) -> None:

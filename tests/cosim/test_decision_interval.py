@@ -55,3 +55,26 @@ def test_credit_made_takes_the_action_nearest_the_speed_change_made():
     app._credit_made(slots, np.array([11.5, 10.0, 8.5, 6.0, 10.7]))
     assert app.prev_action[slots].tolist() == [2, 1, 0, 0, 1]
     sim.kernel.close()
+
+
+def test_credit_shielded_keeps_the_action_chosen_where_only_the_floor_or_the_top_speed_held_the_speed():
+    """Decelerate at a standstill and accelerate at the top speed stay credited as chosen under `shielded`
+    (`made` credits both "keep speed", so a standstill's decelerate entry never learns); a speed the layer
+    capped is credited as under `made`."""
+    credited = {}
+    for credit in ("made", "shielded"):
+        sim = _simulation(1.0, credit=credit, sim_time_s=2.0)
+        app = sim.app
+        assert app is not None
+        slots = app.learner.add(5, np.random.default_rng(0))
+        app._grow_slot_arrays(app.learner.capacity)
+        app.prev_state[slots] = 0
+        app.prev_action[slots] = [0, 2, 0, 2, 2]  # decelerate, accelerate, decelerate, accelerate, accelerate
+        top = app.max_speed_m_s
+        app.decided_speed[slots] = [0.0, top, 0.5, 10.0, 10.0]
+        app._credit_made(slots, np.array([0.0, top, 0.0, 10.0, 11.5]))  # the 4th was held by the layer
+        credited[credit] = app.prev_action[slots].tolist()
+        sim.kernel.close()
+    assert credited["made"] == [1, 1, 1, 1, 2]
+    assert credited["shielded"] == [0, 2, 0, 1, 2]
+    assert AppConfig(decision_s=1.0, credit="shielded").decision_label == "1s-shielded"
