@@ -82,7 +82,8 @@ def add_layer_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--precedence", default=STUDY.precedence, help=f"informed: who goes first where the merge rule "
                    f"and the radar disagree on the junction: {', '.join(PRECEDENCES)} (default {STUDY.precedence}, "
                    f"the study's; radar: no vehicle waits for one that follows it on its radar, which ends the "
-                   f"junction's deadlock; cosim.safety)")
+                   f"junction's deadlock; {SafetyConfig.precedence}: the merge rule's order by distance to the "
+                   f"merge point, without the layer's choices; cosim.safety)")
 
 
 def add_decision_options(p: argparse.ArgumentParser) -> None:
@@ -92,8 +93,8 @@ def add_decision_options(p: argparse.ArgumentParser) -> None:
                    f"send every t_u (default {STUDY.decision_s:g}, the study's and Flow's RL step; t_u: every t_u, "
                    "Algorithm 1 as printed)")
     p.add_argument("--credit", default=STUDY.credit, help=f"which action a Q-update credits: {', '.join(CREDITS)} "
-                   f"(default {STUDY.credit}, the study's: the one nearest the speed change the safety layer let "
-                   f"through, post-posed shielding; shielded: that where the layer capped the speed, else the one "
+                   f"(default {STUDY.credit}, the study's; made: the one nearest the speed change the safety layer let "
+                   f"through, post-posed shielding; shielded: made where the layer capped the speed, else the one "
                    f"chosen; {AppConfig.credit}: the one chosen, as Algorithm 1)")
 
 

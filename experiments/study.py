@@ -7,9 +7,14 @@ that a key never changes meaning when a default does.
 
 - `yield_at` stop_line, `junction` lanes (`cosim.safety`): under at_once the first ramp vehicle that hears
   the highway is braked to a stop after its departure and blocks the ramp for good (README, "Safety layer").
-- `decision_s` 1 s, `credit` made (`cosim.appconfig.AppConfig`): Flow's RL step in its merge example, and a
+- `precedence` radar (`cosim.safety`): under rule a ramp and a highway vehicle inside the junction can each
+  wait for the other for good, since the rule orders them by distance to the merge point while each one's
+  radar orders them along the converging lanes (README, "The junction without its deadlock").
+- `decision_s` 1 s, `credit` shielded (`cosim.appconfig.AppConfig`): Flow's RL step in its merge example, and a
   Q-update that credits the speed change the layer let through (post-posed shielding, Alshiekh et al.,
-  AAAI 2018); with decisions every t_u crediting the action chosen the trained fleets queue at 1.4-2.0 m/s.
+  AAAI 2018), except where the speed is what the chosen action gives clipped to [0, top speed]; with
+  decisions every t_u crediting the action chosen the trained fleets queue at 1.4-2.0 m/s, and under made a
+  "decelerate" at a standstill is credited to "keep speed", so a free head vehicle can stand for good.
 - `relay_to_server` messages (`cosim.appconfig.RELAY_TO_SERVER`): the relay server keeps each relayed
   message once, as its sender's; keeping each relay's frame whole made the cellular downlink 0.65-1.2 s late.
 - `reward` flow_merge, and training with `initial_q` 10 and `pooling` last (README, "Training").
@@ -30,9 +35,9 @@ class Study:
 
     yield_at: str = "stop_line"
     junction: str = "lanes"
-    precedence: str = "rule"
+    precedence: str = "radar"
     decision_s: float | None = 1.0
-    credit: str = "made"
+    credit: str = "shielded"
     relay_to_server: str = "messages"
     reward: str = "flow_merge"
     initial_q: float = 10.0
@@ -46,7 +51,7 @@ class Study:
 
     @property
     def decision_label(self) -> str:
-        """The study's decision timing as names say it (`AppConfig.decision_label`: `1s-made`)."""
+        """The study's decision timing as names say it (`AppConfig.decision_label`: `1s-shielded`)."""
         return AppConfig(decision_s=self.decision_s, credit=self.credit).decision_label
 
 

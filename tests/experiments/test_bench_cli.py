@@ -40,7 +40,7 @@ def test_help_lists_the_benchmarks(capsys: pytest.CaptureFixture[str], flag: str
     (["run", "--prior", "maybe"], "prior='maybe' is invalid"),
     (["run", "--prior", "trained", "--reward", "paper_max"],
      "argument --prior: no trained model results/models/"
-     "v2x_scalars_informed-stopline-lanes_paper_max_1s-made_relay-messages.npz: train it with"),
+     "v2x_scalars_informed-stopline-lanes-radar_paper_max_1s-shielded_relay-messages.npz: train it with"),
     (["env", "--mode", "v2v"], "mode='v2v' is invalid"),
     (["env", "--repeats", "0"], "argument --repeats: '0' is not an integer >= 1 and <= 1000"),
     (["kernel", "--flow-rate", "1e9"], "argument --flow-rate: '1e9' is not a number >= 0 and <= 10000"),

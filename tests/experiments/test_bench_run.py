@@ -13,8 +13,8 @@ from experiments.cli import run_cli
 def test_short_run_bench_reports_wall_ratio_split_and_verdict(capsys: pytest.CaptureFixture[str]) -> None:
     assert run_cli("experiments.bench", main, ["run", "--sim-time", "5", "--repeats", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    report = (r"v2x run of 5 s, safety informed-stopline-lanes, decisions 1s-made, reward flow_merge, prior none, "
-              r"relay to server messages: "
+    report = (r"v2x run of 5 s, safety informed-stopline-lanes-radar, decisions 1s-shielded, reward flow_merge, "
+              r"prior none, relay to server messages: "
               r"median wall ([\d.]+) s "
               r"\([\d.]+\); "
               r"bare SUMO ([\d.]+) s; ratio ([\d.]+)x")

@@ -63,19 +63,21 @@ def test_the_command_lines_default_to_the_studys_settings_and_name_algorithm_1s_
     add_decision_options(p)
     add_relay_option(p)
     args = p.parse_args([])
-    assert layer_from_args(args, mode="informed") == STUDY.layer and STUDY.layer.label == "informed-stopline-lanes"
-    assert (args.decision, args.credit, args.relay_to_server) == (1.0, "made", "messages")
-    assert build_config("v2x", safety=STUDY.layer, **decision_from_args(args)).app.decision_label == "1s-made"
+    assert layer_from_args(args, mode="informed") == STUDY.layer and STUDY.layer.label == \
+        "informed-stopline-lanes-radar"
+    assert (args.decision, args.credit, args.relay_to_server) == (1.0, "shielded", "messages")
+    assert build_config("v2x", safety=STUDY.layer, **decision_from_args(args)).app.decision_label == "1s-shielded"
     assert p.parse_args(["--decision", "t_u"]).decision is None  # a decision every t_u, Algorithm 1 as printed
     # the yield point and the junction are informed's choices: another layer keeps its plain label
     assert layer_from_args(args, mode="off").label == "off" and layer_from_args(args, mode="sumo").label == "sumo"
-    assert layer_from_args(p.parse_args(["--yield-at", "at_once", "--junction", "point"]), mode="informed").label == \
-        "informed"
+    assert layer_from_args(p.parse_args(["--yield-at", "at_once", "--junction", "point", "--precedence", "rule"]),
+                           mode="informed").label == "informed"
     with pytest.raises(ConfigError, match="yield_at"):  # a bad choice is refused whatever the layer
         layer_from_args(p.parse_args(["--yield-at", "never"]), mode="off")
-    radar = layer_from_args(p.parse_args(["--precedence", "radar"]), mode="informed")
-    assert radar.label == "informed-stopline-lanes-radar" and SafetyConfig.from_label(radar.label) == radar
-    assert layer_from_args(p.parse_args(["--precedence", "radar"]), mode="sumo").label == "sumo"
+    rule = layer_from_args(p.parse_args(["--precedence", "rule"]), mode="informed")
+    assert rule.label == "informed-stopline-lanes" and SafetyConfig.from_label(rule.label) == rule
+    assert SafetyConfig.from_label(STUDY.layer.label) == STUDY.layer
+    assert layer_from_args(p.parse_args(["--precedence", "rule"]), mode="sumo").label == "sumo"
     # a run behind it asks for its own model, by the command that trains it
-    command = train_command("v2x", build_config("v2x", safety=radar, **decision_from_args(args)).app, "messages")
-    assert " --precedence radar " in command and "--yield-at" not in command
+    command = train_command("v2x", build_config("v2x", safety=rule, **decision_from_args(args)).app, "messages")
+    assert " --precedence rule " in command and "--yield-at" not in command

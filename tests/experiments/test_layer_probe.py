@@ -18,7 +18,7 @@ def _rows(text: str) -> dict[str, dict[str, str]]:
 
 def test_behind_stop_line_the_oracle_fleet_merges_the_ramp_without_accidents(capsys):
     assert main(["--modes", "oracle", "--seeds", "1", "--sim-time", "60", "--yield-at", "stop_line",
-                 "--junction", "point"]) == 0
+                 "--junction", "point", "--precedence", "rule"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("safety informed-stopline, 60 s, 1 seed, ")
     oracle = _rows(out)["oracle"]

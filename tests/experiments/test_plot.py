@@ -7,6 +7,7 @@ import pytest
 
 from experiments import plot
 from experiments.cli import run_cli
+from experiments.study import STUDY
 
 
 def _table(sweep: str) -> pd.DataFrame:
@@ -118,16 +119,16 @@ def test_the_safety_figure_of_borrowed_models_takes_the_lenders_own_runs():
 
 
 def test_the_safety_figure_of_the_studys_layer_is_safety_png_and_another_layers_has_its_own_name(tmp_path):
-    """Learners trained behind the study's layer (informed-stopline-lanes, 1 s decisions), driven behind off and
-    sumo too: the figure orders the layers off, sumo, then the labelled informed one, as `safety.png`; the
+    """Learners trained behind the study's layer (informed-stopline-lanes-radar, 1 s decisions), driven behind off
+    and sumo too: the figure orders the layers off, sumo, then the labelled informed one, as `safety.png`; the
     learners of another layer and timing get a name that says so."""
-    lender = "informed-stopline-lanes"
+    lender = STUDY.layer.label
     one = _table("reward").assign(x=1400.0)
     table = pd.concat([one.assign(safety="informed", prior="trained", decision="t_u"),  # another variant's
                        one.assign(safety=lender, prior="trained"), one.assign(safety="sumo", prior=f"trained-{lender}"),
                        one.assign(safety="off", prior=f"trained-{lender}")])
     variant = {"reward": "flow_merge", "prior": f"trained-{lender}", "outages": "none", "t_u_s": 0.1,
-               "decision": "1s-made", "relay_to_server": "messages"}
+               "decision": STUDY.decision_label, "relay_to_server": "messages"}
     assert sorted(set(plot.safety_runs(table, variant)["safety"])) == [lender, "off", "sumo"]
     drawn = plot.plot_safety(table, tmp_path, variant)
     assert drawn == tmp_path / "safety.png" and drawn.stat().st_size > 10_000
@@ -137,22 +138,24 @@ def test_the_safety_figure_of_the_studys_layer_is_safety_png_and_another_layers_
 
 
 def test_the_safety_figure_compares_layers_not_one_layers_precedences(tmp_path):
-    """The reward table holds the study's layer and the same layer under `--precedence radar`, each from its own
-    model (`trained`): the default sweep draws no safety figure (one layer), rather than the two precedences
-    over `safety.png`; the off/sumo runs of the study's learners still draw it with the study's informed runs."""
-    lender = "informed-stopline-lanes"
-    one = _table("reward").assign(x=1400.0, decision="1s-made", relay_to_server="messages")
+    """The reward table holds the study's layer (`--precedence radar`) and the same layer under `--precedence
+    rule`, each from its own model (`trained`): the default sweep draws no safety figure (one layer), rather than
+    the two precedences over `safety.png`; the off/sumo runs of the study's learners still draw it with the
+    study's informed runs."""
+    lender, rule = STUDY.layer.label, "informed-stopline-lanes"
+    assert lender == f"{rule}-radar"
+    one = _table("reward").assign(x=1400.0, decision=STUDY.decision_label, relay_to_server="messages")
     table = pd.concat([one.assign(safety=lender, prior="trained"),
-                       one.assign(safety=f"{lender}-radar", prior="trained"),
+                       one.assign(safety=rule, prior="trained"),
                        one.assign(safety="off", prior=f"trained-{lender}"),
                        one.assign(safety="sumo", prior=f"trained-{lender}")])
-    variant = {"reward": "flow_merge", "prior": "trained", "outages": "none", "t_u_s": 0.1, "decision": "1s-made",
-               "relay_to_server": "messages"}
+    variant = {"reward": "flow_merge", "prior": "trained", "outages": "none", "t_u_s": 0.1,
+               "decision": STUDY.decision_label, "relay_to_server": "messages"}
     assert plot.plot_safety(table, tmp_path, {**variant, "safety": lender}) is None
-    assert plot.plot_safety(table, tmp_path, {**variant, "safety": f"{lender}-radar"}) is None
+    assert plot.plot_safety(table, tmp_path, {**variant, "safety": rule}) is None
     assert not (tmp_path / "safety.png").exists()
-    assert plot.one_label_per_layer({lender, f"{lender}-radar", "off"}, f"{lender}-radar") == {f"{lender}-radar", "off"}
-    assert plot.one_label_per_layer({lender, f"{lender}-radar", "off"}, "off") == {lender, "off"}
+    assert plot.one_label_per_layer({lender, rule, "off"}, rule) == {rule, "off"}
+    assert plot.one_label_per_layer({lender, rule, "off"}, "off") == {lender, "off"}
     drawn = plot.plot_safety(table, tmp_path, {**variant, "safety": "off", "prior": f"trained-{lender}"})
     assert drawn == tmp_path / "safety.png" and drawn.stat().st_size > 10_000
 

@@ -261,7 +261,8 @@ def test_a_decision_timing_is_in_the_key_the_run_the_model_the_row_and_the_figur
     app = timed.run_config().app
     assert (app.decision_s, app.credit) == (1.0, "made") and plain.run_config().app.decision_s is None
     assert model_path("v2x", app).name == "v2x_scalars_informed_capped_1s-made.npz"
-    assert figure_path(SWEEPS["reward"], "reward", REPO, {"decision": timed.decision}).name == "reward.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"decision": timed.decision}).name == "reward-1s-made.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"decision": STUDY.decision_label}).name == "reward.png"
     assert figure_path(SWEEPS["reward"], "reward", REPO, {"decision": plain.decision}).name == "reward-t_u.png"
     assert sweep_module.row(timed, {"status": "failed", "error": "x"})["decision"] == "1s-made"
     assert sweep_module.row(plain, {"status": "failed", "error": "x"})["decision"] == "t_u"
@@ -297,22 +298,25 @@ def test_what_the_relay_server_keeps_is_in_the_key_the_run_the_row_and_the_figur
 
 
 def test_a_labelled_layers_model_can_drive_behind_another_layer():
-    """`--safety off --prior trained-informed-stopline-lanes`: the run starts from the model trained behind that
-    layer (with the run's own decision timing), and its safety figure is named for it."""
+    """`--safety off --prior trained-informed-stopline-lanes-radar`: the run starts from the model trained behind
+    that layer (with the run's own decision timing), and its safety figure is named for it."""
     spec = RunSpec("reward", "v2x", "scalars", 1400.0, 0, 1400.0, 7.5, 300.0, safety="off", reward="flow_merge",
-                   prior="trained-informed-stopline-lanes", decision_s=1.0, credit="made")
+                   prior=f"trained-{STUDY.layer.label}", decision_s=1.0, credit=STUDY.credit)
     app = spec.run_config().app
-    assert Path(app.qlearning.prior_path).name == "v2x_scalars_informed-stopline-lanes_flow_merge_1s-made.npz"
+    assert Path(app.qlearning.prior_path).name == "v2x_scalars_informed-stopline-lanes-radar_flow_merge_1s-shielded.npz"
     assert app.safety.mode == "off" and app.decision_s == 1.0
     assert safety_path(REPO, sweep_module.figure_variant(spec, spec.prior)).name == "safety-relay-frame.png"
     study = replace(spec, relay_to_server="messages")  # the study's layer, timing and relay server
     assert safety_path(REPO, sweep_module.figure_variant(study, study.prior)).name == "safety.png"
+    rule = replace(study, prior="trained-informed-stopline-lanes", credit="made")  # the settings before radar
+    assert safety_path(REPO, sweep_module.figure_variant(rule, rule.prior)).name == \
+        "safety-informed-stopline-lanes-1s-made.png"
     behind = replace(spec, prior="trained-informed", decision_s=None, credit="chosen")
     assert safety_path(REPO, sweep_module.figure_variant(behind, behind.prior)).name == \
         "safety-informed-t_u-relay-frame.png"
-    own = RunSpec(**{**asdict(spec), "safety": "informed-stopline-lanes"})
+    own = RunSpec(**{**asdict(spec), "safety": STUDY.layer.label})
     assert own.prior == "trained"  # the layer's own model: the same run as the sweep of that layer makes
-    assert own.key == "v2x_scalars_informed-stopline-lanes_flow_merge_trained_1s-made_x1400_t300_seed0"
+    assert own.key == "v2x_scalars_informed-stopline-lanes-radar_flow_merge_trained_1s-shielded_x1400_t300_seed0"
 
 
 def test_a_changed_safety_layer_is_in_the_key_the_run_and_the_model_and_keeps_the_seed():

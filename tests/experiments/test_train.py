@@ -21,7 +21,7 @@ from experiments.study import STUDY
 
 REPO = Path(__file__).resolve().parents[2]
 #: The V2X model `experiments.train --mode v2x` writes with its defaults, the study's (`experiments.study`).
-STUDY_V2X = "v2x_scalars_informed-stopline-lanes_flow_merge_1s-made_relay-messages"
+STUDY_V2X = "v2x_scalars_informed-stopline-lanes-radar_flow_merge_1s-shielded_relay-messages"
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 
@@ -50,7 +50,7 @@ def test_training_writes_the_model_its_sidecar_and_the_curves(trained):
     assert meta["training"]["mode"] == "v2x" and meta["training"]["safety"] == "informed"
     assert meta["training"]["run_config"]["app"]["safety"]["yield_at"] == STUDY.yield_at
     assert (meta["training"]["initial_q"], meta["training"]["pooling"]) == (STUDY.initial_q, STUDY.pooling)
-    assert (trained / "results" / "train_informed-stopline-lanes_1s-made.png").stat().st_size > 10_000
+    assert (trained / "results" / "train_informed-stopline-lanes-radar_1s-shielded.png").stat().st_size > 10_000
 
 
 def test_a_run_starts_from_the_trained_model(trained):
@@ -92,11 +92,11 @@ def test_a_decision_timing_trains_its_own_model_and_runs_find_it_by_that_timing(
     done = _cli("experiments.train", "--mode", "oracle", "--episodes", "1", "--episode-time", "10", *timing,
                 cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    model = tmp_path / "results" / "models" / "oracle_scalars_informed-stopline-lanes_flow_merge.npz"
+    model = tmp_path / "results" / "models" / "oracle_scalars_informed-stopline-lanes-radar_flow_merge.npz"
     meta = json.loads(model.with_suffix(".json").read_text())
     assert meta["training"]["run_config"]["app"]["decision_s"] is None
     assert meta["training"]["run_config"]["app"]["credit"] == "chosen"
-    assert (tmp_path / "results" / "train_informed-stopline-lanes.png").is_file()
+    assert (tmp_path / "results" / "train_informed-stopline-lanes-radar.png").is_file()
     done = _cli("experiments.run", "--mode", "oracle", "--sim-time", "5", "--prior", "trained", *timing,
                 "--out", "run.json", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -104,7 +104,8 @@ def test_a_decision_timing_trains_its_own_model_and_runs_find_it_by_that_timing(
     assert app["qlearning"]["prior_path"] == f"results/models/{model.name}" and app["decision_s"] is None
     done = _cli("experiments.run", "--mode", "oracle", "--sim-time", "5", "--prior", "trained", "--decision", "t_u",
                 cwd=tmp_path)
-    assert done.returncode == 2 and "oracle_scalars_informed-stopline-lanes_flow_merge_t_u-made.npz" in done.stderr
+    assert done.returncode == 2
+    assert "oracle_scalars_informed-stopline-lanes-radar_flow_merge_t_u-shielded.npz" in done.stderr
     assert "--reward flow_merge --decision t_u --episodes K" in done.stderr
 
 
@@ -137,7 +138,8 @@ def test_training_improves_the_oracle_fleet(tmp_path):
     episodes make too few updates to show it: 4.04 first, 3.39 over the last two; its models train 60 episodes
     of 120 s.)"""
     budget = ("--episodes", "5", "--episode-time", "60", "--decision", "t_u", "--credit", "chosen", "--pooling",
-              "cumulative", "--initial-q", "0", "--yield-at", "at_once", "--junction", "point")
+              "cumulative", "--initial-q", "0", "--yield-at", "at_once", "--junction", "point",
+              "--precedence", "rule")
     done = _cli("experiments.train", "--mode", "oracle", *budget, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     model = tmp_path / "results" / "models" / "oracle_scalars_informed_flow_merge.json"
@@ -179,7 +181,7 @@ def test_several_training_seeds_are_pooled_visit_weighted_and_reused(tmp_path):
     assert done.returncode == 0, done.stderr
     assert _cli("experiments.train", *quick, "--seed", "1", cwd=alone_root).returncode == 0
     models = pooled_root / "results" / "models"
-    name = "none_none_informed-stopline-lanes_flow_merge_1s-made"
+    name = "none_none_informed-stopline-lanes-radar_flow_merge_1s-shielded"
     seed0, seed1 = (load_q_table(models / "seeds" / f"{name}_seed{k}.npz") for k in (0, 1))
     alone = load_q_table(alone_root / "results" / "models" / f"{name}.npz")
     assert np.array_equal(seed1[0], alone[0]) and np.array_equal(seed1[1], alone[1])
