@@ -9,7 +9,7 @@ that a key never changes meaning when a default does.
   the highway is braked to a stop after its departure and blocks the ramp for good (README, "Safety layer").
 - `precedence` radar (`cosim.safety`): under rule a ramp and a highway vehicle inside the junction can each
   wait for the other for good, since the rule orders them by distance to the merge point while each one's
-  radar orders them along the converging lanes (README, "The junction without its deadlock").
+  radar orders them along the converging lanes (README, "Safety layer": who goes first on the junction).
 - `decision_s` 1 s, `credit` shielded (`cosim.appconfig.AppConfig`): Flow's RL step in its merge example, and a
   Q-update that credits the speed change the layer let through (post-posed shielding, Alshiekh et al.,
   AAAI 2018), except where the speed is what the chosen action gives clipped to [0, top speed]; with
