@@ -8,6 +8,7 @@ names a prior, how it checks one). An option left at None keeps the mode's prese
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -17,9 +18,9 @@ from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, LAYER_CHOICES, PRECEDENCES, YIELD_POINTS, SafetyConfig
 from experiments.cli import number
-from experiments.models import DEFAULT_T_U_S, PRIORS, model_path, prior_app
+from experiments.models import DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, PRIORS, model_path, prior_app
 from experiments.study import STUDY
-from radios.config import MAX_TIME_S
+from radios.config import MAX_TIME_S, ConfigError
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 
@@ -27,7 +28,8 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
                  sim_time_s: float = 300.0, seed: int = 0, fedavg: str | None = None,
                  safety: SafetyConfig | None = None, reward_form: str = "capped", t_u_s: float = DEFAULT_T_U_S,
                  penetration: float | None = None, initial_q: float | None = None, prior: str | Path | None = None,
-                 decision_s: float | None = None, credit: str = "chosen", comm_kind: str | None = None,
+                 decision_s: float | None = None, credit: str = "chosen", freshness_s: float = DEFAULT_FRESHNESS_S,
+                 comm_kind: str | None = None,
                  radio_scenario: str | None = None, relay_to_server: str | None = None,
                  shares: tuple[float, ...] | None = None, bs_outages_s: tuple[tuple[float, float], ...] = (),
                  server_outages_s: tuple[tuple[float, float], ...] = ()) -> RunConfig:
@@ -37,7 +39,7 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
     None: the default, "frame").
 
     `decision_s` and `credit`: the learners' decision timing (`cosim.appconfig.AppConfig`; None and "chosen"
-    are Algorithm 1 as printed).
+    are Algorithm 1 as printed); `freshness_s`: how old a message the application still acts on.
 
     `prior`: None or "none" (an empty table), "trained" (`experiments.train`'s model of this mode and
     application), "trained-<safety layer>" (the same, trained behind that layer) or a model's path.
@@ -54,7 +56,7 @@ def build_config(mode: str, *, flow_rate_veh_h: float = 1400.0, departure_speed_
     qlearning = app.qlearning if initial_q is None else replace(app.qlearning, initial_q=initial_q)
     app = replace(app, fedavg=fedavg or app.fedavg, safety=safety or SafetyConfig(), reward_form=reward_form,
                   t_u_s=t_u_s, penetration=app.penetration if penetration is None else penetration,
-                  qlearning=qlearning, decision_s=decision_s, credit=credit)
+                  qlearning=qlearning, decision_s=decision_s, credit=credit, freshness_s=freshness_s)
     if prior is not None and prior != "none":
         model = (model_path(mode, prior_app(app, prior), relay_to_server=comm.relay_to_server) if prior in PRIORS
                  else Path(prior))
@@ -87,7 +89,8 @@ def add_layer_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_decision_options(p: argparse.ArgumentParser) -> None:
-    """The learners' decision timing (`cosim.appconfig.AppConfig.decision_s` and `credit`): --decision, --credit."""
+    """The learners' timing (`cosim.appconfig.AppConfig`): when they decide and which action an update credits,
+    --decision and --credit, and how old a message they act on, --freshness."""
     p.add_argument("--decision", type=decision_interval, default=STUDY.decision_s, metavar="S|t_u",
                    help=f"the learners decide (update and choose) every S s, a multiple of t_u, while they observe and "
                    f"send every t_u (default {STUDY.decision_s:g}, the study's and Flow's RL step; t_u: every t_u, "
@@ -96,6 +99,11 @@ def add_decision_options(p: argparse.ArgumentParser) -> None:
                    f"(default {STUDY.credit}, the study's; made: the one nearest the speed change the safety layer let "
                    f"through, post-posed shielding; shielded: made where the layer capped the speed, else the one "
                    f"chosen; {AppConfig.credit}: the one chosen, as Algorithm 1)")
+    p.add_argument("--freshness", type=freshness_horizon, default=STUDY_FRESHNESS, metavar="S|Nt_u",
+                   help=f"how old a message the application still acts on (safety layer, federation, relays): S s, "
+                   f"or N update intervals (default {STUDY_FRESHNESS}, the study's: "
+                   f"{STUDY.freshness_s(DEFAULT_T_U_S):g} s at the paper's t_u; {DEFAULT_FRESHNESS_S:g}: AppConfig's, "
+                   "whatever t_u)")
 
 
 def add_relay_option(p: argparse.ArgumentParser) -> None:
@@ -122,6 +130,35 @@ def decision_interval(text: str) -> float | None:
 decision_interval.__name__ = "decision interval"
 
 
-def decision_from_args(args: argparse.Namespace) -> dict[str, Any]:
-    """The `build_config` keywords that `add_decision_options` describe."""
-    return {"decision_s": args.decision, "credit": args.credit}
+STUDY_FRESHNESS = f"{STUDY.freshness_updates:g}t_u"
+
+
+def horizon_s(freshness: str, t_u_s: float) -> float:
+    """A freshness horizon in seconds from `S` (seconds) or `Nt_u` (N update intervals of `t_u_s`, to the
+    nanosecond); ConfigError naming `freshness` for anything else."""
+    text = freshness.strip()
+    try:
+        value = float(text.removesuffix("t_u")) if text else math.nan
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value <= MAX_TIME_S:
+        raise ConfigError("freshness", freshness, f"a number of seconds in (0, {MAX_TIME_S:g}], or of update "
+                          f"intervals (e.g. {STUDY_FRESHNESS})")
+    return round(value * t_u_s, 9) if text.endswith("t_u") else value
+
+
+def freshness_horizon(text: str) -> str:
+    """An argparse type: a freshness horizon `S` or `Nt_u` (`horizon_s`), kept as text until t_u is known."""
+    try:
+        horizon_s(text, DEFAULT_T_U_S)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {exc.accepted}") from None
+    return text
+
+
+freshness_horizon.__name__ = "freshness horizon"
+
+
+def decision_from_args(args: argparse.Namespace, t_u_s: float) -> dict[str, Any]:
+    """The `build_config` keywords that `add_decision_options` describe, at update interval `t_u_s`."""
+    return {"decision_s": args.decision, "credit": args.credit, "freshness_s": horizon_s(args.freshness, t_u_s)}

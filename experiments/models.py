@@ -26,6 +26,7 @@ MODELS_DIR = Path("results") / "models"
 
 DEFAULT_T_U_S = AppConfig().t_u_s
 DEFAULT_DECISION = AppConfig().decision_label
+DEFAULT_FRESHNESS_S = AppConfig().freshness_s
 #: Every safety layer's label (`SafetyConfig.label`: its mode, then -stopline, -lanes and -radar for those
 #: choices).
 LAYER_LABELS = tuple(SafetyConfig(mode=mode, yield_at=at, junction=junction, precedence=first).label
@@ -42,12 +43,19 @@ def t_u_tag(t_u_s: float) -> str:
     return "" if t_u_s == DEFAULT_T_U_S else f"tu{t_u_s:g}"
 
 
+def freshness_tag(freshness_s: float) -> str:
+    """How names tell a freshness horizon apart: "" for `AppConfig`'s 1 s, else e.g. "fresh10s"."""
+    return "" if freshness_s == DEFAULT_FRESHNESS_S else f"fresh{freshness_s:g}s"
+
+
+
 def model_name(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:
     """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s,
-    `_<decision>` for decisions other than every t_u crediting the action chosen (`AppConfig.decision_label`)
-    and `_relay-<setting>` for a mode with relays whose server keeps other than frames: one trained model per
-    mode, federation, safety layer (`SafetyConfig.label`), reward, update interval, decision timing and, where
-    relays carry messages, what the server keeps of them (what a table learnt depends on all of them)."""
+    `_fresh<S>s` for a freshness horizon other than 1 s, `_<decision>` for decisions other than every t_u
+    crediting the action chosen (`AppConfig.decision_label`) and `_relay-<setting>` for a mode with relays whose
+    server keeps other than frames: one trained model per mode, federation, safety layer (`SafetyConfig.label`),
+    reward, update interval, freshness horizon, decision timing and, where relays carry messages, what the server
+    keeps of them (what a table learnt depends on all of them)."""
     relay = relay_tag(relay_to_server) if has_relays(mode) else ""
     return f"{mode}_{app.fedavg}_{app.safety.label}_{app.reward_form}{timing_suffix(app)}{f'_{relay}' if relay else ''}"
 
@@ -70,9 +78,11 @@ def trained_relay_to_server(training: dict[str, Any]) -> str:
 
 
 def timing_suffix(app: AppConfig) -> str:
-    """`_tu<t_u>` for an update interval other than 0.1 s, then `_<decision>` for a decision timing other than
-    Algorithm 1's (`decision_tag`): what names of models and their curves end with."""
-    return "".join(f"_{tag}" for tag in (t_u_tag(app.t_u_s), decision_tag(app.decision_label)) if tag)
+    """`_tu<t_u>` for an update interval other than 0.1 s, `_fresh<S>s` for a freshness horizon other than 1 s,
+    then `_<decision>` for a decision timing other than Algorithm 1's (`decision_tag`): what names of models and
+    their curves end with."""
+    tags = (t_u_tag(app.t_u_s), freshness_tag(app.freshness_s), decision_tag(app.decision_label))
+    return "".join(f"_{tag}" for tag in tags if tag)
 
 
 def decision_tag(label: str) -> str:
@@ -89,7 +99,8 @@ def trained_app(training: dict[str, Any]) -> AppConfig:
     _, app = mode_preset(training["mode"])
     return replace(app, fedavg=training["fedavg"], safety=SafetyConfig(mode=training["safety"], **layer),
                    reward_form=training["reward"], t_u_s=training.get("t_u_s", DEFAULT_T_U_S),
-                   decision_s=stored.get("decision_s"), credit=stored.get("credit", AppConfig.credit))
+                   decision_s=stored.get("decision_s"), credit=stored.get("credit", AppConfig.credit),
+                   freshness_s=stored.get("freshness_s", DEFAULT_FRESHNESS_S))
 
 
 def model_path(mode: str, app: AppConfig, models_dir: Path = MODELS_DIR, *,
@@ -118,6 +129,7 @@ def train_command(mode: str, app: AppConfig, relay_to_server: str = CommConfig.r
     if app.decision_s != STUDY.decision_s:
         options += " --decision " + ("t_u" if app.decision_s is None else f"{app.decision_s:g}")
     options += f" --credit {app.credit}" if app.credit != STUDY.credit else ""
+    options += f" --freshness {app.freshness_s:g}" if app.freshness_s != STUDY.freshness_s(app.t_u_s) else ""
     options += (f" --relay-to-server {relay_to_server}" if relay_to_server != STUDY.relay_to_server and has_relays(mode)
                 else "")
     layer = "".join(f" --{name.replace('_', '-')} {getattr(app.safety, name)}" for name in LAYER_CHOICES

@@ -22,7 +22,7 @@ import pandas as pd
 
 from cosim.safety import SafetyConfig
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
-from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, t_u_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, t_u_tag
 from experiments.study import STUDY
 from experiments.sweeps import SWEEPS, Sweep
 
@@ -70,11 +70,15 @@ def figure_path(sweep: Sweep, name: str, out: Path, variant: dict[str, str | flo
 
 def variant_suffix(variant: dict[str, str | float]) -> str:
     """What a figure's name adds where its runs differ from the study's (`experiments.study`; a column left out
-    is the study's): another safety layer (`-informed`, `-off`), t_u (`-tu1`), decision timing (`-t_u`), relay
+    is the study's): another safety layer (`-informed`, `-off`), t_u (`-tu1`), freshness horizon than the study's
+    at that t_u (`-fresh1s`), decision timing (`-t_u`), relay
     server (`-relay-frame`) and outages (`-bs100-130`). Records and models keep their own names, which tag
     what differs from the paper's Algorithm 1."""
     differs = {c: str(variant[c]) for c in VARIANT_DEFAULTS if c in variant and variant[c] != VARIANT_DEFAULTS[c]}
-    tags = (differs.get("safety", ""), t_u_tag(float(variant.get("t_u_s", DEFAULT_T_U_S))), differs.get("decision", ""),
+    t_u_s = float(variant.get("t_u_s", DEFAULT_T_U_S))
+    freshness_s = float(variant.get("freshness_s", STUDY.freshness_s(t_u_s)))
+    tags = (differs.get("safety", ""), t_u_tag(t_u_s),
+            f"fresh{freshness_s:g}s" if freshness_s != STUDY.freshness_s(t_u_s) else "", differs.get("decision", ""),
             f"relay-{differs['relay_to_server']}" if "relay_to_server" in differs else "", differs.get("outages", ""))
     return "".join(f"-{tag}" for tag in tags if tag)
 
@@ -109,15 +113,18 @@ def read_table(csv: Path, sweep: Sweep) -> pd.DataFrame:
 #: The columns that tell one variant of a run from another, with the value of the records made before
 #: each existed (no safety layer, Eq. (1), empty tables, no outages), and the default a figure shows otherwise.
 VARIANT_COLUMNS: dict[str, str | float] = {"safety": "off", "reward": "capped", "prior": "none", "outages": "none",
-                                           "t_u_s": DEFAULT_T_U_S, "decision": DEFAULT_DECISION,
-                                           "relay_to_server": "frame"}
-#: The study's runs (`experiments.study`), which a figure shows when its table holds several of a column.
+                                           "t_u_s": DEFAULT_T_U_S, "freshness_s": DEFAULT_FRESHNESS_S,
+                                           "decision": DEFAULT_DECISION, "relay_to_server": "frame"}
+#: The study's runs (`experiments.study`), which a figure shows when its table holds several of a column (the
+#: freshness horizon: the study's at the variant's t_u, `default_variant`).
 VARIANT_DEFAULTS: dict[str, str | float] = {"safety": STUDY.layer.label, "reward": STUDY.reward, "prior": "trained",
                                             "outages": "none", "t_u_s": DEFAULT_T_U_S,
+                                            "freshness_s": STUDY.freshness_s(DEFAULT_T_U_S),
                                             "decision": STUDY.decision_label, "relay_to_server": STUDY.relay_to_server}
 #: The plot command's option of each variant column.
 VARIANT_OPTIONS = {"safety": ("--safety", str), "reward": ("--reward", str), "prior": ("--prior", str),
-                   "outages": ("--outages", str), "t_u_s": ("--t-u", float), "decision": ("--decision", str),
+                   "outages": ("--outages", str), "t_u_s": ("--t-u", float), "freshness_s": ("--freshness", float),
+                   "decision": ("--decision", str),
                    "relay_to_server": ("--relay-to-server", str)}
 
 
@@ -126,11 +133,18 @@ def with_variants(table: pd.DataFrame) -> pd.DataFrame:
     return table.assign(**{c: table[c].fillna(old) if c in table else old for c, old in VARIANT_COLUMNS.items()})
 
 
-def default_variant(table: pd.DataFrame) -> dict[str, str | float]:
-    """The variant a figure shows by default: per column, the table's only value, else the sweep's default."""
+def default_variant(table: pd.DataFrame, given: dict[str, str | float | None] | None = None) -> dict[str, str | float]:
+    """The variant a figure shows: the columns `given` (None: not given), and per other column the table's only
+    value, else the study's; the freshness horizon's among the runs at the variant's t_u, else the study's there."""
     table = with_variants(table)
-    present = {c: set(table[c]) for c in VARIANT_COLUMNS}
-    return {c: values.pop() if len(values) == 1 else VARIANT_DEFAULTS[c] for c, values in present.items()}
+    given = {c: v for c, v in (given or {}).items() if v is not None}
+    variant = {}
+    for column in VARIANT_COLUMNS:
+        values = set(table[column] if column != "freshness_s" else
+                     table.loc[table["t_u_s"] == float(variant["t_u_s"]), column])
+        study = STUDY.freshness_s(float(variant["t_u_s"])) if column == "freshness_s" else VARIANT_DEFAULTS[column]
+        variant[column] = given.get(column, values.pop() if len(values) == 1 else study)
+    return variant
 
 
 def of_variant(table: pd.DataFrame, variant: dict[str, str | float]) -> pd.DataFrame:
@@ -140,14 +154,18 @@ def of_variant(table: pd.DataFrame, variant: dict[str, str | float]) -> pd.DataF
 
 
 def variant_label(variant: dict[str, str | float]) -> str:
-    """The variant's columns as a figure says them, in the table's order (those given), on one line."""
+    """The variant's columns as a figure says them, in the table's order (those given), on one line (a
+    freshness horizon of 1 s, `AppConfig`'s, left unsaid, as before it was an option)."""
     def say(column: str, value: str | float) -> str:
         if column == "t_u_s":
             return f"t_u {float(value):g} s"
         if column == "relay_to_server":
             return f"relay to server {value}"
+        if column == "freshness_s":
+            return f"freshness {float(value):g} s"
         return f"decisions {value}" if column == "decision" else f"{column} {value}"
-    return ", ".join(say(c, variant[c]) for c in VARIANT_COLUMNS if c in variant)
+    return ", ".join(say(c, variant[c]) for c in VARIANT_COLUMNS if c in variant
+                     and (c != "freshness_s" or float(variant[c]) != DEFAULT_FRESHNESS_S))
 
 
 def title_label(variant: dict[str, str | float]) -> str:
@@ -158,7 +176,7 @@ def title_label(variant: dict[str, str | float]) -> str:
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
     """Draw one sweep's figure from the runs of one variant (safety layer, reward, prior, outages) of its tidy
     table (default: `default_variant`); returns the PNG path."""
-    variant = {**default_variant(table), **(variant or {})}
+    variant = default_variant(table, variant)
     path = figure_path(sweep, str(table["sweep"].iloc[0]), out, variant)
     table = of_variant(table, variant)
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
@@ -285,7 +303,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"experiments.plot: no {csv}, skipped", file=sys.stderr)
             continue
         table = read_table(csv, sweep)
-        variant = {c: v if getattr(args, c) is None else getattr(args, c) for c, v in default_variant(table).items()}
+        variant = default_variant(table, {c: getattr(args, c) for c in VARIANT_OPTIONS})
         if of_variant(table, variant).empty:
             raise UsageError(f"{csv} has no runs of {variant_label(variant)}")
         tables[name] = table, variant

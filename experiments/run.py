@@ -29,7 +29,7 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
-from experiments.models import check_run_prior, decision_tag, relay_tag
+from experiments.models import check_run_prior, decision_tag, freshness_tag, relay_tag
 from experiments.records import provenance, write_record
 from experiments.study import STUDY
 from experiments.sweeps import outage_name
@@ -93,6 +93,8 @@ def default_out(cfg: RunConfig, mode: str) -> Path:
     variant = cfg.app.safety.mode if cfg.app else "sumo"  # and the reward and prior when not the defaults
     if cfg.app is not None and cfg.app.reward_form != "capped":
         variant += f"_{cfg.app.reward_form}"
+    if cfg.app is not None and freshness_tag(cfg.app.freshness_s):
+        variant += f"_{freshness_tag(cfg.app.freshness_s)}"
     if cfg.app is not None and decision_tag(cfg.app.decision_label):
         variant += f"_{cfg.app.decision_label}"
     if cfg.app is not None and cfg.app.qlearning.prior_path:
@@ -131,8 +133,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     cfg = build_config(args.mode, flow_rate_veh_h=args.flow_rate, departure_speed_m_s=args.departure_speed,
                        sim_time_s=args.sim_time, seed=int(args.seed), fedavg=args.fedavg, safety=safety,
                        reward_form=args.reward, t_u_s=args.t_u, penetration=args.penetration,
-                       initial_q=args.initial_q, prior=args.prior, **decision_from_args(args), comm_kind=args.comm,
-                       radio_scenario=args.scenario, relay_to_server=args.relay_to_server,
+                       initial_q=args.initial_q, prior=args.prior, **decision_from_args(args, args.t_u),
+                       comm_kind=args.comm, radio_scenario=args.scenario, relay_to_server=args.relay_to_server,
                        shares=_shares(args.shares),
                        bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
     check_run_prior(cfg, args.mode, args.prior)

@@ -15,6 +15,10 @@ that a key never changes meaning when a default does.
   AAAI 2018), except where the speed is what the chosen action gives clipped to [0, top speed]; with
   decisions every t_u crediting the action chosen the trained fleets queue at 1.4-2.0 m/s, and under made a
   "decelerate" at a standstill is credited to "keep speed", so a free head vehicle can stand for good.
+- `freshness_updates` 10 (`cosim.appconfig.AppConfig.freshness_s`): a message counts as known for 10 update
+  intervals, the 1 s of `AppConfig` at the paper's t_u of 0.1 s, so a receiver tolerates the same nine lost
+  messages in a row at every t_u; a fixed 1 s at t_u = 1 s lets every message go stale as the next is due,
+  and the fleets with radios ran blind there (README, "Results at t_u = 1 s").
 - `relay_to_server` messages (`cosim.appconfig.RELAY_TO_SERVER`): the relay server keeps each relayed
   message once, as its sender's; keeping each relay's frame whole made the cellular downlink 0.65-1.2 s late.
 - `reward` flow_merge, and training with `initial_q` 10 and `pooling` last (README, "Training").
@@ -30,14 +34,15 @@ from cosim.safety import SafetyConfig
 
 @dataclass(frozen=True)
 class Study:
-    """The study's settings: the `informed` layer's choices, the decision timing, the relay server, the reward
-    and how `experiments.train` starts and pools its tables."""
+    """The study's settings: the `informed` layer's choices, the decision timing, the freshness horizon, the
+    relay server, the reward and how `experiments.train` starts and pools its tables."""
 
     yield_at: str = "stop_line"
     junction: str = "lanes"
     precedence: str = "radar"
     decision_s: float | None = 1.0
     credit: str = "shielded"
+    freshness_updates: float = 10.0
     relay_to_server: str = "messages"
     reward: str = "flow_merge"
     initial_q: float = 10.0
@@ -48,6 +53,10 @@ class Study:
         """The `informed` layer with the study's choices."""
         return SafetyConfig(mode="informed", yield_at=self.yield_at, junction=self.junction,
                             precedence=self.precedence)
+
+    def freshness_s(self, t_u_s: float) -> float:
+        """The study's freshness horizon at update interval `t_u_s`: `freshness_updates` intervals."""
+        return round(self.freshness_updates * t_u_s, 9)
 
     @property
     def decision_label(self) -> str:

@@ -58,8 +58,8 @@ SECTION_COLUMNS = tuple(f"accidents_{section}" for section in ROAD_SECTIONS.valu
 CAUSE_COLUMNS = tuple(f"accidents_{cause}" for cause in CAUSES)
 #: Throughput, so that a road that jams does not look safer (from the record's `traffic`).
 TRAFFIC_COLUMNS = ("accidents_per_1000_departed", "insertion_backlog", "mean_speed_m_s")
-COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "relay_to_server", "outages",
-           "x", "seed_index",
+COLUMNS = ("sweep", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "freshness_s", "decision",
+           "relay_to_server", "outages", "x", "seed_index",
            "seed", "flow_rate_veh_h", "departure_speed_m_s", "sim_time_s", "status", "accidents", *SECTION_COLUMNS,
            *CAUSE_COLUMNS, "cumulative_reward", "departed", "arrived", *TRAFFIC_COLUMNS, "learners",
            "merge_gap_known_share", "safety_override_share", "wall_s", "error")
@@ -240,8 +240,8 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
             planned_ok += record["status"] == "ok"
     # One row order whatever the command (so the CSV does not change when the same runs are re-aggregated).
     table = pd.DataFrame(rows, columns=list(COLUMNS))
-    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "decision", "relay_to_server", "outages",
-             "seed_index"]
+    order = ["x", "mode", "fedavg", "safety", "reward", "prior", "t_u_s", "freshness_s", "decision", "relay_to_server",
+             "outages", "seed_index"]
     table = table.sort_values(order, kind="stable", ignore_index=True)
     if specs:
         table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
@@ -253,7 +253,8 @@ def figure_variant(spec: RunSpec, prior: str) -> dict[str, str | float]:
     """The variant a sweep's figures draw and are named by: its runs' columns, with the prior as asked (a
     layer's own `trained-<layer>` is `trained` in the specs)."""
     return {"safety": spec.safety, "reward": spec.reward, "prior": prior, "outages": spec.outages,
-            "t_u_s": spec.t_u_s, "decision": spec.decision, "relay_to_server": spec.relay_to_server}
+            "t_u_s": spec.t_u_s, "freshness_s": spec.freshness_s, "decision": spec.decision,
+            "relay_to_server": spec.relay_to_server}
 
 
 def parser() -> ArgumentParser:
@@ -273,10 +274,12 @@ def parser() -> ArgumentParser:
                    f"{STUDY.reward}, Flow's merge reward, which the committed models are trained with; capped is the "
                    "paper's Eq. (1), behind which the fleet learns to stand still)")
     p.add_argument("--prior", default="trained", help="what every vehicle starts from: trained (the default: "
-                   "results/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>][_relay-<setting>].npz of "
-                   "experiments.train, e.g. v2x_scalars_informed-stopline-lanes_flow_merge_1s-made_relay-messages.npz "
-                   "for the defaults), trained-<safety> (that model trained behind another safety layer, as "
-                   "safety.png compares layers) or none (an empty table)")
+                   "results/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_fresh<S>s][_<decision>][_relay-<setting>]"
+                   ".npz of experiments.train, e.g. "
+                   "v2x_scalars_informed-stopline-lanes-radar_flow_merge_1s-shielded_relay-messages.npz for the "
+                   "defaults), "
+                   "trained-<safety> (that model trained behind another safety layer, as safety.png compares layers) "
+                   "or none (an empty table)")
     p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
@@ -322,9 +325,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         quick_values = (QUICK_SIM_TIME_S, 2 * QUICK_SIM_TIME_S) if args.quick and name == "sim_time" else None
         specs = plan(sweep, seeds=seeds, modes=modes, fedavgs=fedavgs, values=values or quick_values,
                      sim_time_s=QUICK_SIM_TIME_S if args.quick else None, long=args.long,
-                     safety=layer, reward=args.reward, prior=args.prior, t_u_s=args.t_u, **decision_from_args(args),
-                     relay_to_server=args.relay_to_server, bs_outages_s=tuple(args.bs_outage),
-                     server_outages_s=tuple(args.server_outage))
+                     safety=layer, reward=args.reward, prior=args.prior, t_u_s=args.t_u,
+                     **decision_from_args(args, args.t_u), relay_to_server=args.relay_to_server,
+                     bs_outages_s=tuple(args.bs_outage), server_outages_s=tuple(args.server_outage))
         shortest = min(spec.sim_time_s for spec in specs)
         check_intervals("--bs-outage", args.bs_outage, shortest)
         check_intervals("--server-outage", args.server_outage, shortest)

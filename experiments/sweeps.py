@@ -19,7 +19,16 @@ from cosim.fedavg import FEDAVG_MODES
 from cosim.runconfig import RunConfig
 from cosim.safety import SafetyConfig
 from experiments.configs import build_config
-from experiments.models import DEFAULT_DECISION, DEFAULT_T_U_S, PRIORS, check_run_prior, relay_tag, t_u_tag
+from experiments.models import (
+    DEFAULT_DECISION,
+    DEFAULT_FRESHNESS_S,
+    DEFAULT_T_U_S,
+    PRIORS,
+    check_run_prior,
+    freshness_tag,
+    relay_tag,
+    t_u_tag,
+)
 from radios.config import ConfigError, check_choice
 
 
@@ -92,6 +101,9 @@ class RunSpec:
     #: time (`cosim.simulation.run_to`, the same as a run of that length), so the seed does not depend on x.
     #: (False in records made before, each time then a run of its own.)
     one_run: bool = False
+    #: How old a message the application still acts on (`cosim.appconfig.AppConfig.freshness_s`; records made
+    #: before it was an option are 1 s runs).
+    freshness_s: float = DEFAULT_FRESHNESS_S
 
     def __post_init__(self) -> None:
         # A record's JSON holds lists: the spec read back from it is the same value as the one that ran.
@@ -121,6 +133,7 @@ class RunSpec:
     def key(self) -> str:
         variant = "".join(f"_{v}" for v, default in ((self.safety, "off"), (self.reward, "capped"),
                                                       (self.prior, "none"), (t_u_tag(self.t_u_s), ""),
+                                                      (freshness_tag(self.freshness_s), ""),
                                                       (self.decision, DEFAULT_DECISION),
                                                       (relay_tag(self.relay_to_server), ""))
                           if v != default)
@@ -135,8 +148,8 @@ class RunSpec:
                             seed=self.seed, fedavg=None if self.mode == "none" else self.fedavg,  # none: no FL
                             safety=SafetyConfig.from_label(self.safety), reward_form=self.reward, t_u_s=self.t_u_s,
                             prior=self.prior, decision_s=self.decision_s, credit=self.credit,
-                            relay_to_server=self.relay_to_server, bs_outages_s=self.bs_outages_s,
-                            server_outages_s=self.server_outages_s)
+                            freshness_s=self.freshness_s, relay_to_server=self.relay_to_server,
+                            bs_outages_s=self.bs_outages_s, server_outages_s=self.server_outages_s)
 
 
 def outage_name(bs_outages_s: Sequence[tuple[float, float]], server_outages_s: Sequence[tuple[float, float]]) -> str:
@@ -150,7 +163,8 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
          values: tuple[float, ...] | None = None, sim_time_s: float | None = None,
          long: bool = False, safety: str = "informed", reward: str = "capped", prior: str = "none",
          t_u_s: float = DEFAULT_T_U_S, decision_s: float | None = None, credit: str = "chosen",
-         relay_to_server: str = CommConfig.relay_to_server, bs_outages_s: tuple[tuple[float, float], ...] = (),
+         freshness_s: float = DEFAULT_FRESHNESS_S, relay_to_server: str = CommConfig.relay_to_server,
+         bs_outages_s: tuple[tuple[float, float], ...] = (),
          server_outages_s: tuple[tuple[float, float], ...] = ()) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order."""
     if seeds < 1:
@@ -177,7 +191,8 @@ def plan(sweep: Sweep, *, seeds: int, modes: tuple[str, ...], fedavgs: tuple[str
                 for i in range(seeds):
                     specs.append(RunSpec(sweep.name, mode, fedavg, float(x), i, flow, speed, time_s, safety,
                                          reward, prior, t_u_s, bs_outages_s, server_outages_s, decision_s,
-                                         credit, relay_to_server, one_run=sweep.parameter == "sim_time"))
+                                         credit, relay_to_server, one_run=sweep.parameter == "sim_time",
+                                         freshness_s=freshness_s))
     for spec in specs:
         check_run_prior(spec.run_config(), spec.mode, spec.prior)  # validates every value before anything runs
     return specs

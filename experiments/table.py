@@ -93,7 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not csv.is_file():
         raise UsageError(f"argument --out: no {csv}: run `python -m experiments.sweep {name}` first")
     table = read_table(csv, SWEEPS[name])
-    variant = {c: v if getattr(args, c) is None else getattr(args, c) for c, v in default_variant(table).items()}
+    variant = default_variant(table, {c: getattr(args, c) for c in VARIANT_OPTIONS})
     runs = of_variant(table, variant)
     if runs.empty:
         raise UsageError(f"{csv} has no runs of {variant_label(variant)}")

@@ -12,9 +12,11 @@ keeps the last episode's table alone. The defaults are the study's (`experiments
 decide every 1 s and credit the action the safety layer let through (`--decision t_u --credit chosen` is
 Algorithm 1 as printed; `cosim.appconfig.AppConfig`), behind `informed` with `--yield-at stop_line
 --junction lanes`, Flow's merge reward, tables starting at 10 (`--initial-q`).
-Writes `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_<decision>][_relay-<setting>].npz`
-with a JSON sidecar (digest, state space, settings, curve) and `<out>/train_<safety>[_tu<t_u>][_<decision>].png`,
-the learning curves of every model of that safety layer, t_u and decision timing. `--seeds 0,1,2,3` trains
+Messages count for 10 update intervals (`--freshness`, the study's), 1 s at the paper's t_u.
+Writes `<out>/models/<mode>_<fedavg>_<safety>_<reward>[_tu<t_u>][_fresh<S>s][_<decision>][_relay-<setting>].npz`
+with a JSON sidecar (digest, state space, settings, curve) and
+`<out>/train_<safety>[_tu<t_u>][_fresh<S>s][_<decision>].png`, the learning curves of every model of that safety
+layer, t_u, freshness horizon and decision timing. `--seeds 0,1,2,3` trains
 one model per training seed (each its own episodes' traffic), kept under `<out>/models/seeds/` and reused
 when asked again with the same settings, and pools them,
 visit-weighted, into the model (the same sample average over all their episodes); its curve is the mean
@@ -60,6 +62,7 @@ from experiments.configs import (
 from experiments.models import (
     DEFAULT_T_U_S,
     file_sha256,
+    freshness_tag,
     has_relays,
     model_path,
     relay_tag,
@@ -129,7 +132,7 @@ def episode_config(args: Any, seed: int, episode: int, prior: Path | None) -> Ru
                         fedavg=None if args.mode == "none" else args.fedavg,  # "none" learns without FL
                         safety=layer_from_args(args, mode=args.safety), reward_form=args.reward, t_u_s=args.t_u,
                         initial_q=args.initial_q, prior=prior, relay_to_server=args.relay_to_server,
-                        **decision_from_args(args))
+                        **decision_from_args(args, args.t_u))
 
 
 def training_settings(args: Any, seed: int) -> dict[str, Any]:
@@ -245,8 +248,8 @@ def mean_curve(curves: Sequence[list[dict[str, Any]]]) -> list[dict[str, Any]]:
 
 
 def curves_path(out: Path, app: AppConfig) -> Path:
-    """`train_<safety>.png`, then `models.timing_suffix` (`_tu1`, `_1s-made`) for another update interval or
-    decision timing."""
+    """`train_<safety>.png`, then `models.timing_suffix` (`_tu1`, `_fresh10s`, `_1s-made`) for another update
+    interval, freshness horizon or decision timing."""
     return out / f"train_{app.safety.label}{timing_suffix(app)}.png"
 
 
@@ -254,6 +257,7 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
     """The learning curves of every model of `app`'s safety layer, update interval and decision timing, side by
     side: reward and accidents per episode."""
     safety = app.safety.label
+    freshness = f", freshness {app.freshness_s:g} s" if freshness_tag(app.freshness_s) else ""
     fig, (reward_ax, accident_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), dpi=120)
     for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
         meta = json.loads(side.read_text())
@@ -272,7 +276,7 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
                 half = np.array([row[f"{metric}_ci95"] for row in meta["curve"]])
                 ax.fill_between(episodes, mean - half, mean + half, color=line.get_color(), alpha=0.2)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update",
-                  title=f"Training (safety {safety},\nt_u {app.t_u_s:g} s, decisions {app.decision_label})")
+                  title=f"Training (safety {safety},\nt_u {app.t_u_s:g} s{freshness}, decisions {app.decision_label})")
     accident_ax.set(xlabel="episode", ylabel="accidents per episode")
     for ax in (reward_ax, accident_ax):
         ax.grid(alpha=0.3)

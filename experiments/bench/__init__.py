@@ -20,7 +20,7 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
-from experiments.models import PRIORS, check_run_prior
+from experiments.models import DEFAULT_T_U_S, PRIORS, check_run_prior
 from experiments.study import STUDY
 from radios.config import MAX_TIME_S, MIN_TIME_S, check_choice
 
@@ -70,6 +70,6 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     check_choice("prior", args.prior, PRIORS)
     config = build_config(args.mode, flow_rate_veh_h=1400.0, sim_time_s=args.sim_time,
                           safety=layer_from_args(args, mode=args.safety), reward_form=args.reward, prior=args.prior,
-                          relay_to_server=args.relay_to_server, **decision_from_args(args))
+                          relay_to_server=args.relay_to_server, **decision_from_args(args, DEFAULT_T_U_S))
     check_run_prior(config, args.mode, args.prior)
     return config

@@ -17,7 +17,7 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
-from experiments.models import model_path, train_command
+from experiments.models import DEFAULT_T_U_S, model_name, model_path, train_command
 from experiments.study import STUDY
 from radios.config import ConfigError
 
@@ -66,7 +66,8 @@ def test_the_command_lines_default_to_the_studys_settings_and_name_algorithm_1s_
     assert layer_from_args(args, mode="informed") == STUDY.layer and STUDY.layer.label == \
         "informed-stopline-lanes-radar"
     assert (args.decision, args.credit, args.relay_to_server) == (1.0, "shielded", "messages")
-    assert build_config("v2x", safety=STUDY.layer, **decision_from_args(args)).app.decision_label == "1s-shielded"
+    app = build_config("v2x", safety=STUDY.layer, **decision_from_args(args, DEFAULT_T_U_S)).app
+    assert app.decision_label == "1s-shielded"
     assert p.parse_args(["--decision", "t_u"]).decision is None  # a decision every t_u, Algorithm 1 as printed
     # the yield point and the junction are informed's choices: another layer keeps its plain label
     assert layer_from_args(args, mode="off").label == "off" and layer_from_args(args, mode="sumo").label == "sumo"
@@ -79,5 +80,30 @@ def test_the_command_lines_default_to_the_studys_settings_and_name_algorithm_1s_
     assert SafetyConfig.from_label(STUDY.layer.label) == STUDY.layer
     assert layer_from_args(p.parse_args(["--precedence", "rule"]), mode="sumo").label == "sumo"
     # a run behind it asks for its own model, by the command that trains it
-    command = train_command("v2x", build_config("v2x", safety=rule, **decision_from_args(args)).app, "messages")
+    app = build_config("v2x", safety=rule, **decision_from_args(args, DEFAULT_T_U_S)).app
+    command = train_command("v2x", app, "messages")
     assert " --precedence rule " in command and "--yield-at" not in command
+
+
+def test_the_freshness_horizon_is_seconds_or_update_intervals_and_names_what_differs_from_1s():
+    p = argparse.ArgumentParser()
+    add_decision_options(p)
+    study = p.parse_args([])  # the study's: 10 update intervals, AppConfig's 1 s at the paper's t_u
+    assert decision_from_args(study, DEFAULT_T_U_S)["freshness_s"] == 1.0
+    assert decision_from_args(study, 1.0)["freshness_s"] == 10.0
+    assert decision_from_args(study, 0.3)["freshness_s"] == 3.0  # to the nanosecond, not 3.0000000000000004
+    fixed = p.parse_args(["--freshness", "1"])
+    assert decision_from_args(fixed, 1.0)["freshness_s"] == 1.0
+    for bad in ("0", "-1t_u", "t_u", "soon", "inf"):
+        with pytest.raises(SystemExit):
+            p.parse_args(["--freshness", bad])
+    # a model trained at t_u = 1 s with the study's 10 s says so in its name; its command needs no --freshness
+    ten = build_config("v2x", safety=STUDY.layer, t_u_s=1.0, **decision_from_args(study, 1.0)).app
+    assert ten.freshness_s == 10.0
+    assert model_name("v2x", ten).endswith("_tu1_fresh10s_1s-shielded")
+    assert "--freshness" not in train_command("v2x", ten)
+    one = build_config("v2x", safety=STUDY.layer, t_u_s=1.0, **decision_from_args(fixed, 1.0)).app
+    assert model_name("v2x", one).endswith("_tu1_1s-shielded")  # 1 s, AppConfig's: the name of before
+    assert " --freshness 1 " in train_command("v2x", one) + " "
+    paper = build_config("v2x", safety=STUDY.layer, **decision_from_args(study, DEFAULT_T_U_S)).app
+    assert "fresh" not in model_name("v2x", paper)  # 1 s at t_u 0.1 s: the models trained before it was an option

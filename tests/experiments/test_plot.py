@@ -172,3 +172,20 @@ def test_a_relay_server_variant_is_drawn_alone_named_and_said(tmp_path):
     assert "relay to server messages" in plot.variant_label(variant)
     assert "relay to server frame" in plot.variant_label(frames)
     assert plot.default_variant(table)["relay_to_server"] == "frame"  # a table from before it has frames
+
+
+def test_the_freshness_horizon_shown_is_the_studys_at_the_update_interval_asked_for(tmp_path):
+    paper = _table("reward").assign(x=1400.0).drop(columns="freshness_s")  # made before the option: 1 s
+    fixed = paper.assign(t_u_s=1.0, cumulative_reward=paper["cumulative_reward"] + 1)  # t_u 1 s, still 1 s
+    scaled = fixed.assign(freshness_s=10.0, cumulative_reward=paper["cumulative_reward"] + 2)  # the study's there
+    both = pd.concat([paper, fixed, scaled])
+    assert plot.default_variant(both)["freshness_s"] == 1.0  # at the paper's t_u the study's is 1 s
+    slow = plot.default_variant(both, {"t_u_s": 1.0})
+    assert slow["freshness_s"] == 10.0 and set(plot.of_variant(both, slow)["cumulative_reward"]) == {7.0}
+    assert plot.plot_sweep(plot.SWEEPS["reward"], both, tmp_path, slow) == tmp_path / "reward-tu1.png"
+    stale = plot.default_variant(both, {"t_u_s": 1.0, "freshness_s": 1.0})
+    assert plot.plot_sweep(plot.SWEEPS["reward"], both, tmp_path, stale) == tmp_path / "reward-tu1-fresh1s.png"
+    assert "freshness 10 s" in plot.variant_label(slow) and "freshness" not in plot.variant_label(stale)
+    (tmp_path / "reward-tu1.png").unlink()
+    both.to_csv(tmp_path / "reward.csv", index=False)  # the command line's --t-u alone asks for the study's horizon
+    assert plot.main(["reward", "--out", str(tmp_path), "--t-u", "1"]) == 0 and (tmp_path / "reward-tu1.png").exists()

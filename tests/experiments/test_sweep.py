@@ -273,6 +273,24 @@ def test_a_decision_timing_is_in_the_key_the_run_the_model_the_row_and_the_figur
         plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), decision_s=0.25)
 
 
+def test_a_freshness_horizon_other_than_1s_is_in_the_key_the_run_the_model_the_row_and_the_figure():
+    plain = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none", t_u_s=1.0)[0]
+    fresh = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none", t_u_s=1.0,
+                 freshness_s=10.0)[0]
+    assert fresh.key == plain.key.replace("_tu1", "_tu1_fresh10s") and fresh.seed == plain.seed
+    assert fresh.run_config().app.freshness_s == 10.0 and plain.run_config().app.freshness_s == 1.0
+    assert model_path("v2x", fresh.run_config().app).name == "v2x_scalars_informed_capped_tu1_fresh10s.npz"
+    assert sweep_module.row(fresh, {"status": "failed", "error": "x"})["freshness_s"] == 10.0
+    assert spec_of(json.loads(json.dumps({"spec": asdict(fresh)}))) == fresh
+    old = {k: v for k, v in asdict(plain).items() if k != "freshness_s"}  # a record from before: 1 s
+    assert spec_of({"spec": old}) == plain
+    # figures are named by what differs from the study, whose horizon is 10 t_u: 10 s at t_u = 1 s, 1 s at 0.1 s
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"t_u_s": 1.0, "freshness_s": 10.0}).name == "reward-tu1.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"t_u_s": 1.0, "freshness_s": 1.0}).name == \
+        "reward-tu1-fresh1s.png"
+    assert figure_path(SWEEPS["reward"], "reward", REPO, {"t_u_s": 0.1, "freshness_s": 1.0}).name == "reward.png"
+
+
 def test_what_the_relay_server_keeps_is_in_the_key_the_run_the_row_and_the_figure_and_keeps_the_seed():
     plain = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none")[0]
     split = plan(SWEEPS["reward"], seeds=1, modes=("v2x",), fedavgs=("scalars",), prior="none",
