@@ -70,9 +70,9 @@ def figure_path(sweep: Sweep, name: str, out: Path, variant: dict[str, str | flo
 
 def variant_suffix(variant: dict[str, str | float]) -> str:
     """What a figure's name adds where its runs differ from the study's (`experiments.study`; a column left out
-    is the study's): another safety layer (`-informed`, `-off`), t_u (`-tu1`), freshness horizon than the study's
-    at that t_u (`-fresh1s`), decision timing (`-t_u`), relay
-    server (`-relay-frame`) and outages (`-bs100-130`). Records and models keep their own names, which tag
+    is the study's): another safety layer (`-informed`, `-off`), t_u (`-tu1`), a freshness horizon other than the
+    study's at that t_u (`-fresh1s`), decision timing (`-t_u`), relay server (`-relay-frame`) and outages
+    (`-bs100-130`). Records and models keep their own names, which tag
     what differs from the paper's Algorithm 1."""
     differs = {c: str(variant[c]) for c in VARIANT_DEFAULTS if c in variant and variant[c] != VARIANT_DEFAULTS[c]}
     t_u_s = float(variant.get("t_u_s", DEFAULT_T_U_S))
@@ -139,7 +139,7 @@ def default_variant(table: pd.DataFrame, given: dict[str, str | float | None] | 
     table = with_variants(table)
     given = {c: v for c, v in (given or {}).items() if v is not None}
     variant = {}
-    for column in VARIANT_COLUMNS:
+    for column in VARIANT_COLUMNS:  # (t_u_s comes before freshness_s)
         values = set(table[column] if column != "freshness_s" else
                      table.loc[table["t_u_s"] == float(variant["t_u_s"]), column])
         study = STUDY.freshness_s(float(variant["t_u_s"])) if column == "freshness_s" else VARIANT_DEFAULTS[column]
