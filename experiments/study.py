@@ -18,7 +18,7 @@ that a key never changes meaning when a default does.
 - `freshness_updates` 10 (`cosim.appconfig.AppConfig.freshness_s`): a message counts as known for 10 update
   intervals, the 1 s of `AppConfig` at the paper's t_u of 0.1 s, so a receiver tolerates the same nine lost
   messages in a row at every t_u; a fixed 1 s at t_u = 1 s lets every message go stale as the next is due,
-  and the fleets with radios ran blind there (README, "Results at t_u = 1 s").
+  and the fleets with radios ran blind there (README, "Results": at t_u = 1 s).
 - `relay_to_server` messages (`cosim.appconfig.RELAY_TO_SERVER`): the relay server keeps each relayed
   message once, as its sender's; keeping each relay's frame whole made the cellular downlink 0.65-1.2 s late.
 - `reward` flow_merge, and training with `initial_q` 10 and `pooling` last (README, "Training").
