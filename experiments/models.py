@@ -48,7 +48,6 @@ def freshness_tag(freshness_s: float) -> str:
     return "" if freshness_s == DEFAULT_FRESHNESS_S else f"fresh{freshness_s:g}s"
 
 
-
 def model_name(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:
     """`<mode>_<fedavg>_<safety>_<reward>`, then `_tu<t_u>` for an update interval other than 0.1 s,
     `_fresh<S>s` for a freshness horizon other than 1 s, `_<decision>` for decisions other than every t_u
