@@ -19,7 +19,7 @@ from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, LAYER_CHOICES, PRECEDENCES, YIELD_POINTS, SafetyConfig
 from experiments.cli import number
 from experiments.models import DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, PRIORS, model_path, prior_app
-from experiments.study import STUDY
+from experiments.study import STUDY, intervals_s
 from radios.config import MAX_TIME_S, ConfigError
 from scenarios.registry import DEFAULT_SCENARIO, make
 
@@ -144,7 +144,7 @@ def horizon_s(freshness: str, t_u_s: float) -> float:
     if not 0.0 < value <= MAX_TIME_S:
         raise ConfigError("freshness", freshness, f"a number of seconds in (0, {MAX_TIME_S:g}], or of update "
                           f"intervals (e.g. {STUDY_FRESHNESS})")
-    return round(value * t_u_s, 9) if text.endswith("t_u") else value
+    return intervals_s(value, t_u_s) if text.endswith("t_u") else value
 
 
 def freshness_horizon(text: str) -> str:

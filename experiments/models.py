@@ -43,9 +43,10 @@ def t_u_tag(t_u_s: float) -> str:
     return "" if t_u_s == DEFAULT_T_U_S else f"tu{t_u_s:g}"
 
 
-def freshness_tag(freshness_s: float) -> str:
-    """How names tell a freshness horizon apart: "" for `AppConfig`'s 1 s, else e.g. "fresh10s"."""
-    return "" if freshness_s == DEFAULT_FRESHNESS_S else f"fresh{freshness_s:g}s"
+def freshness_tag(freshness_s: float, reference_s: float = DEFAULT_FRESHNESS_S) -> str:
+    """How names tell a freshness horizon apart: "" for the reference (`AppConfig`'s 1 s for records and models,
+    the study's at the run's t_u for figures), else e.g. "fresh10s"."""
+    return "" if freshness_s == reference_s else f"fresh{freshness_s:g}s"
 
 
 def model_name(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:

@@ -22,7 +22,7 @@ import pandas as pd
 
 from cosim.safety import SafetyConfig
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
-from experiments.models import DEFAULT_DECISION, DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, t_u_tag
+from experiments.models import DEFAULT_DECISION, DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, freshness_tag, t_u_tag
 from experiments.study import STUDY
 from experiments.sweeps import SWEEPS, Sweep
 
@@ -77,8 +77,8 @@ def variant_suffix(variant: dict[str, str | float]) -> str:
     differs = {c: str(variant[c]) for c in VARIANT_DEFAULTS if c in variant and variant[c] != VARIANT_DEFAULTS[c]}
     t_u_s = float(variant.get("t_u_s", DEFAULT_T_U_S))
     freshness_s = float(variant.get("freshness_s", STUDY.freshness_s(t_u_s)))
-    tags = (differs.get("safety", ""), t_u_tag(t_u_s),
-            f"fresh{freshness_s:g}s" if freshness_s != STUDY.freshness_s(t_u_s) else "", differs.get("decision", ""),
+    tags = (differs.get("safety", ""), t_u_tag(t_u_s), freshness_tag(freshness_s, STUDY.freshness_s(t_u_s)),
+            differs.get("decision", ""),
             f"relay-{differs['relay_to_server']}" if "relay_to_server" in differs else "", differs.get("outages", ""))
     return "".join(f"-{tag}" for tag in tags if tag)
 
@@ -136,14 +136,16 @@ def with_variants(table: pd.DataFrame) -> pd.DataFrame:
 def default_variant(table: pd.DataFrame, given: dict[str, str | float | None] | None = None) -> dict[str, str | float]:
     """The variant a figure shows: the columns `given` (None: not given), and per other column the table's only
     value, else the study's; the freshness horizon's among the runs at the variant's t_u, else the study's there."""
+    def only_or(values: pd.Series, study: str | float) -> str | float:
+        present = set(values)
+        return present.pop() if len(present) == 1 else study
+
     table = with_variants(table)
     given = {c: v for c, v in (given or {}).items() if v is not None}
-    variant = {}
-    for column in VARIANT_COLUMNS:  # (t_u_s comes before freshness_s)
-        values = set(table[column] if column != "freshness_s" else
-                     table.loc[table["t_u_s"] == float(variant["t_u_s"]), column])
-        study = STUDY.freshness_s(float(variant["t_u_s"])) if column == "freshness_s" else VARIANT_DEFAULTS[column]
-        variant[column] = given.get(column, values.pop() if len(values) == 1 else study)
+    variant = {c: given.get(c, only_or(table[c], VARIANT_DEFAULTS[c])) for c in VARIANT_COLUMNS}
+    if "freshness_s" not in given:
+        t_u_s = float(variant["t_u_s"])
+        variant["freshness_s"] = only_or(table.loc[table["t_u_s"] == t_u_s, "freshness_s"], STUDY.freshness_s(t_u_s))
     return variant
 
 

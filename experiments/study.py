@@ -32,6 +32,11 @@ from cosim.appconfig import AppConfig
 from cosim.safety import SafetyConfig
 
 
+def intervals_s(count: float, t_u_s: float) -> float:
+    """`count` update intervals of `t_u_s`, in seconds to the nanosecond (10 x 0.3 s is 3 s, not 3.0000000000000004)."""
+    return round(count * t_u_s, 9)
+
+
 @dataclass(frozen=True)
 class Study:
     """The study's settings: the `informed` layer's choices, the decision timing, the freshness horizon, the
@@ -56,7 +61,7 @@ class Study:
 
     def freshness_s(self, t_u_s: float) -> float:
         """The study's freshness horizon at update interval `t_u_s`: `freshness_updates` intervals."""
-        return round(self.freshness_updates * t_u_s, 9)
+        return intervals_s(self.freshness_updates, t_u_s)
 
     @property
     def decision_label(self) -> str:
