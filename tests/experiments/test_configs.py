@@ -96,7 +96,7 @@ def test_the_freshness_horizon_is_seconds_or_update_intervals_and_names_what_dif
     assert decision_from_args(fixed, 1.0)["freshness_s"] == 1.0
     for bad in ("0", "-1t_u", "t_u", "soon", "inf"):
         with pytest.raises(SystemExit):
-            p.parse_args(["--freshness", bad])
+            p.parse_args([f"--freshness={bad}"])  # (= so that -1t_u is a value, not an option)
     # a model trained at t_u = 1 s with the study's 10 s says so in its name; its command needs no --freshness
     ten = build_config("v2x", safety=STUDY.layer, t_u_s=1.0, **decision_from_args(study, 1.0)).app
     assert ten.freshness_s == 10.0
