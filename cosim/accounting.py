@@ -85,8 +85,7 @@ def relay_server_fates(v2n: V2nRelay, now_ns: int) -> dict[str, int]:
     pushes = pd.DataFrame(v2n.push_table())
     stored = pushes.loc[pushes["outcome"] == Outcome.DELIVERED.label, ["node", "push_ns", "server_ns"]]
     stored = stored.sort_values(["node", "server_ns"], kind="stable", ignore_index=True)
-    got = pd.DataFrame(v2n.delivery_table())[["sender", "push_ns"]].drop_duplicates()
-    got = got.rename(columns={"sender": "node"}).assign(reached=True)
+    got = pd.DataFrame(v2n.deliveries.reached(), columns=["node", "push_ns"]).assign(reached=True)
     reached = stored.merge(got, on=["node", "push_ns"], how="left")["reached"].eq(True).to_numpy()
     config = v2n.server.config
     never = 1 << 62  # later than any run (and exact as a float, which the shift below makes of it)

@@ -34,6 +34,9 @@ RELAY_TO_SERVER = ("frame", "messages")
 #: Nakagami parameters from Taliwal et al., VANET 2004); only per-reason counts are kept of receptions.
 VEHICULAR_80211P = Ieee80211pConfig(channel=ChannelConfig(pathloss="tworay", nakagami_by_distance=True),
                                     record_receptions=False)
+#: The edge relay server as a run uses it: of the per-message delivery table (vehicles² rows a second) only
+#: what the record reads is kept, each message's age at delivery and which messages reached someone.
+VEHICULAR_RELAY = RelayConfig(record_deliveries=False)
 
 
 @dataclass(frozen=True)
@@ -50,7 +53,7 @@ class CommConfig:
     ieee80211p: Ieee80211pConfig = field(default_factory=lambda: VEHICULAR_80211P)
     lte: LteConfig = field(default_factory=LteConfig)
     enb_site: str = "merge"  # ENB_SITES: "merge" replaces `lte.sites_xy_m` by the merge point
-    relay_server: RelayConfig = field(default_factory=RelayConfig)
+    relay_server: RelayConfig = field(default_factory=lambda: VEHICULAR_RELAY)
 
     def __post_init__(self) -> None:
         check_choice("comm", self.kind, COMM_KINDS)

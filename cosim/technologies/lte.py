@@ -88,12 +88,12 @@ class LteV2nTechnology:
     def metrics(self) -> dict[str, object]:
         """Push and pull outcomes by reason, uplink latency, pull round trip, message age through the server."""
         v2n = self.v2n
-        pushes, pulls, deliveries = v2n.push_table(), v2n.pull_table(), v2n.delivery_table()
+        pushes, pulls = v2n.push_table(), v2n.pull_table()
         ok = Outcome.DELIVERED.label
         return {
             "pushes": {str(k): v for k, v in value_counts(pushes["outcome"]).items()},
             "pulls": {str(k): v for k, v in value_counts(pulls["outcome"]).items()},
             "uplink_latency": summary_ms(pushes["uplink_ns"][pushes["outcome"] == ok]),
             "pull_round_trip": summary_ms(pulls["round_trip_ns"][pulls["outcome"] == ok]),
-            "message_age_at_delivery": summary_ms(deliveries["age_ns"]),
+            "message_age_at_delivery": summary_ms(v2n.deliveries.ages_ns()),
         }

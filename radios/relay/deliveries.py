@@ -7,6 +7,12 @@ response is noted as one tuple and its rows are built with numpy, in arrival ord
 column (each an `array('q')`): a block appends to each column with one copy, and reading a column is
 one contiguous copy. It reads like a `radios.records.Table` (`names`, `width`, `len`, `get`,
 `to_columns`).
+
+Every pull returns every fresh message of its area, so the table grows as vehicles² a second (ten
+million rows, 650 MB, in 400 s of the merge scenario's V2N fleet at 1400 veh/h). `keep_rows=False`
+keeps only what a run's record reads of it: each row's age at delivery (8 bytes, not 64) and which
+stored messages reached some receiver (one row per message per block); `ages_ns` and `reached` read the
+same either way.
 """
 
 from __future__ import annotations
@@ -24,6 +30,8 @@ BLOCK_MESSAGES = 1 << 16
 COLUMNS = ("receiver", "sender", "pull_id", "push_ns", "server_ns", "served_ns", "pull_ns", "delivered_ns")
 _PER_RESPONSE = [COLUMNS.index(c) for c in ("receiver", "pull_id", "served_ns", "pull_ns", "delivered_ns")]
 _PER_MESSAGE = [(COLUMNS.index(c), itemgetter(i)) for i, c in enumerate(("sender", "push_ns", "server_ns"))]
+_SENDER, _PUSH_NS, _DELIVERED_NS = COLUMNS.index("sender"), COLUMNS.index("push_ns"), COLUMNS.index("delivered_ns")
+_sender_of, _push_ns_of = itemgetter(0), itemgetter(1)  # StoredMessage.sender, .push_ns
 
 
 def _append(column: array, values: np.ndarray) -> None:
@@ -31,15 +39,27 @@ def _append(column: array, values: np.ndarray) -> None:
         column.frombytes(memoryview(np.ascontiguousarray(values, dtype=np.int64)).cast("B"))
 
 
+def _int64(column: array) -> np.ndarray:
+    return np.frombuffer(column, dtype=np.int64) if column else np.empty(0, dtype=np.int64)
+
+
+def _unique_pairs(sender: np.ndarray, push_ns: np.ndarray) -> np.ndarray:
+    """The distinct (sender, push_ns) rows, n x 2, sorted."""
+    return np.unique(np.stack([sender, push_ns], axis=1).reshape(-1, 2), axis=0)
+
+
 class DeliveryRows:
     """One row per delivered message: (receiver, sender, pull_id, push_ns, server_ns, served_ns, pull_ns,
-    delivered_ns)."""
+    delivered_ns); with `keep_rows=False`, only each row's age and the messages that reached someone."""
 
     names = COLUMNS
     width = len(COLUMNS)
 
-    def __init__(self) -> None:
-        self._columns = [array("q") for _ in COLUMNS]
+    def __init__(self, keep_rows: bool = True) -> None:
+        self.keep_rows = keep_rows
+        self._columns = [array("q") for _ in COLUMNS] if keep_rows else []
+        self._ages = array("q")  # delivered_ns - push_ns per row (only without the rows)
+        self._reached: list[np.ndarray] = []  # per block, its distinct (sender, push_ns) (only without the rows)
         self._waiting: list[tuple[int, int, int, int, int]] = []
         self._messages: list[tuple[StoredMessage, ...]] = []
         self._count = 0
@@ -54,18 +74,37 @@ class DeliveryRows:
             self._write()
 
     def __len__(self) -> int:
-        return len(self._columns[0]) + self._count
+        return len(self._columns[0] if self.keep_rows else self._ages) + self._count
 
     def get(self, row: int, name: str) -> int:
         """One field (for tests and reports)."""
         self._write()
-        return self._columns[COLUMNS.index(name)][row]
+        return self._rows()[COLUMNS.index(name)][row]
 
     def to_columns(self) -> dict[str, np.ndarray]:
         """A copy as a dict of numpy columns."""
         self._write()
-        return {name: np.frombuffer(column, dtype=np.int64).copy() if column else np.empty(0, dtype=np.int64)
-                for name, column in zip(COLUMNS, self._columns, strict=True)}
+        return {name: _int64(column).copy() for name, column in zip(COLUMNS, self._rows(), strict=True)}
+
+    def ages_ns(self) -> np.ndarray:
+        """Each row's age at delivery, delivered_ns - push_ns, in row order (a copy)."""
+        self._write()
+        if self.keep_rows:
+            return _int64(self._columns[_DELIVERED_NS]) - _int64(self._columns[_PUSH_NS])
+        return _int64(self._ages).copy()
+
+    def reached(self) -> np.ndarray:
+        """The distinct messages delivered to some receiver, as sorted (sender, push_ns) rows (n x 2)."""
+        self._write()
+        if self.keep_rows:
+            return _unique_pairs(_int64(self._columns[_SENDER]), _int64(self._columns[_PUSH_NS]))
+        return _unique_pairs(*np.concatenate([np.empty((0, 2), np.int64), *self._reached]).T)
+
+    def _rows(self) -> list[array]:
+        if not self.keep_rows:
+            raise ValueError("record_deliveries=False keeps no delivery rows, only their ages and the "
+                             "messages that reached someone")
+        return self._columns
 
     def _write(self) -> None:
         """Append the waiting responses' rows in one block."""
@@ -73,12 +112,19 @@ class DeliveryRows:
             return
         messages = list(chain.from_iterable(self._messages))
         n = len(messages)
-        for column, field in _PER_MESSAGE:
-            _append(self._columns[column], np.fromiter(map(field, messages), dtype=np.int64, count=n))
         counts = np.fromiter(map(len, self._messages), dtype=np.int64, count=len(self._messages))
         per_response = np.array(self._waiting, dtype=np.int64).reshape(-1, len(_PER_RESPONSE))
-        for j, column in enumerate(_PER_RESPONSE):
-            _append(self._columns[column], np.repeat(per_response[:, j], counts))
+        if self.keep_rows:
+            for column, field in _PER_MESSAGE:
+                _append(self._columns[column], np.fromiter(map(field, messages), dtype=np.int64, count=n))
+            for j, column in enumerate(_PER_RESPONSE):
+                _append(self._columns[column], np.repeat(per_response[:, j], counts))
+        else:
+            push_ns = np.fromiter(map(_push_ns_of, messages), dtype=np.int64, count=n)
+            delivered_ns = np.repeat(per_response[:, _PER_RESPONSE.index(_DELIVERED_NS)], counts)
+            _append(self._ages, delivered_ns - push_ns)
+            sender = np.fromiter(map(_sender_of, messages), dtype=np.int64, count=n)
+            self._reached.append(_unique_pairs(sender, push_ns))
         self._waiting.clear()
         self._messages.clear()
         self._count = 0

@@ -32,7 +32,7 @@ from itertools import chain
 from operator import itemgetter
 from typing import NamedTuple
 
-from radios.config import check_int, check_positive
+from radios.config import check_choice, check_int, check_positive
 from radios.outages import Outages, outage_intervals_ns
 from radios.outcomes import Outcome
 from radios.units import s_to_ns
@@ -56,7 +56,9 @@ _push_ns = itemgetter(1)  # StoredMessage.push_ns, for C-level min()
 
 @dataclass(frozen=True)
 class RelayConfig:
-    """Tiling, freshness, protocol sizes and fault injection of the relay server."""
+    """Tiling, freshness, protocol sizes and fault injection of the relay server; `record_deliveries=False`
+    keeps of the per-message delivery table only each row's age and the messages that reached someone
+    (`radios.relay.deliveries`)."""
 
     tile_m: float = 250.0
     neighbour_rings: int = 1
@@ -65,6 +67,7 @@ class RelayConfig:
     response_header_bytes: int = 8
     message_header_bytes: int = 8
     outages_s: tuple[tuple[float, float], ...] = ()
+    record_deliveries: bool = True
 
     def __post_init__(self) -> None:
         check_positive("tile_m", self.tile_m)
@@ -74,6 +77,7 @@ class RelayConfig:
         check_int("response_header_bytes", self.response_header_bytes, 0)
         check_int("message_header_bytes", self.message_header_bytes, 0)
         outage_intervals_ns("outages_s", self.outages_s)
+        check_choice("record_deliveries", self.record_deliveries, (False, True))
 
 
 class PullResponse:

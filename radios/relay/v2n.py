@@ -75,7 +75,7 @@ class V2nRelay:
         self._request_bytes = server.config.request_bytes
         self.pushes = Table(*PUSH_COLUMNS)
         self.pulls = Table(*PULL_COLUMNS)
-        self._delivered = deliveries.DeliveryRows()
+        self._delivered = deliveries.DeliveryRows(server.config.record_deliveries)
         self._tables = (self.pushes, self.pulls)
         self._message_header_bytes = server.config.message_header_bytes
         #: What the server made of the messages pushed on behalf of their senders that reached it.

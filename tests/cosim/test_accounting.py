@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -119,3 +120,15 @@ def test_relays_pushing_messages_for_their_senders_balance_and_the_server_keeps_
     relayed, before = acc["application_deliveries"]["relayed"], whole["accounting"]["application_deliveries"]["relayed"]
     assert 0 < relayed["sent"] < 0.75 * before["sent"]
     assert relayed["own message"] < before["own message"] / 2
+
+
+def test_a_run_keeping_only_the_delivery_ages_accounts_as_one_keeping_every_row(faulty_run, scenario_cache):
+    """The co-simulation's relay server keeps no per-message delivery rows (`record_deliveries=False`,
+    vehicles² rows a second); its record must read as if it did."""
+    assert CommConfig().relay_server.record_deliveries is False
+    config = _v2x(60.0, 3, lte=LteConfig(base_station_outages_s=((35.0, 37.0),)),
+                  relay_server=RelayConfig(outages_s=((20.0, 25.0),), record_deliveries=False))
+    compact = run(config, cache_dir=scenario_cache).metrics
+    assert faulty_run["accounting"]["transport"]["relay_server"]["delivered"] > 0
+    for name in ("accounting", "lte", "latency_by_path", "age_of_information"):
+        assert json.dumps(compact[name]) == json.dumps(faulty_run[name])  # (NaN as text: a summary of none)

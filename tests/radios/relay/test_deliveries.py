@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from radios.records import Table
 from radios.relay import StoredMessage, deliveries
@@ -45,3 +46,22 @@ def test_an_empty_log_reads_as_an_empty_table():
     rows.add(1, 2, 3, 4, 5, ())
     assert len(rows) == 0
     assert _same(rows.to_columns(), Table(*COLUMNS).to_columns())
+
+
+def test_without_the_rows_the_ages_and_the_messages_reached_are_the_tables(monkeypatch):
+    monkeypatch.setattr(deliveries, "BLOCK_MESSAGES", 5)
+    repeated = _messages(1, 3)  # the same messages delivered to several receivers, in several blocks
+    responses = [(k, 1000 + k, 50 + k, 20 + k, 60 + k, repeated if k % 3 == 0 else _messages(k, k % 4))
+                 for k in range(12)]
+    full, compact = DeliveryRows(), DeliveryRows(keep_rows=False)
+    for response in responses:
+        full.add(*response)
+        compact.add(*response)
+    table = _row_by_row(responses)
+    assert len(compact) == len(full) == len(table["sender"])
+    for rows in (full, compact):
+        assert np.array_equal(rows.ages_ns(), table["delivered_ns"] - table["push_ns"])
+        pairs = {(int(s), int(p)) for s, p in zip(table["sender"], table["push_ns"], strict=True)}
+        assert rows.reached().tolist() == sorted(map(list, pairs))
+    with pytest.raises(ValueError, match="record_deliveries=False"):
+        compact.to_columns()
