@@ -71,6 +71,12 @@ def encode(frames: Frames) -> list[bytes]:
     return out
 
 
+def piggyback_room(own_bytes: np.ndarray, max_bytes: int) -> np.ndarray:
+    """How many messages fit piggybacked in a frame of at most `max_bytes` whose own part (version, record,
+    Q-table) is `own_bytes` long: one count byte, then a record each (the wire format above)."""
+    return np.maximum((max_bytes - 1 - np.asarray(own_bytes, np.int64)) // RECORD_SIZE, 0)
+
+
 def _q_flags(frames: Frames, q: QTables) -> np.ndarray:
     """Record flag bits per row for its Q-table: present, and the wide fields it needs."""
     if frames.relayed[q.row].any():

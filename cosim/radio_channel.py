@@ -76,8 +76,9 @@ class RadioChannel:
         # it, and the newest timestamp it forwarded for that sender.
         self._heard = {name: np.zeros((0, 0), dtype=np.int64) for name in self.technologies}
         self._forwarded = np.zeros((0, 0), dtype=np.int64)
-        self.relays = {f"relayed_to_{name}": RelayQueues(freshness_ns, config.relay_max_messages)
-                       for name in self.technologies}
+        self.relays = {f"relayed_to_{name}": RelayQueues(freshness_ns, config.relay_max_messages,
+                                                         technology.max_payload_bytes)
+                       for name, technology in self.technologies.items()}
         # Accounting (cosim.accounting): messages handed to the channel, those whose sender left before its
         # send time, the send times of the last batch (those after the end are pending), the relay queues'
         # fates, and the (receiver, message) pairs handed to the application, by path.
@@ -160,7 +161,9 @@ class RadioChannel:
         self.generated += slots.size
         self.last_send_ns = send_ns
         relays = np.flatnonzero(self._relays[self.obu[slots]])
-        piggybacks = {name: queues.piggybacks(messages, slots, send_ns, relays) for name, queues in self.relays.items()}
+        own_bytes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
+        piggybacks = {name: queues.piggybacks(messages, slots, send_ns, own_bytes, relays)
+                      for name, queues in self.relays.items()}
         in_turn = np.argsort(send_ns, kind="stable")
         rows = in_turn.tolist()
         self.env.process(self._send_in_turn(slots[in_turn].tolist(), [payloads[i] for i in rows],

@@ -3,7 +3,10 @@
 A type-3 vehicle queues, for one technology, the fresh messages it received on the other from senders
 it does not hear on this one itself (`cosim.radio_channel` decides which), and piggybacks them in its
 next frame on this technology. A queue keeps one message per sender (the newest), drops at the send
-those older than the freshness window and those beyond the cap, and empties at every send. A frame
+those older than the freshness window and those beyond the cap (`relay_max_messages`, or fewer where the
+frame would pass its technology's largest payload: an 802.11p MSDU is at most 2304 octets, IEEE
+802.11-2016 9.2.4.7, and a relay's own message with a `qtable` Q-table may fill most of it), and empties at
+every send. A frame
 carries its messages in the order their senders entered the queue since the relay's last send.
 
 The queues are dense (relay slot x sender slot) arrays, so queueing and choosing what every relay of an
@@ -17,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.awareness import MESSAGE, Frames
-from cosim.codec import encode
+from cosim.codec import encode, piggyback_room
 
 EMPTY = np.iinfo(np.int64).min  # no message of that sender queued at that relay
 _LAST = np.iinfo(np.int64).max  # sorts after every queueing order
@@ -30,14 +33,14 @@ class RelayQueueCounts:
     queued: int = 0
     superseded: int = 0  # a newer message of the same sender took its place in the queue
     stale: int = 0  # older than the freshness window at the relay's next send
-    over_cap: int = 0  # beyond `relay_max_messages` at that send
+    over_cap: int = 0  # beyond `relay_max_messages`, or what fits in the frame, at that send
     relay_left: int = 0  # the relay left the road with the message queued
 
 
 @dataclass(frozen=True)
 class Piggyback:
     """What a relay's next frame on one technology carries besides its own message: the frame's bytes
-    (None: every queued message was stale), the senders and timestamps of the messages it forwards,
+    (None: no queued message was fresh, or none fitted), the senders and timestamps of the messages it forwards,
     and how many queued ones it drops as stale or over the cap."""
 
     payload: bytes | None
@@ -51,9 +54,10 @@ class RelayQueues:
     """The relays' queues towards one technology: per (relay slot, sender slot) the timestamp and row of
     the newest message queued (`EMPTY`: none) and when its sender entered the queue."""
 
-    def __init__(self, freshness_ns: int, max_messages: int) -> None:
+    def __init__(self, freshness_ns: int, max_messages: int, max_payload_bytes: int | None = None) -> None:
         self.freshness_ns = freshness_ns
         self.max_messages = max_messages
+        self.max_payload_bytes = max_payload_bytes  # the technology's largest payload (None: no limit)
         self.timestamp_ns = np.full((0, 0), EMPTY, dtype=np.int64)
         self.entered = np.zeros((0, 0), dtype=np.int64)  # queueing order (a running count of messages queued)
         self.rows = np.zeros((0, 0), dtype=MESSAGE)
@@ -92,12 +96,12 @@ class RelayQueues:
         self.counts.queued += n
         self.counts.superseded += n - int(np.count_nonzero(new))
 
-    def piggybacks(self, messages: Frames, slots: np.ndarray, send_ns: np.ndarray,
+    def piggybacks(self, messages: Frames, slots: np.ndarray, send_ns: np.ndarray, own_bytes: np.ndarray,
                    relays: np.ndarray) -> dict[int, Piggyback]:
         """What the frames of the relays among `messages` (rows `relays`, ascending; row k is slot
-        `slots[k]`'s own message, sent at `send_ns[k]`) carry: each queue as it stands now (queues change
-        only when the channel is drained, at the next update, after every send of this one), fresh at the
-        send instant and capped; all the frames encoded at once."""
+        `slots[k]`'s own message, sent at `send_ns[k]`, its own frame `own_bytes[k]` long) carry: each
+        queue as it stands now (queues change only when the channel is drained, at the next update, after
+        every send of this one), fresh at the send instant and capped; all the frames encoded at once."""
         if relays.size == 0:
             return {}
         relay_slots = slots[relays]
@@ -106,6 +110,8 @@ class RelayQueues:
         fresh = (timestamp != EMPTY) & (timestamp >= (send_ns[relays] - self.freshness_ns)[:, None])
         n_fresh = np.count_nonzero(fresh, axis=1)
         carried = np.minimum(n_fresh, self.max_messages)
+        if self.max_payload_bytes is not None:
+            carried = np.minimum(carried, piggyback_room(own_bytes[relays], self.max_payload_bytes))
         in_order = np.argsort(np.where(fresh, self.entered[relay_slots], _LAST), axis=1, kind="stable")
         take = np.arange(timestamp.shape[1]) < carried[:, None]
         which, senders = take.nonzero()[0], in_order[take]

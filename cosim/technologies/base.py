@@ -28,6 +28,8 @@ class RadioTechnology(Protocol):
 
     #: How a message it delivers directly reached its receiver (the deliveries' `path`).
     route: Route
+    #: The largest payload one send may carry, in bytes (None: none that the model enforces).
+    max_payload_bytes: int | None
 
     def add(self, node: int) -> None:
         """Give node `node` this radio (positions follow with `set_positions`)."""

@@ -13,6 +13,7 @@ from cosim.knowledge import Route
 from cosim.metrics import summary_ms
 from cosim.seeding import component_seed
 from cosim.technologies.base import Arrival
+from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
 from radios.ieee80211p.medium import Medium
 
@@ -21,6 +22,7 @@ class Ieee80211pTechnology:
     """Each awareness frame broadcast with its access category's CSMA/CA; a newer one replaces a queued one."""
 
     route = Route.DIRECT_80211P
+    max_payload_bytes = MAX_PAYLOAD_BYTES  # IEEE 802.11-2016 9.2.4.7: an MSDU of 2304 octets, LLC/SNAP included
 
     def __init__(self, env: simpy.Environment, config: Any, seed: int) -> None:
         self.medium = Medium(env, component_seed(seed, "ieee80211p"), config.ieee80211p)

@@ -25,6 +25,7 @@ class LteV2nTechnology:
     """UEs of one LTE network and the relay server's push/pull protocol over it."""
 
     route = Route.CELLULAR
+    max_payload_bytes = None  # a push (at most ~5 kB here) is one PDCP SDU: 8188 octets at most, TS 36.323 4.3.1
 
     def __init__(self, env: simpy.Environment, config: Any, seed: int) -> None:
         self.env = env

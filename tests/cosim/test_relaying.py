@@ -2,9 +2,10 @@
 
 import numpy as np
 
-from cosim.awareness import MESSAGE, Frames
-from cosim.codec import decode
+from cosim.awareness import MESSAGE, Frames, QTables
+from cosim.codec import decode, encode
 from cosim.relaying import RelayQueues
+from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
 
 
 def _rows(senders: list[int], timestamps: list[int]) -> np.ndarray:
@@ -15,8 +16,12 @@ def _rows(senders: list[int], timestamps: list[int]) -> np.ndarray:
     return rows
 
 
-def _queues(cap: int = 8) -> RelayQueues:
-    queues = RelayQueues(freshness_ns=1000, max_messages=cap)
+def _sizes(own: Frames) -> np.ndarray:
+    return np.array([len(frame) for frame in encode(own)])
+
+
+def _queues(cap: int = 8, max_payload_bytes: int | None = None) -> RelayQueues:
+    queues = RelayQueues(freshness_ns=1000, max_messages=cap, max_payload_bytes=max_payload_bytes)
     queues.grow(6)
     for relay in (0, 1):
         queues.open(relay)
@@ -28,7 +33,8 @@ def test_a_frame_carries_each_senders_newest_message_in_the_order_its_sender_ent
     queues.put(np.array([0, 0, 1]), np.array([4, 2, 3]), np.array([100, 110, 120]), _rows([4, 2, 3], [100, 110, 120]))
     queues.put(np.array([0, 0]), np.array([5, 4]), np.array([130, 140]), _rows([5, 4], [130, 140]))
     own = Frames.own(_rows([0, 1, 9], [150, 150, 150]))
-    piggybacks = queues.piggybacks(own, np.array([0, 1, 2]), np.array([150, 150, 150]), np.array([0, 1]))
+    piggybacks = queues.piggybacks(own, np.array([0, 1, 2]), np.array([150, 150, 150]), _sizes(own),
+                                  np.array([0, 1]))
     assert sorted(piggybacks) == [0, 1]
     carried = piggybacks[0]
     assert carried.senders.tolist() == [4, 2, 5]  # 4 superseded by its newer message, in its first place
@@ -45,21 +51,36 @@ def test_stale_and_over_cap_messages_are_dropped_at_the_send_and_the_queue_empti
     timestamps = [100, 2000, 2100]
     queues.put(np.array([0, 0, 0]), np.array([2, 3, 4]), np.array(timestamps), _rows([2, 3, 4], timestamps))
     own = Frames.own(_rows([0], [2500]))
-    carried = queues.piggybacks(own, np.array([0]), np.array([2500]), np.array([0]))[0]
+    carried = queues.piggybacks(own, np.array([0]), np.array([2500]), _sizes(own), np.array([0]))[0]
     assert (carried.senders.tolist(), carried.stale, carried.over_cap) == ([3], 1, 1)
     forwarded = np.zeros(6, dtype=np.int64)
     assert queues.forward(0, b"own", carried, forwarded) == carried.payload
     assert forwarded.tolist() == [0, 0, 0, 2000, 0, 0]
     assert queues.pending() == 0 and queues.forwarded == 1
     assert (queues.counts.stale, queues.counts.over_cap) == (1, 1)
-    assert queues.piggybacks(own, np.array([0]), np.array([2600]), np.array([0])) == {}
+    assert queues.piggybacks(own, np.array([0]), np.array([2600]), _sizes(own), np.array([0])) == {}
 
 
 def test_a_relay_whose_every_message_is_stale_sends_its_own_frame() -> None:
     queues = _queues()
     queues.put(np.array([1]), np.array([2]), np.array([100]), _rows([2], [100]))
     own = Frames.own(_rows([1], [5000]))
-    carried = queues.piggybacks(own, np.array([1]), np.array([5000]), np.array([0]))[0]
+    carried = queues.piggybacks(own, np.array([1]), np.array([5000]), _sizes(own), np.array([0]))[0]
     assert carried.payload is None and carried.stale == 1 and carried.senders.size == 0
     assert queues.forward(1, b"own", carried, np.zeros(6, dtype=np.int64)) == b"own"
     assert queues.pending() == 0
+
+
+def test_a_relay_piggybacks_only_what_fits_beside_its_own_q_table_in_one_80211p_frame() -> None:
+    queues = _queues(cap=32, max_payload_bytes=MAX_PAYLOAD_BYTES)
+    senders = list(range(2, 6))
+    queues.put(np.zeros(4, dtype=np.int64), np.array(senders), np.full(4, 100), _rows(senders, [100] * 4))
+    n = 256  # `qtable_max_entries`: 51 + 4 + 256 x 8 = 2103 bytes of its own, room for 3 records of 50
+    q = QTables(np.zeros(n, dtype=np.int64), np.arange(n), np.ones(n, np.float32), np.ones(n, np.int64))
+    own = Frames.own(_rows([0], [150]), q)
+    carried = queues.piggybacks(own, np.array([0]), np.array([150]), _sizes(own), np.array([0]))[0]
+    assert (carried.senders.tolist(), carried.over_cap) == ([2, 3, 4], 1)
+    assert len(carried.payload) <= MAX_PAYLOAD_BYTES < len(carried.payload) + 50
+    assert decode([carried.payload]).q.row.size == n  # its own Q-table travels whole
+    plain = Frames.own(_rows([0], [150]))
+    assert queues.piggybacks(plain, np.array([0]), np.array([150]), _sizes(plain), np.array([0]))[0].over_cap == 0
