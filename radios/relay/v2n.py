@@ -159,7 +159,8 @@ class V2nRelay:
     # -- records ----------------------------------------------------------------------------------
     @property
     def deliveries(self) -> deliveries.DeliveryRows:
-        """One row per delivered message (`DELIVERY_COLUMNS`), read like a `Table`."""
+        """One row per delivered message (`DELIVERY_COLUMNS`), read like a `Table`; with the server's
+        `record_deliveries=False`, only each row's age and the messages that reached someone."""
         return self._delivered
 
     def push_table(self) -> dict[str, np.ndarray]:
