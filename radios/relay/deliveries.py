@@ -43,9 +43,9 @@ def _int64(column: array) -> np.ndarray:
     return np.frombuffer(column, dtype=np.int64) if column else np.empty(0, dtype=np.int64)
 
 
-def _unique_pairs(sender: np.ndarray, push_ns: np.ndarray) -> np.ndarray:
+def _pairs(sender: np.ndarray, push_ns: np.ndarray) -> np.ndarray:
     """The distinct (sender, push_ns) rows, n x 2, sorted."""
-    return np.unique(np.stack([sender, push_ns], axis=1).reshape(-1, 2), axis=0)
+    return np.unique(np.stack([sender, push_ns], axis=1), axis=0)
 
 
 class DeliveryRows:
@@ -97,8 +97,8 @@ class DeliveryRows:
         """The distinct messages delivered to some receiver, as sorted (sender, push_ns) rows (n x 2)."""
         self._write()
         if self.keep_rows:
-            return _unique_pairs(_int64(self._columns[_SENDER]), _int64(self._columns[_PUSH_NS]))
-        return _unique_pairs(*np.concatenate([np.empty((0, 2), np.int64), *self._reached]).T)
+            return _pairs(_int64(self._columns[_SENDER]), _int64(self._columns[_PUSH_NS]))
+        return np.unique(np.concatenate([np.empty((0, 2), np.int64), *self._reached]), axis=0)
 
     def _rows(self) -> list[array]:
         if not self.keep_rows:
@@ -124,7 +124,7 @@ class DeliveryRows:
             delivered_ns = np.repeat(per_response[:, _PER_RESPONSE.index(_DELIVERED_NS)], counts)
             _append(self._ages, delivered_ns - push_ns)
             sender = np.fromiter(map(_sender_of, messages), dtype=np.int64, count=n)
-            self._reached.append(_unique_pairs(sender, push_ns))
+            self._reached.append(_pairs(sender, push_ns))
         self._waiting.clear()
         self._messages.clear()
         self._count = 0
