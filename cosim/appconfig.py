@@ -87,7 +87,7 @@ class AppConfig:
     t_min_s: float = 2.0
     collision_reward: float = -1.0
     penetration: float = 1.0
-    qtable_max_entries: int = 256  # most-visited entries a `qtable` message carries
+    qtable_max_entries: int = 256  # most-visited entries a `qtable` message carries (802.11p: 280 at most fit)
     learner: str = DEFAULT_LEARNER  # a kind of `cosim.learners.LEARNERS`
     qlearning: QLearningConfig = field(default_factory=QLearningConfig)
     states: StateSpace = field(default_factory=StateSpace)

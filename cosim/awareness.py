@@ -51,6 +51,23 @@ class QTables(NamedTuple):
         keep = position[self.row] >= 0
         return QTables(position[self.row[keep]], self.index[keep], self.value[keep], self.visits[keep])
 
+    def most_visited(self, cap: np.ndarray) -> QTables:
+        """At most `cap[r]` entries of each row r: its most visited ones, in their order."""
+        keep = most_visited(self.row, self.visits, cap)
+        return QTables(self.row[keep], self.index[keep], self.value[keep], self.visits[keep])
+
+
+def most_visited(row: np.ndarray, visits: np.ndarray, cap: np.ndarray | int) -> np.ndarray:
+    """Positions (ascending) of the at most `cap` (per row, or for all) most visited entries of each row;
+    ties go to the earlier entry. `row` is ascending."""
+    counts = np.asarray(visits, np.int64)
+    top = int(counts.max(initial=0)) + 1  # stable sort by (row, descending visits)
+    order = np.argsort(row * top + (top - 1 - counts), kind="stable")
+    sorted_rows = row[order]
+    rank = np.arange(order.size) - np.searchsorted(sorted_rows, sorted_rows, side="left")
+    limit = cap if np.isscalar(cap) else np.asarray(cap)[sorted_rows]
+    return np.sort(order[rank < limit])
+
 
 @dataclass(frozen=True, eq=False)
 class Frames:

@@ -50,7 +50,7 @@ def encode(frames: Frames) -> list[bytes]:
     flags[heads[sizes > 1]] = HAS_PIGGYBACK
     q = frames.q
     if q is not None and q.row.size:
-        flags |= _q_flags(frames, q)
+        flags |= _checked_q_flags(frames, q)
     records = np.empty(frames.rows.size, RECORD)
     records["flags"] = flags
     records["message"] = frames.rows
@@ -77,20 +77,32 @@ def piggyback_room(own_bytes: np.ndarray, max_bytes: int) -> np.ndarray:
     return np.maximum((max_bytes - 1 - np.asarray(own_bytes, np.int64)) // RECORD_SIZE, 0)
 
 
-def _q_flags(frames: Frames, q: QTables) -> np.ndarray:
-    """Record flag bits per row for its Q-table: present, and the wide fields it needs."""
+def q_entry_room(q: QTables, n_rows: int, max_bytes: np.ndarray) -> np.ndarray:
+    """How many Q-entries the own frame (no piggybacks) of each of `n_rows` rows can carry in at most
+    `max_bytes[r]` bytes, at the widths its entries need now (a subset never needs wider ones)."""
+    flags = _q_flags(q, n_rows)
+    entry_bytes = 4 + np.where(flags & Q_INDEX_32, 4, 2) + np.where(flags & Q_VISITS_32, 4, 2)
+    return np.maximum((np.asarray(max_bytes, np.int64) - PLAIN_FRAME_SIZE - Q_COUNT.itemsize) // entry_bytes, 0)
+
+
+def _q_flags(q: QTables, n: int) -> np.ndarray:
+    """Record flag bits of each of `n` rows for its Q-table: present, and the wide fields it needs."""
+    max_index, max_visits = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    np.maximum.at(max_index, q.row, np.asarray(q.index, np.int64))
+    np.maximum.at(max_visits, q.row, np.asarray(q.visits, np.int64))
+    flags = np.where(np.bincount(q.row, minlength=n) > 0, HAS_Q, 0) | np.where(max_index > U16_MAX, Q_INDEX_32, 0)
+    return (flags | np.where(max_visits > U16_MAX, Q_VISITS_32, 0)).astype(np.uint8)
+
+
+def _checked_q_flags(frames: Frames, q: QTables) -> np.ndarray:
+    """`_q_flags` of the frames' rows, once the Q-tables are checked to be encodable."""
     if frames.relayed[q.row].any():
         raise _fail("piggybacked messages travel without Q-tables")
     with np.errstate(over="ignore"):
         finite = np.isfinite(np.asarray(q.value, np.float32)).all()
     if not finite:
         raise _fail("q-table values must be finite float32")
-    n = frames.rows.size
-    max_index, max_visits = np.zeros(n, np.int64), np.zeros(n, np.int64)
-    np.maximum.at(max_index, q.row, np.asarray(q.index, np.int64))
-    np.maximum.at(max_visits, q.row, np.asarray(q.visits, np.int64))
-    flags = np.where(np.bincount(q.row, minlength=n) > 0, HAS_Q, 0) | np.where(max_index > U16_MAX, Q_INDEX_32, 0)
-    return (flags | np.where(max_visits > U16_MAX, Q_VISITS_32, 0)).astype(np.uint8)
+    return _q_flags(q, frames.rows.size)
 
 
 class _Split(NamedTuple):

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.awareness import QTables
+from cosim.awareness import QTables, most_visited
 from cosim.fedavg import Received, average_q_tables
 from cosim.learning_config import QLearningConfig
 from cosim.qtable_file import load_prior, save_q_table
@@ -248,11 +248,7 @@ class FleetQLearner:
         owner, index = np.divmod(keys, e)
         counts = self._visits.reshape(self.capacity, e)[owner, index].astype(np.int64)
         if max_entries is not None and (lengths > max_entries).any():
-            top = int(counts.max()) + 1  # stable sort by (row, descending visits); ties keep index order
-            order = np.argsort(rows * top + (top - 1 - counts), kind="stable")
-            sorted_rows = rows[order]
-            rank = np.arange(order.size) - np.searchsorted(sorted_rows, sorted_rows, side="left")
-            keep = np.sort(order[rank < max_entries])
+            keep = most_visited(rows, counts, max_entries)  # ties: lower index first
             rows, owner, index, counts = rows[keep], owner[keep], index[keep], counts[keep]
         values = self.q.reshape(self.capacity, e)[owner, index]
         return QEntries(rows, owner, index, values, counts)

@@ -7,7 +7,9 @@ from it; type 3 do both and relay between the two (Table I, scenario 3: C -> BS 
 pulled over LTE from senders it does not hear directly over 802.11p, and, in its next push,
 the fresh messages it heard over 802.11p from senders it does not hear over LTE. Piggybacked
 messages keep their sender and timestamp, travel without Q-tables, are never piggybacked again,
-and each (relay, message) is forwarded at most once. Every vehicle sends at its own fixed offset
+and each (relay, message) is forwarded at most once. A frame fits the largest payload of every radio
+its sender has (802.11p: one MSDU): a `qtable` message carries its most visited entries that fit, a
+relay's piggybacks what room is left. Every vehicle sends at its own fixed offset
 within the SUMO step (drawn by the application), so beacons are not synchronised.
 
 Accounting: the channel keeps a few counters (one increment per send, or per batch, never a record per
@@ -27,7 +29,7 @@ import simpy
 from cosim.appconfig import CommConfig
 from cosim.awareness import Frames
 from cosim.channels import Deliveries, frame_pairs
-from cosim.codec import decode, encode
+from cosim.codec import decode, encode, q_entry_room
 from cosim.fleet import NodeSlots
 from cosim.kinematics import Kinematics
 from cosim.knowledge import Route
@@ -48,6 +50,15 @@ def _by_obu(carries: Callable[[tuple[str, ...]], bool]) -> np.ndarray:
     return table
 
 
+def _max_payload_by_obu(technologies: dict[str, RadioTechnology]) -> np.ndarray:
+    """Bytes a frame may have, by OBU type number: the smallest largest payload of the type's radios."""
+    table = np.full(max(OBU_TECHNOLOGIES) + 1, np.iinfo(np.int64).max, dtype=np.int64)
+    for obu, names in OBU_TECHNOLOGIES.items():
+        limits = [technologies[name].max_payload_bytes for name in names if name in technologies]
+        table[obu] = min((limit for limit in limits if limit is not None), default=table[obu])
+    return table
+
+
 class RadioChannel:
     """Routes each learner's message over the technologies of its OBU; `drain` returns what arrived."""
 
@@ -64,6 +75,7 @@ class RadioChannel:
             name: kind.factory(env, config, seed) for name, kind in TECHNOLOGIES.items()}
         self._carries = {name: _by_obu(lambda techs, name=name: name in techs) for name in self.technologies}
         self._relays = _by_obu(lambda techs: config.relay and len(techs) > 1)  # OBU types that relay
+        self._max_payload = _max_payload_by_obu(self.technologies)
         #: The paths a delivery takes: each technology's direct one, and relayed.
         self.paths = (*(t.route for t in self.technologies.values()), Route.RELAYED)
         self._decoded: dict = {}  # the decode memo: one parse per distinct payload
@@ -156,7 +168,7 @@ class RadioChannel:
 
     def exchange(self, now_ns: int, slots: np.ndarray, messages: Frames) -> None:
         """Send each learner's frame (one per slot) at its own timestamp (its offset within this step)."""
-        payloads = encode(messages)
+        payloads = encode(self._fitting(slots, messages))
         send_ns = messages.rows["timestamp_ns"]
         self.generated += slots.size
         self.last_send_ns = send_ns
@@ -168,6 +180,16 @@ class RadioChannel:
         rows = in_turn.tolist()
         self.env.process(self._send_in_turn(slots[in_turn].tolist(), [payloads[i] for i in rows],
                                             send_ns[in_turn].tolist(), rows, piggybacks))
+
+    def _fitting(self, slots: np.ndarray, messages: Frames) -> Frames:
+        """The own frames, each Q-table cut to its most visited entries that fit its sender's radios."""
+        q = messages.q
+        if q is None or not q.row.size:
+            return messages
+        room = q_entry_room(q, slots.size, self._max_payload[self.obu[slots]])
+        if (np.bincount(q.row, minlength=slots.size) <= room).all():
+            return messages
+        return Frames.own(messages.rows, q.most_visited(room))
 
     def _send_in_turn(self, slots: list[int], frames: list[bytes], send_ns: list[int], rows: list[int],
                       piggybacks: dict[str, dict[int, Piggyback]]) -> Generator:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -30,3 +31,65 @@ def test_obu_types_carry_table_i_technologies_and_the_channel_serves_the_registe
     assert OBU_TECHNOLOGIES == {Obu.DSRC: ("80211p",), Obu.CELLULAR: ("lte",), Obu.DUAL: ("80211p", "lte")}
     assert list(TECHNOLOGIES) == ["80211p", "lte"]  # the order of sends, deliveries and metrics
     assert {t for techs in OBU_TECHNOLOGIES.values() for t in techs} <= set(TECHNOLOGIES)
+
+
+def _two_vehicles_10_m_apart(env, scenario: str):
+    from cosim.appconfig import CommConfig
+    from cosim.kinematics import Kinematics
+    from cosim.radio_channel import RadioChannel
+
+    channel = RadioChannel(env, CommConfig(scenario=scenario), 0, 100_000_000, 1_000_000_000)
+    slots = np.array([0, 1])
+    channel.attach(slots, slots)
+    kin = Kinematics(time_ns=0, ids=("a", "b"), x_m=np.array([0.0, 10.0]), y_m=np.zeros(2),
+                     speed_m_s=np.zeros(2), accel_m_s2=np.zeros(2), heading_deg=np.zeros(2), lane=("e_0", "e_0"),
+                     edge=("e", "e"), leader=("b", ""), leader_gap_m=np.array([5.0, np.inf]))
+    channel.move(kin, slots, slots)
+    return channel, slots
+
+
+def _q_message(entries: int, most_visits: int):
+    """Vehicle 0's frame with `entries` Q-entries (entry i visited i + 1 times, the last `most_visits`),
+    vehicle 1's without."""
+    from cosim.awareness import MESSAGE, Frames, QTables
+
+    rows = np.zeros(2, MESSAGE)
+    rows["sender_id"] = [0, 1]
+    rows["timestamp_ns"] = [10, 20_000_000]  # apart: the first frame's airtime is ~3 ms
+    visits = np.arange(1, entries + 1)
+    visits[-1] = most_visits
+    return Frames.own(rows, QTables(np.zeros(entries, np.int64), np.arange(entries), np.ones(entries), visits))
+
+
+@pytest.mark.parametrize(("most_visits", "carried"), [(10, 280), (70_000, 224)])
+def test_an_80211p_frame_carries_the_most_visited_q_entries_that_fit_one_msdu(env, most_visits, carried) -> None:
+    """51 B of record and 4 of count leave an MSDU (2296 B of payload) room for 280 entries of 8 B, or of
+    224 of 10 B once a visit count needs 32 bits."""
+    from cosim.awareness import Frames
+    from cosim.codec import encode
+    from cosim.knowledge import Route
+    from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
+
+    channel, slots = _two_vehicles_10_m_apart(env, "scenario2")  # all 802.11p
+    message = _q_message(300, most_visits)
+    channel.exchange(0, slots, message)
+    env.run(until=50_000_000)
+    (delivered,) = channel.drain()
+    assert delivered.path.tolist() == [Route.DIRECT_80211P] * 2 and delivered.receiver.tolist() == [1, 0]
+    assert delivered.messages.rows["sender_id"].tolist() == [0, 1]
+    q = delivered.messages.q
+    assert q.row.tolist() == [0] * carried  # vehicle 1's message carries none
+    assert q.visits.size == carried
+    assert set(q.visits.tolist()) == set(sorted(message.q.visits.tolist())[-carried:])  # the most visited
+    size = len(encode(Frames.own(message.rows[:1], q))[0])
+    assert size <= MAX_PAYLOAD_BYTES < size + (8 if most_visits <= 0xFFFF else 10)  # no room for one more
+
+
+def test_a_cellular_push_carries_every_q_entry_asked_for(env) -> None:
+    """One push is one PDCP SDU (up to 8188 octets, 3GPP TS 36.323 4.3.1): 300 entries travel whole."""
+    channel, slots = _two_vehicles_10_m_apart(env, "scenario1")  # all LTE
+    channel.exchange(0, slots, _q_message(300, 10))
+    env.run(until=2_000_000_000)  # a pull after the push
+    (delivered,) = channel.drain()
+    assert delivered.messages.rows["sender_id"].tolist() == [0] and delivered.receiver.tolist() == [1]
+    assert delivered.messages.q.visits.size == 300
