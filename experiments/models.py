@@ -145,7 +145,8 @@ def checked_prior(option: str, model: Path, mode: str, app: AppConfig,
     states = app.states
     if not model.is_file():
         command = train_command(mode, app, relay_to_server)
-        raise UsageError(f"argument {option}: no trained model {model}: train it with `{command}`")
+        raise UsageError(f"argument {option}: no trained model {model}: train it with `{command}`, or start "
+                         f"from empty tables with {option} none")
     side = sidecar_path(model)
     try:
         meta = json.loads(side.read_text())

@@ -73,10 +73,11 @@ def add_run_options(p: ArgumentParser) -> None:
                    f"{STUDY.reward}, the study's, Flow's merge reward; capped: the paper's Eq. (1))")
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=0.0,
                    help="every entry of a fresh table without prior (> 0: optimistic; default 0)")
-    p.add_argument("--prior", default="none",
-                   help="what every vehicle starts from: none (an empty table, the default), trained (the model of "
-                   "this mode, federation, safety layer and reward made by experiments.train), trained-<safety> (that "
-                   "model trained behind another safety layer, e.g. trained-informed under off) or a model's .npz")
+    p.add_argument("--prior", default="trained",
+                   help="what every vehicle starts from (default %(default)s): trained (as in the sweeps: the "
+                   "model of this mode, federation, safety layer and reward made by experiments.train), "
+                   "trained-<safety> (that model trained behind another safety layer, e.g. trained-informed under "
+                   "off), none (an empty table) or a model's .npz")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="every LTE base station down from START to END s (repeatable; needs radios)")
     p.add_argument("--server-outage", type=interval, action="append", default=[], metavar="START:END",

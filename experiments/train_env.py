@@ -6,8 +6,8 @@ discrete state (the env's `infos[agent]["state"]`) and updates it from its own t
 the other vehicles as part of the environment; what it hears over the radios reaches it only through
 its state. Episode k runs seed `--seed` + k. Prints one line per episode: agent steps, mean reward per
 agent step, learners that crashed and arrived. The run options are `experiments.run`'s (`--mode`,
-`--safety`, `--reward`, ...); the vehicles' own tabular learners keep learning underneath as in a run,
-but drive only through the actions taken here.
+`--safety`, `--reward`, ...); the vehicles' own tabular learners (from empty tables unless `--prior` names
+a model) keep learning underneath as in a run, but drive only through the actions taken here.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def parser() -> ArgumentParser:
     p.add_argument("--epsilon", type=number(0, 1), default=0.1, help="exploration rate (0 to 1)")
     p.add_argument("--alpha", type=number(0, 1, strict_low=True), default=0.1, help="learning rate (0 to 1]")
     p.add_argument("--gamma", type=number(0, 1), default=0.9, help="discount factor (0 to 1)")
-    p.set_defaults(sim_time=60.0)
+    p.set_defaults(sim_time=60.0, prior="none")  # the actions are this table's, not a trained model's
     return p
 
 

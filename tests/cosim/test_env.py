@@ -21,8 +21,9 @@ from radios.config import ConfigError
 
 
 def cli_config(*args: str) -> RunConfig:
-    """The RunConfig `python -m experiments.run` builds from these options."""
-    return config_from_args(parser().parse_args(list(args)))
+    """The RunConfig `python -m experiments.run` builds from these options (from empty tables unless they
+    name a `--prior`: the env's equivalence with a run holds for any prior)."""
+    return config_from_args(parser().parse_args(["--prior", "none", *args]))
 
 
 V2X_20S = ("--sim-time", "20", "--seed", "3")

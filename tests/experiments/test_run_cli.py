@@ -14,6 +14,11 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """The command in `cwd`, which sees the committed models (`--prior trained`, the default) and nothing else."""
+    models = cwd / "results" / "models"
+    if not models.exists():
+        models.parent.mkdir(parents=True, exist_ok=True)
+        models.symlink_to(REPO / "results" / "models", target_is_directory=True)
     env = {**os.environ, "PYTHONPATH": str(REPO), "COSIM_CACHE": str(cwd / "cache")}  # SUMO's files go there
     return subprocess.run([sys.executable, "-m", "experiments.run", *args], cwd=cwd, capture_output=True,
                           text=True, env=env, timeout=300, check=False)
@@ -40,8 +45,20 @@ def test_a_short_run_prints_a_summary_and_writes_its_record(tmp_path):
 def test_default_record_goes_under_results(tmp_path):
     done = _run("--sim-time", "5", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    records = list((tmp_path / "results").rglob("*.json"))
+    records = list((tmp_path / "results" / "runs").rglob("*.json"))
     assert len(records) == 1 and "seed0" in records[0].name
+
+
+def test_a_run_starts_from_its_modes_trained_model_as_the_sweeps_do(tmp_path):
+    """The default prior is `trained`: the committed model of the run's mode, federation and safety layer."""
+    done = _run("--mode", "oracle", "--sim-time", "2", "--out", "r.json", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    prior = Path(json.loads((tmp_path / "r.json").read_text())["config"]["app"]["qlearning"]["prior_path"])
+    assert prior.parent == Path("results") / "models" and prior.name.startswith("oracle_scalars_informed")
+    assert (REPO / prior).is_file()
+    empty = _run("--mode", "oracle", "--sim-time", "2", "--prior", "none", "--out", "e.json", cwd=tmp_path)
+    assert json.loads((tmp_path / "e.json").read_text())["config"]["app"]["qlearning"]["prior_path"] is None, \
+        empty.stderr
 
 
 @pytest.mark.parametrize(("args", "names"), [
@@ -92,7 +109,8 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, names):
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and names in lines[0] and "Traceback" not in done.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # no record, no results folder
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "results"]  # results/: the models' link
+    assert [p.name for p in (tmp_path / "results").iterdir()] == ["models"]  # no record
     assert not (tmp_path / "cache").exists()  # refused before SUMO's files were even built
 
 
