@@ -36,6 +36,8 @@ RECORD = np.dtype([("flags", "u1"), ("message", MESSAGE)])
 RECORD_SIZE = RECORD.itemsize  # 50
 PLAIN_FRAME_SIZE = 1 + RECORD_SIZE  # 51
 Q_COUNT = np.dtype("<u4")
+Q_VALUE = np.dtype("<f4")
+Q_NARROW, Q_WIDE = np.dtype("<u2"), np.dtype("<u4")  # a Q-entry's index and visits: u16, or u32 if flagged
 #: Parsed frames a decode memo keeps before it starts afresh.
 MEMO_MAX_FRAMES = 16384
 
@@ -62,9 +64,9 @@ def encode(frames: Frames) -> list[bytes]:
         if f & HAS_Q:
             e = slice(entries[head], entries[head + 1])
             parts += [np.array([e.stop - e.start], Q_COUNT).tobytes(),
-                      q.index[e].astype("<u4" if f & Q_INDEX_32 else "<u2").tobytes(),
-                      q.value[e].astype("<f4").tobytes(),
-                      q.visits[e].astype("<u4" if f & Q_VISITS_32 else "<u2").tobytes()]
+                      q.index[e].astype(_width(f, Q_INDEX_32)).tobytes(),
+                      q.value[e].astype(Q_VALUE).tobytes(),
+                      q.visits[e].astype(_width(f, Q_VISITS_32)).tobytes()]
         if size > 1:
             parts += [bytes((size - 1,)), raw[(head + 1) * RECORD_SIZE:(head + size) * RECORD_SIZE]]
         out.append(b"".join(parts))
@@ -81,8 +83,15 @@ def q_entry_room(q: QTables, n_rows: int, max_bytes: np.ndarray) -> np.ndarray:
     """How many Q-entries the own frame (no piggybacks) of each of `n_rows` rows can carry in at most
     `max_bytes[r]` bytes, at the widths its entries need now (a subset never needs wider ones)."""
     flags = _q_flags(q, n_rows)
-    entry_bytes = 4 + np.where(flags & Q_INDEX_32, 4, 2) + np.where(flags & Q_VISITS_32, 4, 2)
+    index_bytes, visits_bytes = (np.where(flags & bit, Q_WIDE.itemsize, Q_NARROW.itemsize)
+                                 for bit in (Q_INDEX_32, Q_VISITS_32))
+    entry_bytes = index_bytes + Q_VALUE.itemsize + visits_bytes
     return np.maximum((np.asarray(max_bytes, np.int64) - PLAIN_FRAME_SIZE - Q_COUNT.itemsize) // entry_bytes, 0)
+
+
+def _width(flags: int, bit: int) -> np.dtype:
+    """The dtype of a Q-entry field (index or visits) whose wide-field flag is `bit`."""
+    return Q_WIDE if flags & bit else Q_NARROW
 
 
 def _q_flags(q: QTables, n: int) -> np.ndarray:
@@ -198,14 +207,14 @@ def _q_table(payload: bytes, offset: int, flags: int) -> tuple[QTables, int]:
     if n == 0:
         raise _fail("an empty q-table is sent as none (non-canonical frame)")
     offset += Q_COUNT.itemsize
-    index_dtype = np.dtype("<u4" if flags & Q_INDEX_32 else "<u2")
-    visits_dtype = np.dtype("<u4" if flags & Q_VISITS_32 else "<u2")
-    size = n * (index_dtype.itemsize + 4 + visits_dtype.itemsize)
+    index_dtype, visits_dtype = _width(flags, Q_INDEX_32), _width(flags, Q_VISITS_32)
+    size = n * (index_dtype.itemsize + Q_VALUE.itemsize + visits_dtype.itemsize)
     if len(payload) < offset + size:
         raise _fail("truncated frame (q-table entries)")
     index = np.frombuffer(payload, index_dtype, n, offset).astype(np.int64)
-    value = np.frombuffer(payload, "<f4", n, offset + n * index_dtype.itemsize).astype(np.float64)
-    visits = np.frombuffer(payload, visits_dtype, n, offset + n * (index_dtype.itemsize + 4)).astype(np.int64)
+    value = np.frombuffer(payload, Q_VALUE, n, offset + n * index_dtype.itemsize).astype(np.float64)
+    visits = np.frombuffer(payload, visits_dtype, n, offset + n * (index_dtype.itemsize + Q_VALUE.itemsize)
+                           ).astype(np.int64)
     if (np.diff(index) <= 0).any() or not np.isfinite(value).all():
         raise _fail("q-table indices must be strictly increasing and values finite")
     wide = (Q_INDEX_32 if n and index.max() > U16_MAX else 0) | (Q_VISITS_32 if n and visits.max() > U16_MAX else 0)
