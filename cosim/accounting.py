@@ -28,7 +28,6 @@ import pandas as pd
 
 from cosim.metrics import CommMetrics
 from radios.outcomes import Outcome
-from radios.units import s_to_ns
 
 if TYPE_CHECKING:
     from cosim.radio_channel import RadioChannel
@@ -47,10 +46,15 @@ def value_counts(column: np.ndarray) -> dict[object, int]:
     return {k: int(v) for k, v in pd.Series(column).value_counts().items()}
 
 
-def lte_outcomes(outcome: np.ndarray) -> dict[str, int]:
-    """LTE sends by `Outcome` label, the pending ones named as every entry names them."""
-    counts = pd.Series(outcome).value_counts()
-    return {PENDING if k == Outcome.PENDING.label else str(k): int(v) for k, v in counts.items()}
+def by_count(counts: np.ndarray) -> dict[Outcome, int]:
+    """The outcomes that occurred, from their counts by code, most frequent first (ties in `Outcome` order)."""
+    order = np.argsort(-counts, kind="stable")
+    return {Outcome(int(o)): int(counts[o]) for o in order if counts[o]}
+
+
+def lte_outcomes(counts: np.ndarray) -> dict[str, int]:
+    """LTE sends by `Outcome` label from their counts by code, the pending ones named as every entry names them."""
+    return {PENDING if o == Outcome.PENDING else o.label: n for o, n in by_count(counts).items()}
 
 
 def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
@@ -76,28 +80,6 @@ def accounting(channel: RadioChannel, delivered: CommMetrics) -> dict[str, Any]:
                             PENDING: int(waiting[path])}
     return {"application_sends": sends, "transport": transport, "relays": relays,
             "application_deliveries": deliveries}
-
-
-def relay_server_fates(v2n: V2nRelay, now_ns: int) -> dict[str, int]:
-    """What became of each message the relay server stored, by `now_ns`: delivered to some receiver, or why
-    to none. A message leaves the store when the sender's next one arrives, when its TTL runs out or when an
-    outage starts (the server restarts empty), whichever comes first."""
-    pushes = pd.DataFrame(v2n.push_table())
-    stored = pushes.loc[pushes["outcome"] == Outcome.DELIVERED.label, ["node", "push_ns", "server_ns"]]
-    stored = stored.sort_values(["node", "server_ns"], kind="stable", ignore_index=True)
-    got = pd.DataFrame(v2n.deliveries.reached(), columns=["node", "push_ns"]).assign(reached=True)
-    reached = stored.merge(got, on=["node", "push_ns"], how="left")["reached"].eq(True).to_numpy()
-    config = v2n.server.config
-    never = 1 << 62  # later than any run (and exact as a float, which the shift below makes of it)
-    replaced = stored.groupby("node")["server_ns"].shift(-1).fillna(never).to_numpy(dtype=np.int64)
-    expired = stored["push_ns"].to_numpy() + s_to_ns(config.ttl_s)
-    starts = np.array([*sorted(s_to_ns(start) for start, _ in config.outages_s), never], dtype=np.int64)
-    restart = starts[np.searchsorted(starts[:-1], stored["server_ns"].to_numpy(), side="right")]
-    ends = np.vstack([replaced, expired, restart])
-    fate = np.where(reached, 0, np.where(ends.min(axis=0) > now_ns, 1, 2 + ends.argmin(axis=0)))
-    names = ("delivered", "in store at end", "replaced unread", "expired unread", "lost in restart")
-    counts = np.bincount(fate, minlength=len(names))
-    return {"sent": len(stored), **dict(zip(names, counts.tolist(), strict=True))}
 
 
 def relay_server_copies(v2n: V2nRelay) -> dict[str, int]:

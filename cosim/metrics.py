@@ -7,7 +7,7 @@ for each fresh latest message, labelled by its path: the `fresh` matrix of `tick
 `graph_every_s`; from it, the share of learner pairs within range that are connected, by path, and
 the number of its weakly connected components. Every (receiver, message) pair the channel hands
 over is either delivered (with its latency) or dropped with one of `DROP_REASONS`, counted per batch
-by path.
+by path. Latencies and ages are summarised as they come (`radios.durations.DurationSummary`), not kept.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.knowledge import Knowledge, Route
-from radios.units import NS_PER_MS, s_to_ns
+from radios.durations import DurationSummary
+from radios.units import s_to_ns
 
 NEIGHBOUR_RANGE_M = 300.0
 _PATH_NAMES = [p.name.lower() for p in sorted(Route)]  # by path value
@@ -39,24 +40,14 @@ def weakly_connected_components(edges: np.ndarray) -> int:
         label = smallest
 
 
-def summary_ms(values_ns: np.ndarray) -> dict[str, float]:
-    """Count, mean, median and 95th percentile, in ms, of durations given in ns."""
-    if values_ns.size == 0:
-        return {"count": 0, "mean_ms": float("nan"), "p50_ms": float("nan"), "p95_ms": float("nan")}
-    ms = values_ns / NS_PER_MS
-    mean = float(ms.mean())  # before the percentiles reorder `ms` (our own copy) in place
-    p50, p95 = np.percentile(ms, [50, 95], overwrite_input=True).tolist()
-    return {"count": int(ms.size), "mean_ms": mean, "p50_ms": p50, "p95_ms": p95}
-
-
 @dataclass
 class CommMetrics:
     """Accumulates what the learners received, for the run record."""
 
     graph_every_s: float = 1.0
     neighbour_range_m: float = NEIGHBOUR_RANGE_M
-    _latency: dict[int, list[np.ndarray]] = field(default_factory=lambda: {p.value: [] for p in Route})
-    _aoi_ns: list[np.ndarray] = field(default_factory=list)
+    _latency: dict[int, DurationSummary] = field(default_factory=lambda: {p.value: DurationSummary() for p in Route})
+    _aoi: DurationSummary = field(default_factory=DurationSummary)
     _connected: dict[str, list[float]] = field(default_factory=dict)
     _sampled_ns: list[int] = field(default_factory=list)  # when each graph sample was taken
     _next_graph_ns: int = 0
@@ -66,7 +57,7 @@ class CommMetrics:
     def delivered(self, latency_ns: np.ndarray, path: np.ndarray) -> None:
         """Deliveries to learners: one latency and path per (receiver, message)."""
         for p in np.unique(path).tolist():
-            self._latency[int(p)].append(latency_ns[path == p])
+            self._latency[int(p)].add(latency_ns[path == p])
 
     def dropped(self, path: np.ndarray, receiver_gone: np.ndarray, sender_gone: np.ndarray) -> None:
         """Pairs handed over but not kept: receiver no longer learning, else sender, else its own message."""
@@ -75,7 +66,7 @@ class CommMetrics:
 
     def outcomes_by_path(self) -> dict[str, dict[str, int]]:
         """Per path: the pairs delivered and those dropped, by reason."""
-        return {_PATH_NAMES[p]: {"delivered": int(sum(v.size for v in self._latency[p])),
+        return {_PATH_NAMES[p]: {"delivered": self._latency[p].count,
                                  **dict(zip(DROP_REASONS, self._dropped[p].tolist(), strict=True))}
                 for p in sorted(self._latency)}
 
@@ -88,7 +79,7 @@ class CommMetrics:
         np.fill_diagonal(near, False)
         ts = knowledge.timestamp_ns[np.ix_(slots, slots)]
         fresh = (ts >= 0) & (now_ns - ts <= freshness_ns) & near
-        self._aoi_ns.append((now_ns - ts[fresh]).astype(np.int64))
+        self._aoi.add(now_ns - ts[fresh])
         if now_ns >= self._next_graph_ns and near.any():
             self._next_graph_ns = now_ns + s_to_ns(self.graph_every_s)
             self._sample(fresh, knowledge.path[np.ix_(slots, slots)], near)
@@ -112,9 +103,8 @@ class CommMetrics:
                                                       if k != "components"}}
 
     def to_dict(self) -> dict[str, object]:
-        latency = {_PATH_NAMES[p]: summary_ms(np.concatenate(v) if v else np.empty(0))
-                   for p, v in self._latency.items()}
-        aoi = summary_ms(np.concatenate(self._aoi_ns) if self._aoi_ns else np.empty(0))
+        latency = {_PATH_NAMES[p]: v.summary_ms() for p, v in self._latency.items()}
+        aoi = self._aoi.summary_ms()
         connectivity = {k: float(np.mean(v)) for k, v in self._connected.items()}
         return {"latency_by_path": latency, "age_of_information": aoi,
                 "connectivity_within_300m": connectivity, "graphs_sampled": self.graphs_sampled}

@@ -5,16 +5,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import simpy
 
-from cosim.accounting import PENDING, reason_label, value_counts
+from cosim.accounting import PENDING, reason_label
 from cosim.knowledge import Route
-from cosim.metrics import summary_ms
 from cosim.seeding import component_seed
 from cosim.technologies.base import Arrival
 from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
-from radios.ieee80211p.frames import AccessCategory, Frame, Reason
+from radios.ieee80211p.frames import AccessCategory, Frame
 from radios.ieee80211p.medium import Medium
 
 
@@ -62,27 +60,24 @@ class Ieee80211pTechnology:
     def transport(self) -> dict[str, dict[str, int]]:
         """Frames handed to the MAC: on air, dropped by `Reason` (IEEE 802.11 EDCA queues), still queued."""
         records = self.medium.records
-        drops = pd.Series(records.drops()["reason"]).value_counts()
-        return {"ieee80211p_frames": {"sent": self._sent, "on air": len(records.transmissions()["frame_id"]),
-                                      **{reason_label(Reason(int(k)).name): int(v) for k, v in drops.items()},
+        return {"ieee80211p_frames": {"sent": self._sent, "on air": records.frames_on_air,
+                                      **{reason_label(k): v for k, v in records.drop_counts().items()},
                                       PENDING: self.medium.queued_frames()}}
 
     def metrics(self) -> dict[str, object]:
         """Frames sent and dropped, reception outcomes of (frame, in-range receiver) pairs, PDR, busy ratio."""
-        medium = self.medium
-        tx = medium.records.transmissions()
-        drops = medium.records.drops()
-        outcomes = medium.records.outcome_counts()
+        medium, records = self.medium, self.medium.records
+        outcomes = records.outcome_counts()
         in_range = sum(outcomes.values())
         busy = medium.channel_busy_ratio()
         observed = busy["observed_ns"] > 0
         busy_ns, observed_ns = busy["busy_ns"][observed], busy["observed_ns"][observed]
-        sent = tx["frame_id"].size
+        sent = records.frames_on_air
         return {
             "frames_sent": sent,
-            "mean_frame_bytes": float(pd.Series(tx["payload_bytes"]).mean()) if sent else 0.0,
-            "mac_access_delay": summary_ms(tx["tx_start_ns"] - tx["enqueue_ns"]),
-            "frames_dropped": {Reason(int(k)).name: v for k, v in value_counts(drops["reason"]).items()},
+            "mean_frame_bytes": records.bytes_on_air / sent if sent else 0.0,
+            "mac_access_delay": records.access_delay().summary_ms(),
+            "frames_dropped": records.drop_counts(),
             "reception_outcomes": outcomes,
             "pdr_in_range": outcomes.get("DECODED", 0) / in_range if in_range else float("nan"),
             "channel_busy_ratio_mean": float(busy_ns.sum() / observed_ns.sum()) if busy_ns.size else 0.0,

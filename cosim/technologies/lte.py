@@ -10,14 +10,13 @@ from typing import Any
 import numpy as np
 import simpy
 
-from cosim.accounting import lte_outcomes, relay_server_copies, relay_server_fates, value_counts
+from cosim.accounting import by_count, lte_outcomes, relay_server_copies
 from cosim.codec import unpiggyback
 from cosim.knowledge import Route
-from cosim.metrics import summary_ms
 from cosim.seeding import component_seed
 from cosim.technologies.base import Arrival
+from cosim.technologies.v2n_tally import V2nTally
 from radios.lte.network import LteNetwork
-from radios.outcomes import Outcome
 from radios.relay import OnBehalf, PullDelivery, RelayServer, V2nRelay
 
 
@@ -32,6 +31,7 @@ class LteV2nTechnology:
         self.lte = LteNetwork(env, config.lte, component_seed(seed, "lte"))
         self.v2n = V2nRelay(self.lte, RelayServer(config.relay_server))
         self.v2n.on_deliveries = self._on_pulls
+        self._tally = V2nTally(self.v2n)
         self._pulls: list[PullDelivery] = []
         self._sent = {"lte_push": 0, "lte_pull": 0}
         self._on_behalf = config.relay_to_server == "messages"
@@ -70,6 +70,7 @@ class LteV2nTechnology:
 
     def take(self) -> list[Arrival]:
         pulls, self._pulls = self._pulls, []
+        self._tally.retire()
         return self._arrivals(pulls)
 
     def waiting(self) -> list[Arrival]:
@@ -81,20 +82,19 @@ class LteV2nTechnology:
 
     def transport(self) -> dict[str, dict[str, int]]:
         """Pushes and pulls by `Outcome`, and what became of every message the relay server stored."""
-        return {"lte_pushes": {"sent": self._sent["lte_push"], **lte_outcomes(self.v2n.push_table()["outcome"])},
-                "lte_pulls": {"sent": self._sent["lte_pull"], **lte_outcomes(self.v2n.pull_table()["outcome"])},
-                "relay_server": relay_server_fates(self.v2n, self.env.now),
+        tally = self._tally.read()
+        return {"lte_pushes": {"sent": self._sent["lte_push"], **lte_outcomes(tally.push_outcomes)},
+                "lte_pulls": {"sent": self._sent["lte_pull"], **lte_outcomes(tally.pull_outcomes)},
+                "relay_server": tally.fates.counts(self.env.now),
                 **({"relay_server_copies": relay_server_copies(self.v2n)} if self._on_behalf else {})}
 
     def metrics(self) -> dict[str, object]:
         """Push and pull outcomes by reason, uplink latency, pull round trip, message age through the server."""
-        v2n = self.v2n
-        pushes, pulls = v2n.push_table(), v2n.pull_table()
-        ok = Outcome.DELIVERED.label
+        tally = self._tally.read()
         return {
-            "pushes": {str(k): v for k, v in value_counts(pushes["outcome"]).items()},
-            "pulls": {str(k): v for k, v in value_counts(pulls["outcome"]).items()},
-            "uplink_latency": summary_ms(pushes["uplink_ns"][pushes["outcome"] == ok]),
-            "pull_round_trip": summary_ms(pulls["round_trip_ns"][pulls["outcome"] == ok]),
-            "message_age_at_delivery": summary_ms(v2n.deliveries.ages_ns()),
+            "pushes": {o.label: n for o, n in by_count(tally.push_outcomes).items()},
+            "pulls": {o.label: n for o, n in by_count(tally.pull_outcomes).items()},
+            "uplink_latency": tally.uplink.summary_ms(),
+            "pull_round_trip": tally.round_trip.summary_ms(),
+            "message_age_at_delivery": self.v2n.deliveries.ages().summary_ms(),
         }

@@ -100,7 +100,7 @@ class MacConfig:
 
 @dataclass(frozen=True)
 class Ieee80211pConfig:
-    """The whole radio; `record_receptions=False` keeps only transmissions, drops and counters."""
+    """The whole radio; `record_receptions=False` keeps no rows, only running totals (`Records`)."""
 
     phy: PhyConfig = field(default_factory=PhyConfig)
     channel: ChannelConfig = field(default_factory=ChannelConfig)

@@ -3,13 +3,19 @@
 Transmissions and drops are lists of tuples; receptions are kept per frame as the arrays the medium
 already has, and compacted every few thousand frames into blocks of small dtypes (int32 ids, float32
 distances and powers, int8 reasons). All come out as dicts of numpy columns, which
-`pandas.DataFrame(...)` takes as they are. Times are exact integer nanoseconds.
+`pandas.DataFrame(...)` takes as they are. Times are exact integer nanoseconds. Whether rows are kept or
+not, running totals are: frames on air and their bytes, each frame's MAC access delay (enqueue to
+transmission start, `radios.durations.DurationSummary`), drops by reason and reception outcomes by
+reason, so that a long run needs memory for none of its rows.
 """
 
 from __future__ import annotations
 
+from array import array
+
 import numpy as np
 
+from radios.durations import DurationSummary
 from radios.ieee80211p.frames import Frame, Reason
 
 TX_COLUMNS = ("frame_id", "sender", "ac", "payload_bytes", "enqueue_ns", "tx_start_ns", "airtime_ns")
@@ -22,7 +28,7 @@ _COMPACT_EVERY = 4096  # frames
 
 
 class Records:
-    """Append-only run records; `keep_receptions=False` keeps only the per-reason counts of receptions."""
+    """Append-only run records and running totals; `keep_receptions=False` keeps no rows, only the totals."""
 
     def __init__(self, keep_receptions: bool = True) -> None:
         self.keep_receptions = keep_receptions
@@ -31,13 +37,41 @@ class Records:
         self._pending: list[tuple] = []  # per frame, not compacted yet
         self._blocks: list[dict[str, np.ndarray]] = []
         self._outcomes = np.zeros(max(Reason) + 1, np.int64)
+        self.frames_on_air = 0
+        self.bytes_on_air = 0
+        self._access_delay = DurationSummary()
+        self._delays_waiting = array("q")  # access delays not yet summarised
+        self._drop_counts = np.zeros(max(Reason) + 1, np.int64)
 
     def transmission(self, frame: Frame, airtime_ns: int) -> None:
-        self._tx.append((frame.frame_id, frame.sender, frame.ac, len(frame.payload), frame.enqueue_ns,
-                         frame.tx_start_ns, airtime_ns))
+        self.frames_on_air += 1
+        self.bytes_on_air += len(frame.payload)
+        self._delays_waiting.append(frame.tx_start_ns - frame.enqueue_ns)
+        if len(self._delays_waiting) >= _COMPACT_EVERY:
+            self._summarise_delays()
+        if self.keep_receptions:
+            self._tx.append((frame.frame_id, frame.sender, frame.ac, len(frame.payload), frame.enqueue_ns,
+                             frame.tx_start_ns, airtime_ns))
 
     def drop(self, frame: Frame, reason: Reason, time_ns: int) -> None:
-        self._drops.append((frame.frame_id, frame.sender, frame.ac, frame.enqueue_ns, time_ns, reason))
+        self._drop_counts[reason] += 1
+        if self.keep_receptions:
+            self._drops.append((frame.frame_id, frame.sender, frame.ac, frame.enqueue_ns, time_ns, reason))
+
+    def _summarise_delays(self) -> None:
+        self._access_delay.add(np.frombuffer(self._delays_waiting, np.int64))
+        self._delays_waiting = array("q")
+
+    def access_delay(self) -> DurationSummary:
+        """The MAC access delay (enqueue to transmission start) of every frame put on air."""
+        if self._delays_waiting:
+            self._summarise_delays()
+        return self._access_delay
+
+    def drop_counts(self) -> dict[str, int]:
+        """Frames that never went on air, by `Reason` name, most frequent first (ties by reason)."""
+        order = np.argsort(-self._drop_counts, kind="stable")
+        return {Reason(int(r)).name: int(self._drop_counts[r]) for r in order if self._drop_counts[r]}
 
     def receptions_of(self, frame: Frame, airtime_ns: int, receivers: np.ndarray, distance_m: np.ndarray,
                       power_mw: np.ndarray, delay_ns: np.ndarray, reason: np.ndarray, locked: np.ndarray,
@@ -75,11 +109,12 @@ class Records:
         })
 
     def transmissions(self) -> dict[str, np.ndarray]:
-        """One row per frame put on air."""
+        """One row per frame put on air (none kept without `keep_receptions`)."""
         return _columns(TX_COLUMNS, self._tx)
 
     def drops(self) -> dict[str, np.ndarray]:
-        """One row per frame that never went on air (QUEUE_FULL, REPLACED, NODE_REMOVED)."""
+        """One row per frame that never went on air (QUEUE_FULL, REPLACED, NODE_REMOVED; none kept without
+        `keep_receptions`)."""
         return _columns(DROP_COLUMNS, self._drops)
 
     def receptions(self) -> dict[str, np.ndarray]:

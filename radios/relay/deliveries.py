@@ -9,10 +9,10 @@ one contiguous copy. It reads like a `radios.records.Table` (`names`, `width`, `
 `to_columns`).
 
 Every pull returns every fresh message of its area, so the table grows as vehicles² a second (ten
-million rows, 650 MB, in 400 s of the merge scenario's V2N fleet at 1400 veh/h). `keep_rows=False`
-keeps only what a run's record reads of it: each row's age at delivery (8 bytes, not 64) and which
-stored messages reached some receiver (one row per message per block); `ages_ns` and `reached` read the
-same either way.
+million rows, 650 MB, in 400 s of the merge scenario's V2N fleet at 1400 veh/h). Each row's age at
+delivery is summarised as the rows are written (`radios.durations.DurationSummary`), and `keep_rows=False`
+keeps only that and which stored messages reached some receiver (one row per message per block, until
+`take_reached` hands them on); `ages` and `reached` read the same either way.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from operator import itemgetter
 
 import numpy as np
 
+from radios.durations import DurationSummary
 from radios.relay.server import StoredMessage
 
 BLOCK_MESSAGES = 1 << 16
@@ -50,7 +51,8 @@ def _pairs(sender: np.ndarray, push_ns: np.ndarray) -> np.ndarray:
 
 class DeliveryRows:
     """One row per delivered message: (receiver, sender, pull_id, push_ns, server_ns, served_ns, pull_ns,
-    delivered_ns); with `keep_rows=False`, only each row's age and the messages that reached someone."""
+    delivered_ns), and the summary of their ages; with `keep_rows=False`, only that summary and the messages
+    that reached someone."""
 
     names = COLUMNS
     width = len(COLUMNS)
@@ -58,7 +60,8 @@ class DeliveryRows:
     def __init__(self, keep_rows: bool = True) -> None:
         self.keep_rows = keep_rows
         self._columns = [array("q") for _ in COLUMNS] if keep_rows else []
-        self._ages = array("q")  # delivered_ns - push_ns per row (only without the rows)
+        self._ages = DurationSummary()  # of delivered_ns - push_ns over the rows written
+        self._written = 0
         self._reached: list[np.ndarray] = []  # per block, its distinct (sender, push_ns) (only without the rows)
         self._waiting: list[tuple[int, int, int, int, int]] = []
         self._messages: list[tuple[StoredMessage, ...]] = []
@@ -74,7 +77,7 @@ class DeliveryRows:
             self._write()
 
     def __len__(self) -> int:
-        return len(self._columns[0] if self.keep_rows else self._ages) + self._count
+        return self._written + self._count
 
     def get(self, row: int, name: str) -> int:
         """One field (for tests and reports)."""
@@ -86,19 +89,25 @@ class DeliveryRows:
         self._write()
         return {name: _int64(column).copy() for name, column in zip(COLUMNS, self._rows(), strict=True)}
 
-    def ages_ns(self) -> np.ndarray:
-        """Each row's age at delivery, delivered_ns - push_ns, in row order (a copy)."""
+    def ages(self) -> DurationSummary:
+        """The summary of every row's age at delivery, delivered_ns - push_ns."""
         self._write()
-        if self.keep_rows:
-            return _int64(self._columns[_DELIVERED_NS]) - _int64(self._columns[_PUSH_NS])
-        return _int64(self._ages).copy()
+        return self._ages
 
     def reached(self) -> np.ndarray:
-        """The distinct messages delivered to some receiver, as sorted (sender, push_ns) rows (n x 2)."""
+        """The distinct messages delivered to some receiver, as sorted (sender, push_ns) rows (n x 2); without
+        the rows, only those not handed on by `take_reached` yet."""
         self._write()
         if self.keep_rows:
             return _pairs(_int64(self._columns[_SENDER]), _int64(self._columns[_PUSH_NS]))
         return np.unique(np.concatenate([np.empty((0, 2), np.int64), *self._reached]), axis=0)
+
+    def take_reached(self) -> np.ndarray:
+        """Without the rows: the distinct messages delivered to some receiver since the last call, as sorted
+        (sender, push_ns) rows (n x 2), no longer kept here."""
+        reached = self.reached()
+        self._reached = []
+        return reached
 
     def _rows(self) -> list[array]:
         if not self.keep_rows:
@@ -114,15 +123,16 @@ class DeliveryRows:
         n = len(messages)
         counts = np.fromiter(map(len, self._messages), dtype=np.int64, count=len(self._messages))
         per_response = np.array(self._waiting, dtype=np.int64).reshape(-1, len(_PER_RESPONSE))
+        push_ns = np.fromiter(map(_push_ns_of, messages), dtype=np.int64, count=n)
+        delivered_ns = np.repeat(per_response[:, _PER_RESPONSE.index(_DELIVERED_NS)], counts)
+        self._ages.add(delivered_ns - push_ns)
+        self._written += n
         if self.keep_rows:
             for column, field in _PER_MESSAGE:
                 _append(self._columns[column], np.fromiter(map(field, messages), dtype=np.int64, count=n))
             for j, column in enumerate(_PER_RESPONSE):
                 _append(self._columns[column], np.repeat(per_response[:, j], counts))
         else:
-            push_ns = np.fromiter(map(_push_ns_of, messages), dtype=np.int64, count=n)
-            delivered_ns = np.repeat(per_response[:, _PER_RESPONSE.index(_DELIVERED_NS)], counts)
-            _append(self._ages, delivered_ns - push_ns)
             sender = np.fromiter(map(_sender_of, messages), dtype=np.int64, count=n)
             self._reached.append(_pairs(sender, push_ns))
         self._waiting.clear()

@@ -51,7 +51,7 @@ def _flows(config: RunConfig, cache) -> tuple[Counter, object]:
 def test_scenario1_sends_no_80211p_frame(scenario_cache):
     seen, app = _flows(_config(30, comm=CommConfig(scenario="scenario1")), scenario_cache)
     medium = app.channel.technology("80211p").medium
-    assert app.channel.sent["80211p"] == 0 and len(medium.records.transmissions()["frame_id"]) == 0
+    assert app.channel.sent["80211p"] == 0 and medium.records.frames_on_air == 0
     assert app.channel.sent["lte_push"] > 0
     assert seen and {path for _, _, path in seen} == {Route.CELLULAR}
 

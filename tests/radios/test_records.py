@@ -38,3 +38,20 @@ def test_columns_are_copies_independent_of_the_rows():
     table.add((3, 4))  # the table can still grow: no buffer of it is kept
     table.data[0] = 9
     assert columns["a"].tolist() == [1] and columns["a"].flags.c_contiguous
+
+
+def test_retired_rows_leave_the_table_and_the_others_keep_their_indices():
+    table = Table("node", "outcome")
+    for node in range(5):
+        table.add((node, Outcome.PENDING))
+    table.set(1, outcome=Outcome.DELIVERED)
+    retired = table.retire(2)
+    assert retired["node"].tolist() == [0, 1] and retired["outcome"].tolist() == [Outcome.PENDING, Outcome.DELIVERED]
+    assert len(table) == 5 and table.first_row == 2 and table.add((5, Outcome.PENDING)) == 5
+    table.set(3, outcome=Outcome.UE_REMOVED)
+    assert table.get(3, "outcome") == Outcome.UE_REMOVED and table.column("node").tolist() == [2, 3, 4, 5]
+    assert table.to_columns()["outcome"].tolist() == ["pending", "ue removed", "pending", "pending"]
+    with pytest.raises(IndexError, match="row 1 was retired"):
+        table.set(1, outcome=Outcome.PENDING)
+    with pytest.raises(ValueError, match="cannot retire up to 7"):
+        table.retire(7)

@@ -57,6 +57,11 @@ def test_queue_bound_drops_and_replace_key_replaces_in_place(env: simpy.Environm
         (1, Reason.REPLACED), (4, Reason.QUEUE_FULL)]
     sent = medium.records.transmissions()
     assert sent["frame_id"].tolist() == [0, 3, 2]  # the replacement kept the replaced frame's place
+    records = medium.records  # the running totals tell the same as the rows
+    assert records.drop_counts() == {"REPLACED": 1, "QUEUE_FULL": 1}
+    assert (records.frames_on_air, records.bytes_on_air) == (3, int(sent["payload_bytes"].sum()))
+    delays = sent["tx_start_ns"] - sent["enqueue_ns"]
+    assert (records.access_delay().count, records.access_delay().sum_ns) == (3, int(delays.sum()))
 
 
 def test_frames_still_queued_when_the_run_stops_are_counted_pending(env: simpy.Environment) -> None:
@@ -170,4 +175,5 @@ def test_records_without_receptions_keep_counts(env: simpy.Environment) -> None:
     radios[0].send(bytes(50))
     env.run()
     assert medium.records.receptions()["frame_id"].size == 0
+    assert medium.records.transmissions()["frame_id"].size == 0 and medium.records.frames_on_air == 1
     assert medium.records.outcome_counts()["DECODED"] == 2

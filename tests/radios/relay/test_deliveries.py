@@ -28,7 +28,7 @@ def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
 
 def test_rows_follow_the_responses_in_order_across_blocks(monkeypatch):
     monkeypatch.setattr(deliveries, "BLOCK_MESSAGES", 5)  # several blocks, one response spanning a boundary
-    responses = [(k, 1000 + k, 50 + k, 20 + k, 60 + k, _messages(k, k % 4)) for k in range(12)]
+    responses = [(k, 1000 + k, 50 + k, 20 + k, 200 + k, _messages(k, k % 4)) for k in range(12)]
     rows = DeliveryRows()
     for response in responses[:7]:
         rows.add(*response)
@@ -37,7 +37,7 @@ def test_rows_follow_the_responses_in_order_across_blocks(monkeypatch):
         rows.add(*response)
     assert len(rows) == sum(k % 4 for k in range(12))
     assert _same(rows.to_columns(), _row_by_row(responses))
-    assert rows.get(0, "sender") == 100 and rows.get(len(rows) - 1, "delivered_ns") == 71
+    assert rows.get(0, "sender") == 100 and rows.get(len(rows) - 1, "delivered_ns") == 211
     assert rows.names == COLUMNS and rows.width == len(COLUMNS)
 
 
@@ -51,7 +51,7 @@ def test_an_empty_log_reads_as_an_empty_table():
 def test_without_the_rows_the_ages_and_the_messages_reached_are_the_tables(monkeypatch):
     monkeypatch.setattr(deliveries, "BLOCK_MESSAGES", 5)
     repeated = _messages(1, 3)  # the same messages delivered to several receivers, in several blocks
-    responses = [(k, 1000 + k, 50 + k, 20 + k, 60 + k, repeated if k % 3 == 0 else _messages(k, k % 4))
+    responses = [(k, 1000 + k, 50 + k, 20 + k, 200 + k, repeated if k % 3 == 0 else _messages(k, k % 4))
                  for k in range(12)]
     full, compact = DeliveryRows(), DeliveryRows(keep_rows=False)
     for response in responses:
@@ -60,7 +60,10 @@ def test_without_the_rows_the_ages_and_the_messages_reached_are_the_tables(monke
     table = _row_by_row(responses)
     assert len(compact) == len(full) == len(table["sender"])
     for rows in (full, compact):
-        assert np.array_equal(rows.ages_ns(), table["delivered_ns"] - table["push_ns"])
+        ages = table["delivered_ns"] - table["push_ns"]
+        summary = rows.ages()
+        assert (summary.count, summary.sum_ns, summary.min_ns, summary.max_ns) == (
+            ages.size, ages.sum(), ages.min(), ages.max())
         pairs = {(int(s), int(p)) for s, p in zip(table["sender"], table["push_ns"], strict=True)}
         assert rows.reached().tolist() == sorted(map(list, pairs))
     with pytest.raises(ValueError, match="record_deliveries=False"):
