@@ -18,26 +18,45 @@ NO_SLOT = -1
 
 
 class NodeSlots:
-    """Node id -> learner slot of the nodes present (NO_SLOT for the others)."""
+    """Node id -> learner slot of the nodes present (NO_SLOT for the others).
+
+    Node ids come in increasing order and are never reused, so the map covers only the ids from the oldest
+    present node on: those before it are dropped once they fill half of it, and its size follows the
+    vehicles on the road, not the departures."""
 
     def __init__(self) -> None:
+        self._first = 0  # the node id of `_slot[0]`
+        self._end = 0  # one past the largest node id added
         self._slot = np.full(64, NO_SLOT, dtype=np.int64)
 
     def add(self, nodes: np.ndarray, slots: np.ndarray) -> None:
-        if nodes.size and nodes.max() >= self._slot.size:
-            grown = np.full(2 * (int(nodes.max()) + 1), NO_SLOT, dtype=np.int64)
+        if not nodes.size:
+            return
+        self._end = max(self._end, int(nodes.max()) + 1)
+        if self._end - self._first > self._slot.size:
+            grown = np.full(2 * (self._end - self._first), NO_SLOT, dtype=np.int64)
             grown[: self._slot.size] = self._slot
             self._slot = grown
-        self._slot[nodes] = slots
+        self._slot[nodes - self._first] = slots
 
     def remove(self, nodes: np.ndarray) -> None:
-        self._slot[nodes] = NO_SLOT
+        self._slot[nodes - self._first] = NO_SLOT
+        present = np.flatnonzero(self._slot[: self._end - self._first] != NO_SLOT)
+        gone = int(present[0]) if present.size else self._end - self._first
+        if 2 * gone >= self._slot.size:
+            self._slot = np.concatenate([self._slot[gone:], np.full(gone, NO_SLOT, dtype=np.int64)])
+            self._first += gone
+
+    @property
+    def size(self) -> int:
+        """Entries held (node ids from the oldest present one on, and room for the next)."""
+        return self._slot.size
 
     def slots_of(self, nodes: np.ndarray) -> np.ndarray:
         """The slot of each node id (NO_SLOT for a node not present)."""
-        nodes = np.asarray(nodes, dtype=np.int64)
-        inside = nodes < self._slot.size
-        return np.where(inside, self._slot[np.where(inside, nodes, 0)], NO_SLOT)
+        index = np.asarray(nodes, dtype=np.int64) - self._first
+        inside = (index >= 0) & (index < self._slot.size)
+        return np.where(inside, self._slot[np.where(inside, index, 0)], NO_SLOT)
 
 
 class FleetRegistry:
@@ -45,7 +64,8 @@ class FleetRegistry:
 
     def __init__(self) -> None:
         self.slot_of: dict[str, int] = {}
-        self.node_of: dict[str, int] = {}  # every learner ever, for its never-reused node id
+        self.node_of: dict[str, int] = {}  # the learners' radio node ids
+        self._next_node = 0  # node ids are never reused: a message of one that left is never its successor's
         self.slot_node = np.zeros(0, dtype=np.int64)  # slot -> node id (-1: free)
         self.nodes = NodeSlots()
         self._rows_of: tuple[Kinematics, np.ndarray, np.ndarray] | None = None
@@ -55,7 +75,9 @@ class FleetRegistry:
         if slots.size and slots.max() >= self.slot_node.size:
             extra = int(slots.max()) + 1 - self.slot_node.size
             self.slot_node = np.concatenate([self.slot_node, np.full(extra, -1, dtype=np.int64)])
-        nodes = np.array([self.node_of.setdefault(v, len(self.node_of)) for v in vehicle_ids], dtype=np.int64)
+        nodes = np.arange(self._next_node, self._next_node + len(vehicle_ids), dtype=np.int64)
+        self._next_node += len(vehicle_ids)
+        self.node_of.update(zip(vehicle_ids, nodes.tolist(), strict=True))
         self.slot_node[slots] = nodes
         self.slot_of.update(zip(vehicle_ids, slots.tolist(), strict=True))
         self.nodes.add(nodes, slots)
@@ -64,6 +86,8 @@ class FleetRegistry:
     def leave(self, vehicle_ids: Sequence[str]) -> np.ndarray:
         """The slots of those of these vehicles that were learners, now free."""
         slots = np.array([self.slot_of.pop(v) for v in vehicle_ids if v in self.slot_of], dtype=np.int64)
+        for v in vehicle_ids:
+            self.node_of.pop(v, None)
         if slots.size:
             self.nodes.remove(self.slot_node[slots])
             self.slot_node[slots] = -1

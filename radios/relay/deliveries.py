@@ -62,6 +62,7 @@ class DeliveryRows:
         self._columns = [array("q") for _ in COLUMNS] if keep_rows else []
         self._ages = DurationSummary()  # of delivered_ns - push_ns over the rows written
         self._written = 0
+        self._taken = 0  # rows whose messages `take_reached` handed on (with the rows)
         self._reached: list[np.ndarray] = []  # per block, its distinct (sender, push_ns) (only without the rows)
         self._waiting: list[tuple[int, int, int, int, int]] = []
         self._messages: list[tuple[StoredMessage, ...]] = []
@@ -103,8 +104,12 @@ class DeliveryRows:
         return np.unique(np.concatenate([np.empty((0, 2), np.int64), *self._reached]), axis=0)
 
     def take_reached(self) -> np.ndarray:
-        """Without the rows: the distinct messages delivered to some receiver since the last call, as sorted
-        (sender, push_ns) rows (n x 2), no longer kept here."""
+        """The distinct messages delivered to some receiver in the rows written since the last call, as sorted
+        (sender, push_ns) rows (n x 2); without the rows, no longer kept here."""
+        self._write()
+        if self.keep_rows:
+            since, self._taken = self._taken, self._written
+            return _pairs(_int64(self._columns[_SENDER])[since:], _int64(self._columns[_PUSH_NS])[since:])
         reached = self.reached()
         self._reached = []
         return reached

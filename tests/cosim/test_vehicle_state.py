@@ -1,0 +1,77 @@
+"""Per-vehicle state follows the vehicles on the road, not the departures: on a short road many vehicles pass
+through a run, and every table kept per learner, radio node or UE stays the size of the fleet on the road."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from cosim.appconfig import mode_preset
+from cosim.kernel import KernelConfig
+from cosim.runconfig import RunConfig
+from cosim.safety import SafetyConfig
+from cosim.simulation import assemble
+from cosim.technologies.v2n_tally import RETIRE_AFTER_ROWS
+from radios.units import s_to_ns
+from scenarios.merge import MergeConfig
+
+SIM_TIME_S = 240.0
+#: A road a vehicle crosses in about half a minute: a few dozen on it at a time, hundreds through a run.
+_SHORT_ROAD = MergeConfig(highway_left_m=250.0, highway_right_m=100.0, ramp_m=150.0)
+
+
+def _sizes(simulation) -> dict[str, int]:
+    """The size of every table kept per learner, radio node or UE, and the push and pull rows held."""
+    app = simulation.app
+    channel = app.channel
+    medium = channel.technology("80211p").medium
+    lte = channel.technology("lte")
+    return {
+        "learner slots": app.fleet.slot_node.size,
+        "learner node ids": len(app.fleet.node_of),
+        "fleet node -> slot map": app.fleet.nodes.size,
+        "channel node -> slot map": channel._slots.size,
+        "knowledge rows": app.knowledge.timestamp_ns.shape[0],
+        "relay tables": channel._forwarded.shape[0],
+        "802.11p stations": medium.phy.n_stations,
+        "LTE UEs": len(lte.lte._ues),
+        "relay server senders": len(lte.v2n.server._latest),
+    }
+
+
+@pytest.fixture(scope="module")
+def samples(scenario_cache):
+    """(learners on the road at most so far, learners departed so far, sizes) every 20 s of a V2X run."""
+    preset_comm, preset_app = mode_preset("v2x")
+    config = RunConfig(traffic=_SHORT_ROAD, kernel=KernelConfig(sim_time_s=SIM_TIME_S), seed=1, comm=preset_comm,
+                       app=replace(preset_app, safety=SafetyConfig(mode="sumo")))
+    simulation = assemble(config, cache_dir=scenario_cache)
+    kernel, on_road, out = simulation.kernel, [0], []
+    kernel.hooks.stepped.append(lambda kin: on_road.__setitem__(0, max(on_road[0], len(simulation.app.fleet.slot_of))))
+    kernel.start()
+    try:
+        for t_s in range(20, int(SIM_TIME_S) + 1, 20):
+            kernel.advance(s_to_ns(t_s))
+            v2n = simulation.app.channel.technology("lte").v2n
+            held = max(len(v2n.pushes) - v2n.pushes.first_row, len(v2n.pulls) - v2n.pulls.first_row)
+            out.append((on_road[0], simulation.app.fleet._next_node, held, _sizes(simulation)))
+    finally:
+        kernel.close()
+    return out
+
+
+def test_the_run_sends_many_more_vehicles_through_than_the_road_holds(samples):
+    most_on_road, departed, _, _ = samples[-1]
+    assert departed >= 4 * most_on_road
+
+
+def test_every_per_vehicle_table_stays_within_twice_the_most_vehicles_on_the_road(samples):
+    for most_on_road, departed, _, sizes in samples:
+        for name, size in sizes.items():
+            assert size <= max(64, 2 * most_on_road), (name, size, most_on_road, departed)
+
+
+def test_the_push_and_pull_rows_held_are_those_of_the_last_seconds(samples):
+    for _, _, held, _ in samples:
+        assert held <= 3 * RETIRE_AFTER_ROWS
