@@ -10,8 +10,9 @@ way when the run ended is "pending at end". The levels, in the order a message m
   pending at end (still queued); LTE pushes and pulls -> their `Outcome`;
 - the relay server: messages it stored -> delivered (to at least one receiver), or, delivered to none,
   replaced unread (by the sender's next message), expired unread (its TTL), lost in a restart (an
-  outage), in store at end; from the push and delivery tables; with `relay_to_server="messages"`, the
-  messages relays pushed for their senders -> stored, superseded, server down;
+  outage), in store at end; from the push and delivery rows as they retire (`cosim.technologies.v2n_tally`);
+  with `relay_to_server="messages"`, the messages relays pushed for their senders -> stored, superseded,
+  server down;
 - relays (Table I, type 3): messages a relay queued for its other technology -> forwarded, superseded,
   stale, over cap, relay left, pending at end;
 - application deliveries, by path: (receiver, message) pairs the radios delivered -> delivered (to the

@@ -18,8 +18,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from cosim.appconfig import MODES
+from experiments.bench import MAX_BENCH_S
 from experiments.cli import ArgumentParser, UsageError, number
-from radios.config import MAX_TIME_S
+from radios.config import check_choice
 
 TARGET_PEAK_MB = 1024.0
 TARGET_GROWTH = 1.3
@@ -28,7 +30,7 @@ DEFAULT_TIMES_S = (300.0, 900.0, 2700.0)
 
 def times_s(text: str) -> tuple[float, ...]:
     """Comma-separated simulated times, s (each > 0 and at most a day), in increasing order."""
-    parse = number(0, MAX_TIME_S, strict_low=True)
+    parse = number(0, MAX_BENCH_S, strict_low=True)
     values = tuple(parse(part) for part in text.split(","))
     if list(values) != sorted(set(values)):
         raise argparse.ArgumentTypeError(f"{text!r} is not increasing")
@@ -56,6 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--mode", default="v2x", help="run mode (default v2x)")
     p.add_argument("--seed", type=number(0, integer=True), default=0, help="run seed (default 0)")
     args = p.parse_args(argv)
+    check_choice("mode", args.mode, MODES)
     peaks = {}
     with tempfile.TemporaryDirectory() as out_dir:
         for sim_time_s in args.times:

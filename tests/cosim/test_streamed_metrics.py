@@ -18,7 +18,6 @@ from cosim.simulation import assemble
 from cosim.technologies import v2n_tally
 from radios.durations import QUANTILE_RELATIVE_ERROR, DurationSummary
 from radios.outcomes import Outcome
-from radios.relay import RelayConfig
 from radios.units import NS_PER_MS, s_to_ns
 
 _CONFIG = RunConfig(kernel=KernelConfig(sim_time_s=40.0), seed=3, comm=replace(

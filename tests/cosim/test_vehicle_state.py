@@ -29,6 +29,7 @@ def _sizes(simulation) -> dict[str, int]:
     lte = channel.technology("lte")
     return {
         "learner slots": app.fleet.slot_node.size,
+        "learner tables": app.learner.capacity,
         "learner node ids": len(app.fleet.node_of),
         "fleet node -> slot map": app.fleet.nodes.size,
         "channel node -> slot map": channel._slots.size,
