@@ -112,6 +112,21 @@ def sidecar_path(model: Path) -> Path:
     return model.with_suffix(".json")
 
 
+def read_sidecar(path: Path) -> dict[str, Any]:
+    """A model sidecar's JSON, checked for the fields every reader uses; ValueError naming the file and what is
+    wrong (OSError if it cannot be read)."""
+    try:
+        meta = json.loads(path.read_bytes().decode())
+    except ValueError as exc:  # (UnicodeDecodeError and JSONDecodeError are ValueErrors)
+        raise ValueError(f"{path}: not UTF-8 JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: not a JSON object but {type(meta).__name__}")
+    for name, kind in (("sha256", str), ("state_space", dict), ("training", dict), ("curve", list)):
+        if not isinstance(meta.get(name), kind):
+            raise ValueError(f"{path}: {name} is missing or not a JSON {kind.__name__}: not a model sidecar")
+    return meta
+
+
 def file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -149,21 +164,23 @@ def checked_prior(option: str, model: Path, mode: str, app: AppConfig,
                          f"from empty tables with {option} none")
     side = sidecar_path(model)
     try:
-        meta = json.loads(side.read_text())
-        digest, space = meta["sha256"], meta["state_space"]
-    except (OSError, ValueError, KeyError, TypeError):
-        raise UsageError(f"argument {option}: {side} is missing or not a model sidecar") from None
+        meta = read_sidecar(side)
+    except FileNotFoundError:
+        raise UsageError(f"argument {option}: {side}, the model's sidecar, is missing") from None
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"argument {option}: {exc}") from None
+    digest, space = meta["sha256"], meta["state_space"]
     if file_sha256(model) != digest:
         raise UsageError(f"argument {option}: {model} does not match its sidecar's digest (truncated or changed)")
-    if {k: list(v) for k, v in space.items()} != {k: list(v) for k, v in asdict(states).items()}:
+    if space != json.loads(json.dumps(asdict(states))):  # (as a JSON round trip stores it: lists, not tuples)
         raise UsageError(f"argument {option}: {model} was trained for another state space")
     model_states = learner_kind(app.learner).model_states
     if model_states is None:
         raise UsageError(f"argument {option}: the {app.learner} learner has no model files")
     try:
         n_states = model_states(model)
-    except (OSError, ValueError, KeyError) as exc:
-        raise UsageError(f"argument {option}: {model} is not a {app.learner} model ({exc})") from None
+    except (OSError, ValueError) as exc:  # (the error names the file and what is wrong with it)
+        raise UsageError(f"argument {option}: not a {app.learner} model: {exc}") from None
     if n_states != states.n_states:
         raise UsageError(f"argument {option}: {model} has {n_states} states, not {states.n_states}")
     return model

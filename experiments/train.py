@@ -65,6 +65,7 @@ from experiments.models import (
     freshness_tag,
     has_relays,
     model_path,
+    read_sidecar,
     relay_tag,
     sidecar,
     sidecar_path,
@@ -214,9 +215,9 @@ def train_seed(args: Any, seed: int, model: Path, accumulate: Any) -> list[dict[
 def reusable_curve(model: Path, settings: dict[str, Any]) -> list[dict[str, Any]] | None:
     """The curve of the model at `model` if it was trained with `settings` and matches its digest, else None."""
     try:
-        meta = json.loads(sidecar_path(model).read_text())
+        meta = read_sidecar(sidecar_path(model))
         same = meta["training"] == settings and meta["sha256"] == file_sha256(model)
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError):
         return None
     return meta["curve"] if same else None
 
@@ -253,6 +254,28 @@ def curves_path(out: Path, app: AppConfig) -> Path:
     return out / f"train_{app.safety.label}{timing_suffix(app)}.png"
 
 
+def sidecar_curve(side: Path, app: AppConfig) -> tuple[str, np.ndarray, dict[str, tuple]] | None:
+    """The legend label, episodes and (mean, 95 % CI half-width or None) per drawn metric of the curve in the
+    sidecar `side`; None if its model has another timing than `app`'s; ValueError naming `side` if it is no
+    model's sidecar."""
+    meta = read_sidecar(side)
+    training = meta["training"]
+    try:
+        if timing_suffix(trained_app(training)) != timing_suffix(app):  # (the glob matched the layer)
+            return None
+        relay = relay_tag(trained_relay_to_server(training)) if has_relays(training["mode"]) else ""
+        label = f"{training['mode']} ({training['fedavg']}, {training['reward']}{f', {relay}' if relay else ''})"
+        seeds = training.get("seeds")
+        label += f", {len(seeds)} seeds" if seeds else ""
+        episodes = np.array([row["episode"] for row in meta["curve"]], dtype=float)
+        curves = {metric: (np.array([row[metric] for row in meta["curve"]], dtype=float),
+                           np.array([row[f"{metric}_ci95"] for row in meta["curve"]], dtype=float) if seeds else None)
+                  for metric in ("mean_reward", "accidents")}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{side}: its training settings or curve are not a model's ({exc!r})") from None
+    return label, episodes, curves
+
+
 def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
     """The learning curves of every model of `app`'s safety layer, update interval and decision timing, side by
     side: reward and accidents per episode."""
@@ -260,20 +283,18 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
     freshness = f", freshness {app.freshness_s:g} s" if freshness_tag(app.freshness_s) else ""
     fig, (reward_ax, accident_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), dpi=120)
     for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
-        meta = json.loads(side.read_text())
-        training = meta["training"]
-        if timing_suffix(trained_app(training)) != timing_suffix(app):  # (the glob matched the layer)
+        try:  # a stray or broken file beside the models costs its curve only, not the figure of those trained
+            drawn = sidecar_curve(side, app)
+        except (OSError, ValueError) as exc:
+            print(f"experiments.train: left out of the curves: {exc}", file=sys.stderr)
             continue
-        episodes = [row["episode"] for row in meta["curve"]]
-        relay = relay_tag(trained_relay_to_server(training)) if has_relays(training["mode"]) else ""
-        label = f"{training['mode']} ({training['fedavg']}, {training['reward']}{f', {relay}' if relay else ''})"
-        seeds = training.get("seeds")
-        label += f", {len(seeds)} seeds" if seeds else ""
+        if drawn is None:
+            continue
+        label, episodes, curves = drawn
         for ax, metric in ((reward_ax, "mean_reward"), (accident_ax, "accidents")):
-            mean = np.array([row[metric] for row in meta["curve"]])
+            mean, half = curves[metric]
             line, = ax.plot(episodes, mean, marker="o", label=label)
-            if seeds:  # pooled over seeds: the mean's 95 % confidence interval
-                half = np.array([row[f"{metric}_ci95"] for row in meta["curve"]])
+            if half is not None:  # pooled over seeds: the mean's 95 % confidence interval
                 ax.fill_between(episodes, mean - half, mean + half, color=line.get_color(), alpha=0.2)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update",
                   title=f"Training (safety {safety},\nt_u {app.t_u_s:g} s{freshness}, decisions {app.decision_label})")
