@@ -18,7 +18,9 @@ from cosim.learners import learner_kind
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, LAYER_CHOICES, PRECEDENCES, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.state import StateSpace
+from experiments.atomic import atomic_files
 from experiments.cli import UsageError
+from experiments.records import record_json
 from experiments.study import STUDY
 
 MODELS_DIR = Path("results") / "models"
@@ -132,9 +134,20 @@ def file_sha256(path: Path) -> str:
 
 
 def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: list[dict[str, Any]]) -> dict[str, Any]:
-    """What is written beside a model: its table's digest, its state space, how it was trained, its curve."""
-    return {"model": model.name, "sha256": file_sha256(model), "state_space": asdict(states),
-            "training": training, "curve": curve}
+    """What is written beside a model (`write_model` adds its digest): its state space, how it was trained, its
+    curve."""
+    return {"model": model.name, "state_space": asdict(states), "training": training, "curve": curve}
+
+
+def write_model(model: Path, content: bytes, meta: dict[str, Any]) -> None:
+    """Write the model file `content` and its sidecar `meta` (with the content's SHA-256 and a record checksum)
+    so that a reader sees the old pair or the new one: both go to temporaries first, then the model is renamed
+    into place and the sidecar last. Between the two renames (or after a crash there) the sidecar's digest
+    does not match the model, and `checked_prior` refuses the pair rather than use a mix."""
+    record = {**meta, "sha256": hashlib.sha256(content).hexdigest()}
+    with atomic_files(model, sidecar_path(model)) as (model_file, side_file):
+        model_file.write(content)
+        side_file.write(record_json(record).encode())
 
 
 def train_command(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from cosim.safety import SafetyConfig
+from experiments.atomic import atomic_file
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
 from experiments.models import DEFAULT_DECISION, DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, freshness_tag, t_u_tag
 from experiments.study import STUDY
@@ -218,7 +219,8 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
         ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_file(path, binary=True) as file:
+        fig.savefig(file, format="png")
     plt.close(fig)
     return path
 
@@ -282,7 +284,8 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     path = safety_path(out, variant)
-    fig.savefig(path)
+    with atomic_file(path, binary=True) as file:
+        fig.savefig(file, format="png")
     plt.close(fig)
     return path
 

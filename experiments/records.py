@@ -1,15 +1,15 @@
-"""Run records on disk: JSON written atomically (temp file + rename), with provenance and a checksum."""
+"""Run records on disk: JSON written atomically (`experiments.atomic`), with provenance and a checksum."""
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import subprocess
-import tempfile
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from experiments.atomic import atomic_file, write_text_atomic
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 #: The field holding a record's checksum: "sha256:" and the digest of the rest of the record.
@@ -63,26 +63,17 @@ def checksum_problem(record: dict[str, Any]) -> str | None:
 
 def write_record(path: Path, record: dict[str, Any]) -> None:
     """Write a run record atomically, with the checksum of its content."""
-    write_json_atomic(path, {**record, CHECKSUM: content_checksum(record)})
+    write_text_atomic(path, record_json(record))
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def record_json(record: dict[str, Any]) -> str:
+    """The text of a record file: `record` with the checksum of its content, indented JSON."""
+    return json.dumps({**record, CHECKSUM: content_checksum(record)}, indent=1, sort_keys=True, allow_nan=True) + "\n"
 
 
 def write_json_atomic(path: Path, record: dict[str, Any]) -> None:
-    """Write `record` to `path` so that readers see the old file or the whole new one, never a part; with
-    the permissions of any new file (mkstemp's are 0600), as the process umask leaves them."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())
-        with os.fdopen(fd, "w") as f:
-            json.dump(record, f, indent=1, sort_keys=True, allow_nan=True)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write `record` to `path` so that readers see the old file or the whole new one, never a part
+    (`experiments.atomic`)."""
+    with atomic_file(path) as f:
+        json.dump(record, f, indent=1, sort_keys=True, allow_nan=True)
+        f.write("\n")

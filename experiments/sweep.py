@@ -36,6 +36,7 @@ from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run_to
+from experiments.atomic import atomic_file
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
 from experiments.configs import (
     add_decision_options,
@@ -244,7 +245,8 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
              "outages", "seed_index"]
     table = table.sort_values(order, kind="stable", ignore_index=True)
     if specs:
-        table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
+        with atomic_file(out / f"{specs[0].sweep}.csv") as csv:
+            table.to_csv(csv, index=False)
     table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found, invalid=invalid)
     return table
 

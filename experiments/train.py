@@ -50,6 +50,7 @@ from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
+from experiments.atomic import atomic_file
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.configs import (
     add_decision_options,
@@ -72,9 +73,10 @@ from experiments.models import (
     timing_suffix,
     trained_app,
     trained_relay_to_server,
+    write_model,
 )
 from experiments.plot import ci95
-from experiments.records import provenance, write_record
+from experiments.records import provenance
 from experiments.study import STUDY
 from radios.config import MAX_TIME_S
 
@@ -162,15 +164,14 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     curves = [train_seed(args, seed, path, accumulate) for seed, path in zip(args.seeds, seed_models, strict=True)]
     if len(args.seeds) == 1:
         return model, curves[0]
-    pool_seeds(seed_models, model, accumulate)  # type: ignore[arg-type]
     seeds = [{"seed": seed, "model": str(path.relative_to(model.parent)), "sha256": file_sha256(path),
-              "git_revision": json.loads(sidecar_path(path).read_text()).get("git_revision")}
+              "git_revision": read_sidecar(sidecar_path(path)).get("git_revision")}
              for seed, path in zip(args.seeds, seed_models, strict=True)]
     training = {**training_settings(args, args.seeds[0]), "seed": None, "seeds": list(args.seeds),
                 "seed_models": seeds}
     curve = mean_curve(curves)
-    write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), "seed_curves": curves,
-                                       **provenance()})
+    write_model(model, pooled_seeds(seed_models, accumulate),  # type: ignore[arg-type]
+                {**sidecar(model, first.app.states, training, curve), "seed_curves": curves, **provenance()})
     return model, curve
 
 
@@ -205,10 +206,8 @@ def train_seed(args: Any, seed: int, model: Path, accumulate: Any) -> list[dict[
                           "mean_speed_m_s": result.mean_speed_m_s})
             print(f"{name} episode {episode}: {result.summary()}", file=sys.stderr)
             prior = pooled
-        model.parent.mkdir(parents=True, exist_ok=True)
-        model.write_bytes(prior.read_bytes())  # type: ignore[union-attr]
-    states = episode_config(args, seed, 0, None).app.states
-    write_record(sidecar_path(model), {**sidecar(model, states, settings, curve), **revision})
+        states = episode_config(args, seed, 0, None).app.states
+        write_model(model, prior.read_bytes(), {**sidecar(model, states, settings, curve), **revision})  # type: ignore[union-attr]
     return curve
 
 
@@ -222,8 +221,8 @@ def reusable_curve(model: Path, settings: dict[str, Any]) -> list[dict[str, Any]
     return meta["curve"] if same else None
 
 
-def pool_seeds(seed_models: Sequence[Path], model: Path, accumulate: Any) -> None:
-    """Write into `model` the visit-weighted average of the seeds' models (the learner's own pooling)."""
+def pooled_seeds(seed_models: Sequence[Path], accumulate: Any) -> bytes:
+    """The model file of the visit-weighted average of the seeds' models (the learner's own pooling)."""
     with tempfile.TemporaryDirectory(prefix="pool-") as scratch:
         pooled = Path(scratch) / "pooled.npz"
         shutil.copyfile(seed_models[0], pooled)
@@ -232,7 +231,7 @@ def pool_seeds(seed_models: Sequence[Path], model: Path, accumulate: Any) -> Non
             shutil.copyfile(seed_model, both)
             accumulate(pooled, both)
             both.replace(pooled)
-        shutil.copyfile(pooled, model)
+        return pooled.read_bytes()
 
 
 def mean_curve(curves: Sequence[list[dict[str, Any]]]) -> list[dict[str, Any]]:
@@ -304,7 +303,8 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
         ax.legend(fontsize=8)
     fig.tight_layout()
     path = curves_path(out, app)
-    fig.savefig(path)
+    with atomic_file(path, binary=True) as file:
+        fig.savefig(file, format="png")
     plt.close(fig)
     return path
 

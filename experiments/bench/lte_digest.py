@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import simpy
 
+from experiments.atomic import write_text_atomic
 from experiments.bench.lte import run as run_static
 from experiments.bench.lte_vehicles import VehicleLoad, frame, run_vehicles
 from experiments.cli import ArgumentParser, UsageError, check_output
@@ -187,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             failed += want is not None and want != got[name]
         print(f"{name:20s} {got[name]}{verdict}")
     if args.save:
-        args.save.write_text(json.dumps({"numpy": np.__version__, "full": args.full, "digests": got}, indent=1)
+        write_text_atomic(args.save, json.dumps({"numpy": np.__version__, "full": args.full, "digests": got}, indent=1)
                              + "\n")
     if failed:
         print(f"{failed} scenario(s) differ", file=sys.stderr)
