@@ -45,6 +45,7 @@ from experiments.configs import (
     decision_from_args,
     layer_from_args,
 )
+from experiments.folder_lock import folder_lock
 from experiments.models import DEFAULT_T_U_S
 from experiments.plot import figure_path, plot_safety, plot_sweep, safety_path
 from experiments.record_check import record_problem, spec_of
@@ -341,8 +342,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                      figure_path(SWEEPS[name], specs[0].sweep, args.out, figure_variant(specs[0], args.prior)),
                      *([safety_path(args.out, figure_variant(specs[0], args.prior))] if name == "reward" else [])):
             check_output("--out", path)
+    with folder_lock(args.out, "--out"):  # before the cluster: a second sweep into the folder stops at once
+        return run_plans(args, plans)
+
+
+def run_plans(args: Any, plans: dict[str, list[RunSpec]]) -> int:
+    """Run and aggregate each sweep's specs, print its summary line and the runs that failed."""
     client = connect(args.scheduler, int(args.workers))
-    args.out.mkdir(parents=True, exist_ok=True)
     failures, invalid = [], []
     try:
         for name, specs in plans.items():
