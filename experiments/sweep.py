@@ -220,8 +220,8 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     """The tidy table, one row per run, written to `<out>/<sweep>.csv`: every run of the sweep in the
     folder, the runs of `specs` and any other (e.g. a federation variant run by an earlier command), so
     that re-running the default command never drops them from the table and the figure. `attrs` holds
-    how many of `specs` are there and ok, how many other runs the table has, and the records left out as
-    invalid (`invalid`: "<path>: <why>")."""
+    how many of `specs` are there and ok (`planned_ok`) or failed (`planned_failed`), how many other runs
+    the table has, and the records left out as invalid (`invalid`: "<path>: <why>")."""
     planned = {spec.key: spec for spec in specs}
     rows, planned_found, planned_ok, invalid = [], 0, 0, []
     paths = sorted((out / "runs" / specs[0].sweep).glob("*.json")) if specs else []
@@ -248,8 +248,18 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     if specs:
         with atomic_file(out / f"{specs[0].sweep}.csv") as csv:
             table.to_csv(csv, index=False)
-    table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found, invalid=invalid)
+    table.attrs.update(planned_ok=planned_ok, planned_failed=planned_found - planned_ok,
+                       others=len(rows) - planned_found, invalid=invalid)
     return table
+
+
+def failed_note(table: pd.DataFrame, retried: bool) -> str:
+    """What the summary line says of the runs recorded as failed, and how to run them again."""
+    failed = table.attrs["planned_failed"]
+    if not failed:
+        return ""
+    return f", {failed} failed" + (" again under --retry-failed" if retried else
+                                   " (run them again with --retry-failed)")
 
 
 def figure_variant(spec: RunSpec, prior: str) -> dict[str, str | float]:
@@ -364,8 +374,8 @@ def run_plans(args: Any, plans: dict[str, list[RunSpec]]) -> int:
                 figure = f"{figure}, {safety}"
             ok = table.attrs["planned_ok"]
             others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
-            print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "
-                  f"{figure}")
+            print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{failed_note(table, args.retry_failed)}{others} -> "
+                  f"{args.out / (specs[0].sweep + '.csv')}, {figure}")
     finally:
         client.close()
     for spec, error in failures:
