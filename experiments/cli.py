@@ -40,15 +40,16 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def __init__(self, *args: object, **kwargs: object) -> None:
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
-        # A negative number or a list starting with one (`--shares -0.5,1,0.5`, `--values -5`) is an option's
-        # value, for its own validator to judge, not an unknown option (argparse takes only "-5" or "-.5").
+        # A negative number, a list starting with one (`--shares -0.5,1,0.5`, `--values -5`) or a negative count
+        # of update intervals (`--freshness -1t_u`) is an option's value, for its own validator to judge, not an
+        # unknown option (argparse takes only "-5" or "-.5").
         self._negative_number_matcher = _NEGATIVE_NUMBERS
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(message)
 
 
-_NEGATIVE_NUMBERS = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([,:].*)?$")
+_NEGATIVE_NUMBERS = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(t_u)?([,:].*)?$")
 
 
 def number(low: float | None = None, high: float | None = None, *, integer: bool = False,

@@ -17,10 +17,11 @@ from cosim.appconfig import CREDITS, RELAY_TO_SERVER, AppConfig, CommConfig, mod
 from cosim.kernel import KernelConfig
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, LAYER_CHOICES, PRECEDENCES, YIELD_POINTS, SafetyConfig
-from experiments.cli import number
+from experiments.cli import UsageError, number
 from experiments.models import DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, PRIORS, model_path, prior_app
 from experiments.study import STUDY, intervals_s
 from radios.config import MAX_TIME_S, ConfigError
+from radios.units import s_to_ns
 from scenarios.registry import DEFAULT_SCENARIO, make
 
 
@@ -115,6 +116,22 @@ def add_relay_option(p: argparse.ArgumentParser) -> None:
 
 
 _DECISION_NUMBER = number(0, MAX_TIME_S, strict_low=True)
+_SUMO_STEP = KernelConfig()
+
+
+def update_interval(text: str) -> float:
+    """An argparse type (--t-u): an update interval t_u in seconds, a positive multiple of the SUMO step."""
+    accepted = f"a multiple of the {_SUMO_STEP.step_s:g} s SUMO step in (0, {MAX_TIME_S:g}] s"
+    try:
+        value = _DECISION_NUMBER(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {accepted}") from None
+    if s_to_ns(value) % _SUMO_STEP.step_ns:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {accepted} (e.g. 0.1, 0.2, 1)")
+    return value
+
+
+update_interval.__name__ = "update interval"
 
 
 def decision_interval(text: str) -> float | None:
@@ -160,5 +177,9 @@ freshness_horizon.__name__ = "freshness horizon"
 
 
 def decision_from_args(args: argparse.Namespace, t_u_s: float) -> dict[str, Any]:
-    """The `build_config` keywords that `add_decision_options` describe, at update interval `t_u_s`."""
+    """The `build_config` keywords that `add_decision_options` describe, at update interval `t_u_s`; UsageError
+    naming --t-u and --decision if t_u does not divide the decision interval."""
+    if args.decision is not None and s_to_ns(args.decision) % s_to_ns(t_u_s):
+        raise UsageError(f"argument --t-u: {t_u_s:g} s does not divide the decision interval {args.decision:g} s "
+                         f"(--decision): give a t_u that divides it, or --decision t_u (a decision every t_u)")
     return {"decision_s": args.decision, "credit": args.credit, "freshness_s": horizon_s(args.freshness, t_u_s)}

@@ -210,5 +210,8 @@ def check_run_prior(config: RunConfig, mode: str, prior: str = "trained") -> Non
     """`checked_prior` of the model a run of `mode` starts from, if it starts from one (naming --prior);
     `prior` is what was asked for (PRIORS or a path), so a missing model names the right train command."""
     if config.app is not None and config.app.qlearning.prior_path is not None:
+        if prior not in PRIORS and not Path(prior).is_file():  # (neither a name nor a model: say what is accepted)
+            raise UsageError(f"argument --prior: {prior!r} is neither none, trained, trained-<safety layer> "
+                             f"(e.g. trained-{LAYER_LABELS[0]}) nor an existing model .npz file")
         app = prior_app(config.app, prior) if prior in PRIORS else config.app
         checked_prior("--prior", Path(config.app.qlearning.prior_path), mode, app, config.comm.relay_to_server)

@@ -301,6 +301,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [s for s in args.sweeps if s.removesuffix("-quick") not in SWEEPS]
     if unknown:
         raise UsageError(f"sweep {unknown[0]!r} is unknown: expected one of {', '.join(SWEEPS)}")
+    if not args.out.is_dir():
+        raise UsageError(f"argument --out: {args.out} is {'a file' if args.out.exists() else 'missing'}, not the "
+                         "folder of the sweeps' CSVs")
     tables = {}
     for name in args.sweeps:  # every table and figure path is checked before anything is drawn
         sweep, csv = SWEEPS[name.removesuffix("-quick")], args.out / f"{name}.csv"

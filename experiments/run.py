@@ -28,6 +28,7 @@ from experiments.configs import (
     build_config,
     decision_from_args,
     layer_from_args,
+    update_interval,
 )
 from experiments.models import check_run_prior, decision_tag, freshness_tag, relay_tag
 from experiments.records import provenance, write_record
@@ -59,7 +60,7 @@ def add_run_options(p: ArgumentParser) -> None:
     add_relay_option(p)
     p.add_argument("--fedavg", default=None, help=f"override the mode's federation: {', '.join(FEDAVG_MODES)}")
     p.add_argument("--penetration", type=number(0, 1), default=1.0, help="share of learning vehicles (0 to 1)")
-    p.add_argument("--t-u", type=number(0, strict_low=True), default=0.1,
+    p.add_argument("--t-u", type=update_interval, default=0.1,
                    help="update interval t_u, s (a multiple of the 0.1 s SUMO step)")
     p.add_argument("--safety", default="informed",
                    help=f"safety layer: {', '.join(SAFETY_MODES)} (default informed; see cosim.safety)")

@@ -44,6 +44,7 @@ from experiments.configs import (
     add_relay_option,
     decision_from_args,
     layer_from_args,
+    update_interval,
 )
 from experiments.folder_lock import folder_lock
 from experiments.models import DEFAULT_T_U_S
@@ -293,7 +294,7 @@ def parser() -> ArgumentParser:
                    "defaults), "
                    "trained-<safety> (that model trained behind another safety layer, as safety.png compares layers) "
                    "or none (an empty table)")
-    p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
+    p.add_argument("--t-u", type=update_interval, default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="every LTE base station down from START to END s in every radio run (repeatable)")

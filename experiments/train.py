@@ -59,6 +59,7 @@ from experiments.configs import (
     build_config,
     decision_from_args,
     layer_from_args,
+    update_interval,
 )
 from experiments.models import (
     DEFAULT_T_U_S,
@@ -95,7 +96,7 @@ def parser() -> ArgumentParser:
     add_decision_options(p)
     p.add_argument("--reward", default=STUDY.reward, help=f"reward form: {', '.join(REWARD_FORMS)} (default "
                    f"{STUDY.reward}, the study's, Flow's merge reward; capped: the paper's Eq. (1))")
-    p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
+    p.add_argument("--t-u", type=update_interval, default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     add_relay_option(p)
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=STUDY.initial_q,

@@ -53,6 +53,13 @@ def possible_vehicles(config: RunConfig) -> list[str]:
     return ids
 
 
+def run_seed(seed: object) -> int:
+    """`seed` as a run's seed: an integer >= 0 (as Gymnasium's `np_random` takes), never 1.9 read as 1."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"seed: {seed!r} is not an integer >= 0")
+    return int(seed)
+
+
 class MergeParallelEnv(ParallelEnv):
     """Parallel env over one run of `config`; `reset(seed=s)` starts run s (the next seed without one)."""
 
@@ -110,7 +117,7 @@ class MergeParallelEnv(ParallelEnv):
         if MergeParallelEnv._open is not self:
             raise RuntimeError("reset() of a closed MergeParallelEnv")
         self._end_run()
-        self._seed = (self.config.seed if self._seed is None else self._seed + 1) if seed is None else int(seed)
+        self._seed = (self.config.seed if self._seed is None else self._seed + 1) if seed is None else run_seed(seed)
         config = replace(self.config, seed=self._seed)
         self.simulation = assemble(config, cache_dir=self.cache_dir)
         kernel, app = self.simulation.kernel, self.simulation.app
@@ -160,11 +167,11 @@ class MergeParallelEnv(ParallelEnv):
     def _commands(self, names: list[str], values: list[Any]) -> tuple[np.ndarray, np.ndarray]:
         """Accelerations and the action index the learner's Q-update credits (nearest for a Box)."""
         if isinstance(self._action_space, spaces.Discrete):
-            action = np.array([int(v) for v in values], dtype=np.int64) if values else np.empty(0, np.int64)
-            bad = (action < 0) | (action > 2)
-            if bad.any():
-                raise ValueError(f"actions: {values[int(np.argmax(bad))]!r} for {names[int(np.argmax(bad))]!r} "
-                                 f"is not an action: expected 0, 1 or 2 (-max_decel, keep, +max_accel)")
+            for name, value in zip(names, values, strict=True):  # (1.7 or "2" is no action, not action 1 or 2)
+                if not self._action_space.contains(value) or isinstance(value, bool):
+                    raise ValueError(f"actions: {value!r} for {name!r} is not an action: expected 0, 1 or 2 "
+                                     "(integers: -max_decel, keep, +max_accel)")
+            action = np.array([int(v) for v in values], dtype=np.int64)
             return self._accel[action], action
         accel = np.array([float(np.asarray(v).reshape(-1)[0]) for v in values], dtype=np.float64)
         low, high = float(self._action_space.low[0]), float(self._action_space.high[0])

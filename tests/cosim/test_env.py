@@ -233,3 +233,19 @@ def test_bad_input_names_what_is_accepted(open_env, scenario_cache):
         env.step({env.agents[0]: 3})
     with pytest.raises(ValueError, match="not a live agent"):
         env.step({"nobody": 1})
+
+
+def test_non_integer_actions_and_seeds_are_refused_not_rounded(open_env, scenario_cache):
+    env = open_env(MergeParallelEnv, cli_config(*V2X_20S), cache_dir=scenario_cache)
+    with pytest.raises(ValueError, match=r"seed: 1\.9 is not an integer >= 0"):
+        env.reset(seed=1.9)
+    for seed in ("2", True, -1):
+        with pytest.raises(ValueError, match="is not an integer >= 0"):
+            env.reset(seed=seed)
+    env.reset(seed=np.int64(4))
+    assert env.seed == 4
+    agent = env.agents[0]
+    for action in (1.7, "2", 1.0, True, np.array([1])):
+        with pytest.raises(ValueError, match="is not an action: expected 0, 1 or 2"):
+            env.step({agent: action})
+    env.step({agent: np.int64(2)})  # an integer of numpy (what `action_space.sample()` gives) is one

@@ -91,12 +91,13 @@ def test_the_freshness_horizon_is_seconds_or_update_intervals_and_names_what_dif
     study = p.parse_args([])  # the study's: 10 update intervals, AppConfig's 1 s at the paper's t_u
     assert decision_from_args(study, DEFAULT_T_U_S)["freshness_s"] == 1.0
     assert decision_from_args(study, 1.0)["freshness_s"] == 10.0
-    assert decision_from_args(study, 0.3)["freshness_s"] == 3.0  # to the nanosecond, not 3.0000000000000004
+    every_t_u = p.parse_args(["--decision", "t_u"])  # (0.3 s does not divide the study's 1 s decisions)
+    assert decision_from_args(every_t_u, 0.3)["freshness_s"] == 3.0  # to the nanosecond, not 3.0000000000000004
     fixed = p.parse_args(["--freshness", "1"])
     assert decision_from_args(fixed, 1.0)["freshness_s"] == 1.0
     for bad in ("0", "-1t_u", "t_u", "soon", "inf"):
         with pytest.raises(SystemExit):
-            p.parse_args([f"--freshness={bad}"])  # (= so that -1t_u is a value, not an option)
+            p.parse_args([f"--freshness={bad}"])  # (= for a plain argparse parser; experiments.cli's takes -1t_u)
     # a model trained at t_u = 1 s with the study's 10 s says so in its name; its command needs no --freshness
     ten = build_config("v2x", safety=STUDY.layer, t_u_s=1.0, **decision_from_args(study, 1.0)).app
     assert ten.freshness_s == 10.0
