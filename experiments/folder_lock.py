@@ -5,7 +5,8 @@ The lock is an advisory `flock(2)` on the file, which the kernel releases when i
 (SIGKILL, OOM killer); the file names the holder (pid and host) for the message and is emptied on release. A
 file still naming a holder whose lock is free was left by a sweep that died: on this host it is taken over with
 a one-line notice; one naming another host is refused (not every network filesystem shares flock across hosts),
-with what to remove if that sweep is over.
+with what to remove if that sweep is over. A folder the lock made and nothing else was written into is removed
+with it, so a sweep refused after the lock (an unreachable --scheduler) leaves nothing behind.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ def _alive(pid: object) -> bool:
 def folder_lock(folder: Path, option: str, prog: str = "experiments.sweep") -> Iterator[None]:
     """Hold the lock of `folder` (made if missing) for the block; UsageError naming `option`, the folder and the
     holder if another process holds it."""
+    made = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / LOCK_NAME
     with open(path, "a+", encoding="utf-8") as file:  # (a+: made if missing, never truncated before it is held)
@@ -59,6 +61,9 @@ def folder_lock(folder: Path, option: str, prog: str = "experiments.sweep") -> I
         finally:
             file.truncate(0)  # free (the file stays: unlinking it would let two holders lock two inodes)
             file.flush()
+            if made and os.listdir(folder) == [LOCK_NAME]:  # a sweep that wrote nothing leaves nothing
+                path.unlink()
+                folder.rmdir()
             fcntl.flock(file, fcntl.LOCK_UN)
 
 

@@ -17,12 +17,9 @@ run's), and the figure, drawn from those runs only, gets the outages' name.
 from __future__ import annotations
 
 import json
-import logging
 import os
-import signal
 import sys
 import traceback
-import warnings
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import asdict, replace
@@ -38,6 +35,7 @@ from cosim.safety import SAFETY_MODES
 from cosim.simulation import run_to
 from experiments.atomic import atomic_file
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
+from experiments.cluster import connect
 from experiments.configs import (
     add_decision_options,
     add_layer_options,
@@ -147,29 +145,6 @@ def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
     values |= {column: None if sections is None else sections[s]
                for column, s in zip(SECTION_COLUMNS, ROAD_SECTIONS.values(), strict=True)}
     return {c: values[c] for c in COLUMNS}
-
-
-def connect(scheduler: str | None, workers: int):
-    """A Dask client: a fresh LocalCluster, or the cluster at `scheduler` (one-line error if unreachable)."""
-    from distributed import Client, LocalCluster
-
-    if scheduler is None:
-        # The workers share the terminal's process group, so Ctrl-C reaches them too; they ignore it (started
-        # with SIGINT ignored, they keep it so) and the client cancels them, with one line.
-        # (Its scheduler's HTTP server moves to a free port if another cluster has 8787: no warning for that.)
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", "Port 8787 is already in use", UserWarning)
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       silence_logs=logging.ERROR, dashboard_address=None)
-        finally:
-            signal.signal(signal.SIGINT, previous)
-        return Client(cluster)
-    try:
-        return Client(scheduler, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise UsageError(f"argument --scheduler: {scheduler!r} is unreachable ({exc})") from None
 
 
 def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: bool = False,
