@@ -18,7 +18,9 @@ from cosim.learners import learner_kind
 from cosim.runconfig import RunConfig
 from cosim.safety import JUNCTION_MODELS, LAYER_CHOICES, PRECEDENCES, SAFETY_MODES, YIELD_POINTS, SafetyConfig
 from cosim.state import StateSpace
+from experiments.atomic import atomic_files
 from experiments.cli import UsageError
+from experiments.records import record_json
 from experiments.study import STUDY
 
 MODELS_DIR = Path("results") / "models"
@@ -112,14 +114,40 @@ def sidecar_path(model: Path) -> Path:
     return model.with_suffix(".json")
 
 
+def read_sidecar(path: Path) -> dict[str, Any]:
+    """A model sidecar's JSON, checked for the fields every reader uses; ValueError naming the file and what is
+    wrong (OSError if it cannot be read)."""
+    try:
+        meta = json.loads(path.read_bytes().decode())
+    except ValueError as exc:  # (UnicodeDecodeError and JSONDecodeError are ValueErrors)
+        raise ValueError(f"{path}: not UTF-8 JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: not a JSON object but {type(meta).__name__}")
+    for name, kind in (("sha256", str), ("state_space", dict), ("training", dict), ("curve", list)):
+        if not isinstance(meta.get(name), kind):
+            raise ValueError(f"{path}: {name} is missing or not a JSON {kind.__name__}: not a model sidecar")
+    return meta
+
+
 def file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def sidecar(model: Path, states: StateSpace, training: dict[str, Any], curve: list[dict[str, Any]]) -> dict[str, Any]:
-    """What is written beside a model: its table's digest, its state space, how it was trained, its curve."""
-    return {"model": model.name, "sha256": file_sha256(model), "state_space": asdict(states),
-            "training": training, "curve": curve}
+    """What is written beside a model (`write_model` adds its digest): its state space, how it was trained, its
+    curve."""
+    return {"model": model.name, "state_space": asdict(states), "training": training, "curve": curve}
+
+
+def write_model(model: Path, content: bytes, meta: dict[str, Any]) -> None:
+    """Write the model file `content` and its sidecar `meta` (with the content's SHA-256 and a record checksum)
+    so that a reader sees the old pair or the new one: both go to temporaries first, then the model is renamed
+    into place and the sidecar last. Between the two renames (or after a crash there) the sidecar's digest
+    does not match the model, and `checked_prior` refuses the pair rather than use a mix."""
+    record = {**meta, "sha256": hashlib.sha256(content).hexdigest()}
+    with atomic_files(model, sidecar_path(model)) as (model_file, side_file):
+        model_file.write(content)
+        side_file.write(record_json(record).encode())
 
 
 def train_command(mode: str, app: AppConfig, relay_to_server: str = CommConfig.relay_to_server) -> str:
@@ -149,21 +177,23 @@ def checked_prior(option: str, model: Path, mode: str, app: AppConfig,
                          f"from empty tables with {option} none")
     side = sidecar_path(model)
     try:
-        meta = json.loads(side.read_text())
-        digest, space = meta["sha256"], meta["state_space"]
-    except (OSError, ValueError, KeyError, TypeError):
-        raise UsageError(f"argument {option}: {side} is missing or not a model sidecar") from None
+        meta = read_sidecar(side)
+    except FileNotFoundError:
+        raise UsageError(f"argument {option}: {side}, the model's sidecar, is missing") from None
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"argument {option}: {exc}") from None
+    digest, space = meta["sha256"], meta["state_space"]
     if file_sha256(model) != digest:
         raise UsageError(f"argument {option}: {model} does not match its sidecar's digest (truncated or changed)")
-    if {k: list(v) for k, v in space.items()} != {k: list(v) for k, v in asdict(states).items()}:
+    if space != json.loads(json.dumps(asdict(states))):  # (as a JSON round trip stores it: lists, not tuples)
         raise UsageError(f"argument {option}: {model} was trained for another state space")
     model_states = learner_kind(app.learner).model_states
     if model_states is None:
         raise UsageError(f"argument {option}: the {app.learner} learner has no model files")
     try:
         n_states = model_states(model)
-    except (OSError, ValueError, KeyError) as exc:
-        raise UsageError(f"argument {option}: {model} is not a {app.learner} model ({exc})") from None
+    except (OSError, ValueError) as exc:  # (the error names the file and what is wrong with it)
+        raise UsageError(f"argument {option}: not a {app.learner} model: {exc}") from None
     if n_states != states.n_states:
         raise UsageError(f"argument {option}: {model} has {n_states} states, not {states.n_states}")
     return model
@@ -180,5 +210,8 @@ def check_run_prior(config: RunConfig, mode: str, prior: str = "trained") -> Non
     """`checked_prior` of the model a run of `mode` starts from, if it starts from one (naming --prior);
     `prior` is what was asked for (PRIORS or a path), so a missing model names the right train command."""
     if config.app is not None and config.app.qlearning.prior_path is not None:
+        if prior not in PRIORS and not Path(prior).is_file():  # (neither a name nor a model: say what is accepted)
+            raise UsageError(f"argument --prior: {prior!r} is neither none, trained, trained-<safety layer> "
+                             f"(e.g. trained-{LAYER_LABELS[0]}) nor an existing model .npz file")
         app = prior_app(config.app, prior) if prior in PRIORS else config.app
         checked_prior("--prior", Path(config.app.qlearning.prior_path), mode, app, config.comm.relay_to_server)

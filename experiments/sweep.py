@@ -17,12 +17,9 @@ run's), and the figure, drawn from those runs only, gets the outages' name.
 from __future__ import annotations
 
 import json
-import logging
 import os
-import signal
 import sys
 import traceback
-import warnings
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import asdict, replace
@@ -36,14 +33,18 @@ from cosim.reward import REWARD_FORMS
 from cosim.road_log import CAUSES
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run_to
+from experiments.atomic import atomic_file
 from experiments.cli import ArgumentParser, UsageError, check_intervals, check_output, interval, number, run_cli
+from experiments.cluster import connect
 from experiments.configs import (
     add_decision_options,
     add_layer_options,
     add_relay_option,
     decision_from_args,
     layer_from_args,
+    update_interval,
 )
+from experiments.folder_lock import folder_lock
 from experiments.models import DEFAULT_T_U_S
 from experiments.plot import figure_path, plot_safety, plot_sweep, safety_path
 from experiments.record_check import record_problem, spec_of
@@ -146,29 +147,6 @@ def row(spec: RunSpec, record: dict[str, Any]) -> dict[str, Any]:
     return {c: values[c] for c in COLUMNS}
 
 
-def connect(scheduler: str | None, workers: int):
-    """A Dask client: a fresh LocalCluster, or the cluster at `scheduler` (one-line error if unreachable)."""
-    from distributed import Client, LocalCluster
-
-    if scheduler is None:
-        # The workers share the terminal's process group, so Ctrl-C reaches them too; they ignore it (started
-        # with SIGINT ignored, they keep it so) and the client cancels them, with one line.
-        # (Its scheduler's HTTP server moves to a free port if another cluster has 8787: no warning for that.)
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", "Port 8787 is already in use", UserWarning)
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       silence_logs=logging.ERROR, dashboard_address=None)
-        finally:
-            signal.signal(signal.SIGINT, previous)
-        return Client(cluster)
-    try:
-        return Client(scheduler, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise UsageError(f"argument --scheduler: {scheduler!r} is unreachable ({exc})") from None
-
-
 def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: bool = False,
               progress: bool = True) -> tuple[int, list[tuple[RunSpec, str]]]:
     """Run every spec not already on disk; return (runs done now, failed runs with their errors)."""
@@ -218,8 +196,8 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
     """The tidy table, one row per run, written to `<out>/<sweep>.csv`: every run of the sweep in the
     folder, the runs of `specs` and any other (e.g. a federation variant run by an earlier command), so
     that re-running the default command never drops them from the table and the figure. `attrs` holds
-    how many of `specs` are there and ok, how many other runs the table has, and the records left out as
-    invalid (`invalid`: "<path>: <why>")."""
+    how many of `specs` are there and ok (`planned_ok`) or failed (`planned_failed`), how many other runs
+    the table has, and the records left out as invalid (`invalid`: "<path>: <why>")."""
     planned = {spec.key: spec for spec in specs}
     rows, planned_found, planned_ok, invalid = [], 0, 0, []
     paths = sorted((out / "runs" / specs[0].sweep).glob("*.json")) if specs else []
@@ -244,9 +222,20 @@ def aggregate(specs: list[RunSpec], out: Path) -> pd.DataFrame:
              "outages", "seed_index"]
     table = table.sort_values(order, kind="stable", ignore_index=True)
     if specs:
-        table.to_csv(out / f"{specs[0].sweep}.csv", index=False)
-    table.attrs.update(planned_ok=planned_ok, others=len(rows) - planned_found, invalid=invalid)
+        with atomic_file(out / f"{specs[0].sweep}.csv") as csv:
+            table.to_csv(csv, index=False)
+    table.attrs.update(planned_ok=planned_ok, planned_failed=planned_found - planned_ok,
+                       others=len(rows) - planned_found, invalid=invalid)
     return table
+
+
+def failed_note(table: pd.DataFrame, retried: bool) -> str:
+    """What the summary line says of the runs recorded as failed, and how to run them again."""
+    failed = table.attrs["planned_failed"]
+    if not failed:
+        return ""
+    return f", {failed} failed" + (" again under --retry-failed" if retried else
+                                   " (run them again with --retry-failed)")
 
 
 def figure_variant(spec: RunSpec, prior: str) -> dict[str, str | float]:
@@ -280,7 +269,7 @@ def parser() -> ArgumentParser:
                    "defaults), "
                    "trained-<safety> (that model trained behind another safety layer, as safety.png compares layers) "
                    "or none (an empty table)")
-    p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
+    p.add_argument("--t-u", type=update_interval, default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     p.add_argument("--bs-outage", type=interval, action="append", default=[], metavar="START:END",
                    help="every LTE base station down from START to END s in every radio run (repeatable)")
@@ -339,8 +328,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                      figure_path(SWEEPS[name], specs[0].sweep, args.out, figure_variant(specs[0], args.prior)),
                      *([safety_path(args.out, figure_variant(specs[0], args.prior))] if name == "reward" else [])):
             check_output("--out", path)
+    with folder_lock(args.out, "--out"):  # before the cluster: a second sweep into the folder stops at once
+        return run_plans(args, plans)
+
+
+def run_plans(args: Any, plans: dict[str, list[RunSpec]]) -> int:
+    """Run and aggregate each sweep's specs, print its summary line and the runs that failed."""
     client = connect(args.scheduler, int(args.workers))
-    args.out.mkdir(parents=True, exist_ok=True)
     failures, invalid = [], []
     try:
         for name, specs in plans.items():
@@ -356,8 +350,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 figure = f"{figure}, {safety}"
             ok = table.attrs["planned_ok"]
             others = f" (and {table.attrs['others']} other runs of the sweep)" if table.attrs["others"] else ""
-            print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{others} -> {args.out / (specs[0].sweep + '.csv')}, "
-                  f"{figure}")
+            print(f"{specs[0].sweep}: {ok}/{len(specs)} runs ok{failed_note(table, args.retry_failed)}{others} -> "
+                  f"{args.out / (specs[0].sweep + '.csv')}, {figure}")
     finally:
         client.close()
     for spec, error in failures:

@@ -50,6 +50,7 @@ from cosim.reward import REWARD_FORMS
 from cosim.runconfig import RunConfig
 from cosim.safety import SAFETY_MODES
 from cosim.simulation import run
+from experiments.atomic import atomic_file
 from experiments.cli import ArgumentParser, UsageError, check_output, number, run_cli
 from experiments.configs import (
     add_decision_options,
@@ -58,6 +59,7 @@ from experiments.configs import (
     build_config,
     decision_from_args,
     layer_from_args,
+    update_interval,
 )
 from experiments.models import (
     DEFAULT_T_U_S,
@@ -65,15 +67,17 @@ from experiments.models import (
     freshness_tag,
     has_relays,
     model_path,
+    read_sidecar,
     relay_tag,
     sidecar,
     sidecar_path,
     timing_suffix,
     trained_app,
     trained_relay_to_server,
+    write_model,
 )
 from experiments.plot import ci95
-from experiments.records import provenance, write_record
+from experiments.records import provenance
 from experiments.study import STUDY
 from radios.config import MAX_TIME_S
 
@@ -92,7 +96,7 @@ def parser() -> ArgumentParser:
     add_decision_options(p)
     p.add_argument("--reward", default=STUDY.reward, help=f"reward form: {', '.join(REWARD_FORMS)} (default "
                    f"{STUDY.reward}, the study's, Flow's merge reward; capped: the paper's Eq. (1))")
-    p.add_argument("--t-u", type=number(0, strict_low=True), default=DEFAULT_T_U_S,
+    p.add_argument("--t-u", type=update_interval, default=DEFAULT_T_U_S,
                    help=f"update interval t_u, s (a multiple of the 0.1 s SUMO step; default {DEFAULT_T_U_S:g})")
     add_relay_option(p)
     p.add_argument("--initial-q", type=number(-1e6, 1e6), default=STUDY.initial_q,
@@ -161,15 +165,14 @@ def train(args: Any) -> tuple[Path, list[dict[str, Any]]]:
     curves = [train_seed(args, seed, path, accumulate) for seed, path in zip(args.seeds, seed_models, strict=True)]
     if len(args.seeds) == 1:
         return model, curves[0]
-    pool_seeds(seed_models, model, accumulate)  # type: ignore[arg-type]
     seeds = [{"seed": seed, "model": str(path.relative_to(model.parent)), "sha256": file_sha256(path),
-              "git_revision": json.loads(sidecar_path(path).read_text()).get("git_revision")}
+              "git_revision": read_sidecar(sidecar_path(path)).get("git_revision")}
              for seed, path in zip(args.seeds, seed_models, strict=True)]
     training = {**training_settings(args, args.seeds[0]), "seed": None, "seeds": list(args.seeds),
                 "seed_models": seeds}
     curve = mean_curve(curves)
-    write_record(sidecar_path(model), {**sidecar(model, first.app.states, training, curve), "seed_curves": curves,
-                                       **provenance()})
+    write_model(model, pooled_seeds(seed_models, accumulate),  # type: ignore[arg-type]
+                {**sidecar(model, first.app.states, training, curve), "seed_curves": curves, **provenance()})
     return model, curve
 
 
@@ -204,25 +207,23 @@ def train_seed(args: Any, seed: int, model: Path, accumulate: Any) -> list[dict[
                           "mean_speed_m_s": result.mean_speed_m_s})
             print(f"{name} episode {episode}: {result.summary()}", file=sys.stderr)
             prior = pooled
-        model.parent.mkdir(parents=True, exist_ok=True)
-        model.write_bytes(prior.read_bytes())  # type: ignore[union-attr]
-    states = episode_config(args, seed, 0, None).app.states
-    write_record(sidecar_path(model), {**sidecar(model, states, settings, curve), **revision})
+        states = episode_config(args, seed, 0, None).app.states
+        write_model(model, prior.read_bytes(), {**sidecar(model, states, settings, curve), **revision})  # type: ignore[union-attr]
     return curve
 
 
 def reusable_curve(model: Path, settings: dict[str, Any]) -> list[dict[str, Any]] | None:
     """The curve of the model at `model` if it was trained with `settings` and matches its digest, else None."""
     try:
-        meta = json.loads(sidecar_path(model).read_text())
+        meta = read_sidecar(sidecar_path(model))
         same = meta["training"] == settings and meta["sha256"] == file_sha256(model)
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError):
         return None
     return meta["curve"] if same else None
 
 
-def pool_seeds(seed_models: Sequence[Path], model: Path, accumulate: Any) -> None:
-    """Write into `model` the visit-weighted average of the seeds' models (the learner's own pooling)."""
+def pooled_seeds(seed_models: Sequence[Path], accumulate: Any) -> bytes:
+    """The model file of the visit-weighted average of the seeds' models (the learner's own pooling)."""
     with tempfile.TemporaryDirectory(prefix="pool-") as scratch:
         pooled = Path(scratch) / "pooled.npz"
         shutil.copyfile(seed_models[0], pooled)
@@ -231,7 +232,7 @@ def pool_seeds(seed_models: Sequence[Path], model: Path, accumulate: Any) -> Non
             shutil.copyfile(seed_model, both)
             accumulate(pooled, both)
             both.replace(pooled)
-        shutil.copyfile(pooled, model)
+        return pooled.read_bytes()
 
 
 def mean_curve(curves: Sequence[list[dict[str, Any]]]) -> list[dict[str, Any]]:
@@ -253,6 +254,28 @@ def curves_path(out: Path, app: AppConfig) -> Path:
     return out / f"train_{app.safety.label}{timing_suffix(app)}.png"
 
 
+def sidecar_curve(side: Path, app: AppConfig) -> tuple[str, np.ndarray, dict[str, tuple]] | None:
+    """The legend label, episodes and (mean, 95 % CI half-width or None) per drawn metric of the curve in the
+    sidecar `side`; None if its model has another timing than `app`'s; ValueError naming `side` if it is no
+    model's sidecar."""
+    meta = read_sidecar(side)
+    training = meta["training"]
+    try:
+        if timing_suffix(trained_app(training)) != timing_suffix(app):  # (the glob matched the layer)
+            return None
+        relay = relay_tag(trained_relay_to_server(training)) if has_relays(training["mode"]) else ""
+        label = f"{training['mode']} ({training['fedavg']}, {training['reward']}{f', {relay}' if relay else ''})"
+        seeds = training.get("seeds")
+        label += f", {len(seeds)} seeds" if seeds else ""
+        episodes = np.array([row["episode"] for row in meta["curve"]], dtype=float)
+        curves = {metric: (np.array([row[metric] for row in meta["curve"]], dtype=float),
+                           np.array([row[f"{metric}_ci95"] for row in meta["curve"]], dtype=float) if seeds else None)
+                  for metric in ("mean_reward", "accidents")}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{side}: its training settings or curve are not a model's ({exc!r})") from None
+    return label, episodes, curves
+
+
 def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
     """The learning curves of every model of `app`'s safety layer, update interval and decision timing, side by
     side: reward and accidents per episode."""
@@ -260,20 +283,18 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
     freshness = f", freshness {app.freshness_s:g} s" if freshness_tag(app.freshness_s) else ""
     fig, (reward_ax, accident_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), dpi=120)
     for side in sorted(models_dir.glob(f"*_{safety}_*.json")):
-        meta = json.loads(side.read_text())
-        training = meta["training"]
-        if timing_suffix(trained_app(training)) != timing_suffix(app):  # (the glob matched the layer)
+        try:  # a stray or broken file beside the models costs its curve only, not the figure of those trained
+            drawn = sidecar_curve(side, app)
+        except (OSError, ValueError) as exc:
+            print(f"experiments.train: left out of the curves: {exc}", file=sys.stderr)
             continue
-        episodes = [row["episode"] for row in meta["curve"]]
-        relay = relay_tag(trained_relay_to_server(training)) if has_relays(training["mode"]) else ""
-        label = f"{training['mode']} ({training['fedavg']}, {training['reward']}{f', {relay}' if relay else ''})"
-        seeds = training.get("seeds")
-        label += f", {len(seeds)} seeds" if seeds else ""
+        if drawn is None:
+            continue
+        label, episodes, curves = drawn
         for ax, metric in ((reward_ax, "mean_reward"), (accident_ax, "accidents")):
-            mean = np.array([row[metric] for row in meta["curve"]])
+            mean, half = curves[metric]
             line, = ax.plot(episodes, mean, marker="o", label=label)
-            if seeds:  # pooled over seeds: the mean's 95 % confidence interval
-                half = np.array([row[f"{metric}_ci95"] for row in meta["curve"]])
+            if half is not None:  # pooled over seeds: the mean's 95 % confidence interval
                 ax.fill_between(episodes, mean - half, mean + half, color=line.get_color(), alpha=0.2)
     reward_ax.set(xlabel="episode", ylabel="mean reward per update",
                   title=f"Training (safety {safety},\nt_u {app.t_u_s:g} s{freshness}, decisions {app.decision_label})")
@@ -283,7 +304,8 @@ def plot_curves(models_dir: Path, app: AppConfig, out: Path) -> Path:
         ax.legend(fontsize=8)
     fig.tight_layout()
     path = curves_path(out, app)
-    fig.savefig(path)
+    with atomic_file(path, binary=True) as file:
+        fig.savefig(file, format="png")
     plt.close(fig)
     return path
 
