@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import io
 import sys
-import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,8 +18,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
 from cosim.safety import SafetyConfig
+from experiments import panels
 from experiments.atomic import atomic_file
 from experiments.cli import ArgumentParser, UsageError, check_output, run_cli
 from experiments.models import DEFAULT_DECISION, DEFAULT_FRESHNESS_S, DEFAULT_T_U_S, freshness_tag, t_u_tag
@@ -38,7 +39,6 @@ FED_NAMES = {"none": "no FL", "scalars": "scalars", "qtable": "qtable"}  # none 
 SHORT = {"none": "no FL", "v2n": "V2N FL", "v2x": "V2X FL", "oracle": "oracle"}
 COLORS = {"none": "tab:blue", "v2n": "tab:orange", "v2x": "tab:green", "oracle": "tab:red"}
 DODGE = 0.008  # horizontal offset between lines, as a share of the x range
-TITLE_WIDTH = 64  # characters of a title line (a 7-inch figure at 120 dpi, 12 pt)
 
 
 def ci95(values: pd.Series) -> float:
@@ -171,9 +171,9 @@ def variant_label(variant: dict[str, str | float]) -> str:
                      and (c != "freshness_s" or float(variant[c]) != DEFAULT_FRESHNESS_S))
 
 
-def title_label(variant: dict[str, str | float]) -> str:
-    """`variant_label` in lines that fit a figure's title."""
-    return "\n".join(textwrap.wrap(variant_label(variant), TITLE_WIDTH))
+def preset_label(variant: dict[str, str | float]) -> str:
+    """A figure's short name for its settings, for its title: "study", else what its file name adds."""
+    return variant_suffix(variant).removeprefix("-") or "study"
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
@@ -181,8 +181,15 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
     table (default: `default_variant`); returns the PNG path."""
     variant = default_variant(table, variant)
     path = figure_path(sweep, str(table["sweep"].iloc[0]), out, variant)
-    table = of_variant(table, variant)
-    fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
+    fig = draw_sweep(sweep, of_variant(table, variant), preset_label(variant))
+    with atomic_file(path, binary=True) as file:
+        fig.savefig(file, format="png")
+    plt.close(fig)
+    return path
+
+
+def draw_sweep(sweep: Sweep, table: pd.DataFrame, preset: str) -> Figure:
+    """One variant's runs of a sweep, with the paper's numbers beside them (`experiments.panels`)."""
     fedavgs = set(table.loc[table["mode"] != "none", "fedavg"])
     if sweep.parameter == "reward":
         s = summary(table, "cumulative_reward")
@@ -192,37 +199,24 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
         modes, feds = s["mode"].tolist(), s["fedavg"].tolist()
         labels = [SHORT[m] + (f"\n{FED_NAMES[f]}" if m != "none" and len(fedavgs) > 1 else "")
                   for m, f in zip(modes, feds, strict=True)]
-        bars = ax.bar(range(len(s)), s["mean"], yerr=s["ci95"], capsize=6, color=[COLORS[m] for m in modes],
-                      alpha=0.85, hatch=["//" if f == "qtable" else "" for f in feds], edgecolor="white")
-        ax.bar_label(bars, labels=[f"{v:,.0f}" for v in s["mean"]], label_type="center", fontsize=8,
-                     bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none"})
-        ax.set_xticks(range(len(s)), labels, fontsize=9)
-        ax.set_ylabel("cumulative reward (all vehicles, 5 min)")
-        ax.set_title(f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min\n({title_label(variant)})")
-    else:
-        s = summary(table, "accidents")
-        scale = sweep.x_scale
-        present = set(zip(s["mode"], s["fedavg"], strict=True))
-        lines = [(mode, fedavg) for mode in ORDER for fedavg in FED_ORDER if (mode, fedavg) in present]
-        # Lines are nudged apart along x (a fraction of the axis) so that overlapping intervals stay readable.
-        span = float(s["x"].max() - s["x"].min()) / scale or 1.0
-        for k, (mode, fedavg) in enumerate(lines):
-            line = s[(s["mode"] == mode) & (s["fedavg"] == fedavg)].sort_values("x")
-            x = line["x"] / scale + (k - (len(lines) - 1) / 2) * DODGE * span
-            ax.errorbar(x, line["mean"], yerr=line["ci95"], marker="o", markersize=4, capsize=3,
-                        linestyle="--" if fedavg == "qtable" else "-", color=COLORS[mode],
-                        alpha=0.75 if fedavg == "qtable" else 1.0, label=_label(mode, fedavg, fedavgs))
-        ax.set_xlabel(sweep.x_label)
-        ax.set_ylabel("accidents per run (mean, 95 % CI)")
-        ax.set_title(f"Accidents vs {sweep.x_label.split(' (')[0]}\n({title_label(variant)})")
-        ax.legend(fontsize=9)
-        ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    with atomic_file(path, binary=True) as file:
-        fig.savefig(file, format="png")
-    plt.close(fig)
-    return path
+        return panels.reward_figure(labels, s["mean"].to_numpy(), s["ci95"].to_numpy(), [COLORS[m] for m in modes],
+                                    ["//" if f == "qtable" else "" for f in feds],
+                                    f"Cumulative reward at 1400 veh/h, 7.5 m/s, 5 min ({preset})", COLORS)
+    s = summary(table, "accidents")
+    scale = sweep.x_scale
+    present = set(zip(s["mode"], s["fedavg"], strict=True))
+    lines = [(mode, fedavg) for mode in ORDER for fedavg in FED_ORDER if (mode, fedavg) in present]
+    # Lines are nudged apart along x (a fraction of the axis) so that overlapping intervals stay readable.
+    span = float(s["x"].max() - s["x"].min()) / scale or 1.0
+    series = []
+    for k, (mode, fedavg) in enumerate(lines):
+        line = s[(s["mode"] == mode) & (s["fedavg"] == fedavg)].sort_values("x")
+        x = line["x"].to_numpy() / scale + (k - (len(lines) - 1) / 2) * DODGE * span
+        series.append(panels.Series(_label(mode, fedavg, fedavgs), COLORS[mode], fedavg == "qtable", x,
+                                    line["mean"].to_numpy(), line["ci95"].to_numpy()))
+    figure = sweep.figure.split("_")[0].removeprefix("fig")
+    title = f"Fig. {figure}: accidents vs {sweep.x_label.split(' (')[0]} ({preset})"
+    return panels.accident_figure(series, sweep.name, scale, sweep.x_label, title, COLORS)
 
 
 SAFETY_ORDER = ("off", "sumo", "informed")  # by mode; a labelled layer (informed-stopline-lanes) takes its mode's place
@@ -268,7 +262,7 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
                     key=lambda label: SAFETY_ORDER.index(SafetyConfig.from_label(label).mode))
     if len(layers) < 2:
         return None
-    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    fig, ax = plt.subplots(figsize=(9.0, 4.5), dpi=120, layout="constrained")
     width = 0.8 / len(layers)
     for k, layer in enumerate(layers):
         s = summary(table[table["safety"] == layer], "accidents").set_index("mode").reindex(ORDER)
@@ -278,11 +272,11 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
         ax.bar_label(bars, labels=[f"{v:.1f}" for v in s["mean"]], fontsize=7, padding=2)
     ax.set_xticks(range(len(ORDER)), [SHORT[m] for m in ORDER])
     ax.set_ylabel("accidents per run (mean, 95 % CI)")
-    ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min\n({title_label(others)})")
-    ax.legend(fontsize=9)
+    preset = safety_path(Path(), variant).stem.removeprefix("safety").removeprefix("-") or "study"
+    ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min ({preset})")
+    ax.legend(fontsize=9, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
     path = safety_path(out, variant)
     with atomic_file(path, binary=True) as file:
         fig.savefig(file, format="png")

@@ -189,3 +189,28 @@ def test_the_freshness_horizon_shown_is_the_studys_at_the_update_interval_asked_
     (tmp_path / "reward-tu1.png").unlink()
     both.to_csv(tmp_path / "reward.csv", index=False)  # the command line's --t-u alone asks for the study's horizon
     assert plot.main(["reward", "--out", str(tmp_path), "--t-u", "1"]) == 0 and (tmp_path / "reward-tu1.png").exists()
+
+
+def test_an_accidents_figure_draws_the_papers_points_and_zooms_on_the_series_near_zero():
+    table = _table("flow_rate")
+    low = table[table["mode"] == "v2x"].assign(accidents=0.5)  # the fleets that hear: near zero
+    table = pd.concat([table[table["mode"] == "none"], low])
+    fig = plot.draw_sweep(plot.SWEEPS["flow_rate"], table, "study")
+    every, zoomed = fig.axes
+    paper = {line.get_label(): line for line in every.get_lines() if line.get_label().startswith("paper")}
+    assert sorted(paper) == ["paper: V2I FL", "paper: V2X FL", "paper: no FL"]
+    assert list(paper["paper: no FL"].get_ydata()) == [0, 1, 6]  # 1000, 1200, 1800 veh/h, as the text gives them
+    assert [round(x, -1) for x in paper["paper: V2I FL"].get_xdata()] == [1000, 1200, 1800]
+    assert zoomed.get_ylim()[1] < 5 < every.get_ylim()[1]  # the paper's V2I 4 at 1800 veh/h still shows zoomed
+    zoomed_labels = {c.get_label() for c in zoomed.containers}
+    assert not any("no FL (no" in label for label in zoomed_labels) and len(zoomed_labels) == 2  # v2x's two
+    assert fig.texts[0].get_text() == "Fig. 5: accidents vs merge flow rate (study)"
+    assert fig.legends and not every.get_legend()  # one legend, outside the axes
+
+
+def test_the_reward_figure_sets_the_papers_rewards_beside_ours_on_their_own_axis():
+    fig = plot.draw_sweep(plot.SWEEPS["reward"], _table("reward").assign(x=1400.0), "study")
+    ours, paper = fig.axes
+    assert [round(bar.get_height()) for bar in paper.patches] == [1360, 2142, 2518]
+    assert [t.get_text() for t in paper.get_xticklabels()] == ["no FL", "V2I FL", "V2X FL"]
+    assert all(bar.get_height() == 5.0 for bar in ours.patches)
