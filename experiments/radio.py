@@ -25,7 +25,7 @@ from radios.ieee80211p.medium import Medium
 from radios.units import s_to_ns
 
 PROBE_SPACING_M = 5.0
-#: The accepted ranges (the README lists them): a line of nodes, a day of beaconing, 100 km, a million bins
+#: The accepted ranges (docs/reproducibility.md lists them): a line of nodes, a day of beaconing, 100 km, a million bins
 #: and a hundred million frames at most, so that no setting overflows the nanosecond clock or all but hangs.
 MAX_NODES = 10_000
 MAX_DISTANCE_M = 100_000.0

@@ -1,4 +1,4 @@
-"""`python -m experiments.table SWEEP`: the README's table of a sweep, from its tidy CSV, without running anything.
+"""`python -m experiments.table SWEEP`: a sweep's table as docs/results.md shows it, from its CSV, running nothing.
 
 One row per x (per mode for the reward sweep), one column per mode and metric: the mean over seeds and its
 95 % confidence interval (Student's t, as the figures draw it), "0" where every run had none, "n/a" where no
@@ -30,7 +30,7 @@ from experiments.plot import (
 from experiments.sweep import CAUSE_COLUMNS, SECTION_COLUMNS
 from experiments.sweeps import SWEEPS, Sweep
 
-#: What the README calls each mode.
+#: What the docs call each mode.
 MODE_NAMES = {"none": "none", "v2n": "V2N", "v2x": "V2X", "oracle": "oracle"}
 #: Decimals of each metric's mean and interval (0 for the others: counts and rewards).
 DECIMALS = {"accidents": 1, **{c: 1 for c in (*CAUSE_COLUMNS, *SECTION_COLUMNS)}, "mean_speed_m_s": 1,

@@ -37,7 +37,7 @@ FLOW_END_S = 86_400
 #: The sections of the road, by the edge a lane belongs to; `junction` is the merge junction's internal lanes.
 ROAD_SECTIONS = {RAMP: "ramp", HIGHWAY_LEFT: "highway_before", MERGE_JUNCTION: "junction",
                  HIGHWAY_RIGHT: "highway_after"}
-#: Upper bounds of the physical parameters (the README lists them): beyond them netconvert or a SUMO step
+#: Upper bounds of the physical parameters (docs/reproducibility.md lists them): beyond them netconvert or a SUMO step
 #: fails or all but hangs (a flow of 1e9 veh/h inserts 27,000 vehicles a step).
 MAX_FLOW_VEH_H_PER_LANE = 10_000.0  # over four times a lane's capacity
 MAX_LENGTH_M = 100_000.0  # each road section, and a vehicle or a gap

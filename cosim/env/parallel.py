@@ -12,7 +12,7 @@ decision interval, also sums the t_u in between). Steps with
 no learner on the road are skipped (nothing is decided there). `possible_agents` is every vehicle the
 Poisson flows could insert (`possible_vehicles`), so most of them never appear (PettingZoo's API test
 warns that they are never terminated). libsumo holds one simulation per process, so one env per process:
-run several in subprocesses (README, "RL environment").
+run several in subprocesses (docs/env.md).
 """
 
 from __future__ import annotations

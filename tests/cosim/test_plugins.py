@@ -1,4 +1,4 @@
-"""Extensions as a newcomer adds them (README, "Where to change what"): a propagation model and a learner,
+"""Extensions as a newcomer adds them (docs/model.md, "Where to change what"): a propagation model and a learner,
 each registered from here alone and shown to be used by a short simulation."""
 
 from __future__ import annotations

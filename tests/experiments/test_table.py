@@ -1,4 +1,4 @@
-"""The README's tables from a sweep's CSV: means and 95 % intervals per mode and x, the variant and federation
+"""The docs' tables from a sweep's CSV: means and 95 % intervals per mode and x, the variant and federation
 chosen, bad input in one line."""
 
 import math

@@ -32,7 +32,7 @@ def _cli(module: str, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory) -> Path:
-    """A v2x model of two 30 s episodes (the README's quick command), in its own results folder."""
+    """A v2x model of two 30 s episodes (a quick command, as docs/training.md's), in its own results folder."""
     root = tmp_path_factory.mktemp("trained")
     done = _cli("experiments.train", "--mode", "v2x", "--episodes", "2", "--episode-time", "30", cwd=root)
     assert done.returncode == 0, done.stderr
