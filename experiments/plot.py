@@ -171,9 +171,15 @@ def variant_label(variant: dict[str, str | float]) -> str:
                      and (c != "freshness_s" or float(variant[c]) != DEFAULT_FRESHNESS_S))
 
 
-def preset_label(variant: dict[str, str | float]) -> str:
-    """A figure's short name for its settings, for its title: "study", else what its file name adds."""
-    return variant_suffix(variant).removeprefix("-") or "study"
+def preset_label(variant: dict[str, str | float], is_study: bool, beside: tuple[str, ...] = ()) -> str:
+    """A figure's short name for its settings, for its title: "study" for the study's runs, else the columns that
+    differ from the study's (but those in `beside`), as `variant_label` says them; a freshness horizon is said
+    wherever t_u differs, since the study's scales with it."""
+    t_u_differs = float(variant.get("t_u_s", VARIANT_DEFAULTS["t_u_s"])) != VARIANT_DEFAULTS["t_u_s"]
+    differs = [c for c in VARIANT_COLUMNS if c in variant and c not in beside and
+               (variant[c] != VARIANT_DEFAULTS[c] or (c == "freshness_s" and t_u_differs))]
+    said = [variant_label({c: variant[c]}) or f"freshness {float(variant[c]):g} s" for c in differs]
+    return "study" if is_study or not said else ", ".join(said)
 
 
 def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, str | float] | None = None) -> Path:
@@ -181,7 +187,8 @@ def plot_sweep(sweep: Sweep, table: pd.DataFrame, out: Path, variant: dict[str, 
     table (default: `default_variant`); returns the PNG path."""
     variant = default_variant(table, variant)
     path = figure_path(sweep, str(table["sweep"].iloc[0]), out, variant)
-    fig = draw_sweep(sweep, of_variant(table, variant), preset_label(variant))
+    is_study = path == figure_path(sweep, str(table["sweep"].iloc[0]), out)
+    fig = draw_sweep(sweep, of_variant(table, variant), preset_label(variant, is_study))
     with atomic_file(path, binary=True) as file:
         fig.savefig(file, format="png")
     plt.close(fig)
@@ -272,7 +279,7 @@ def plot_safety(table: pd.DataFrame, out: Path, variant: dict[str, str | float])
         ax.bar_label(bars, labels=[f"{v:.1f}" for v in s["mean"]], fontsize=7, padding=2)
     ax.set_xticks(range(len(ORDER)), [SHORT[m] for m in ORDER])
     ax.set_ylabel("accidents per run (mean, 95 % CI)")
-    preset = safety_path(Path(), variant).stem.removeprefix("safety").removeprefix("-") or "study"
+    preset = preset_label(variant, safety_path(out, variant) == safety_path(out, {}), ("safety", "prior"))
     ax.set_title(f"Accidents by safety layer at 1400 veh/h, 7.5 m/s, 5 min ({preset})")
     ax.legend(fontsize=9, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_ylim(bottom=0)

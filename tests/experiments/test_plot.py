@@ -214,3 +214,13 @@ def test_the_reward_figure_sets_the_papers_rewards_beside_ours_on_their_own_axis
     assert [round(bar.get_height()) for bar in paper.patches] == [1360, 2142, 2518]
     assert [t.get_text() for t in paper.get_xticklabels()] == ["no FL", "V2I FL", "V2X FL"]
     assert all(bar.get_height() == 5.0 for bar in ours.patches)
+
+
+def test_a_figure_title_says_study_for_the_studys_runs_and_what_differs_otherwise():
+    study = plot.VARIANT_DEFAULTS
+    assert plot.preset_label(study, True) == "study"
+    slow = {**study, "t_u_s": 1.0, "freshness_s": 10.0}
+    assert plot.preset_label(slow, False) == "t_u 1 s, freshness 10 s"
+    stale = {**study, "t_u_s": 1.0, "freshness_s": 1.0}  # the horizon is said though it is the records' old one
+    assert plot.preset_label(stale, False) == "t_u 1 s, freshness 1 s"
+    assert plot.preset_label({**study, "safety": "off", "prior": "trained-x"}, False, ("safety", "prior")) == "study"
