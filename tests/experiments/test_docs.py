@@ -142,3 +142,13 @@ def test_the_readme_stays_short_and_names_the_paper():
     title = ("A Cooperative Federated Learning Mechanism for Collision Avoidance using Cellular and 802.11p based "
              "Radios Opportunistically")
     assert title in " ".join(text.split())
+
+
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_every_link_and_figure_of_a_page_is_there(page: Path):
+    targets = {m[1] for m in LINK.finditer(page.read_text()) if "://" not in m[1]}
+    missing = sorted(t for t in targets if not (page.parent / t).exists())
+    assert not missing, f"{page.relative_to(ROOT)} links to what is not there: {missing}"
