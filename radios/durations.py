@@ -19,7 +19,7 @@ from radios.units import NS_PER_MS
 SUB_BITS = 10
 SUB_BINS = 1 << SUB_BITS  # bins per power of two, and the width-1 ns bins below it
 QUANTILE_RELATIVE_ERROR = 2.0 ** -(SUB_BITS + 1)  # half a bin's width over its smallest value
-_FOLD_VALUES = 1 << 18  # values gathered before they are binned at once (2 MB at most waiting)
+_FOLD_VALUES = 1 << 16  # values gathered before they are binned at once (512 kB at most waiting)
 
 
 def bin_of(values_ns: np.ndarray) -> np.ndarray:

@@ -111,10 +111,10 @@ class V2nTally:
         self.uplink = DurationSummary()
         self.round_trip = DurationSummary()
 
-    def retire(self, at_least_rows: int = RETIRE_AFTER_ROWS) -> None:
-        """Retire the final leading rows of both tables once either holds `at_least_rows` rows."""
+    def retire(self) -> None:
+        """Retire the final leading rows of both tables once either holds `RETIRE_AFTER_ROWS` rows."""
         pushes, pulls = self.v2n.pushes, self.v2n.pulls
-        if len(pushes) - pushes.first_row < at_least_rows and len(pulls) - pulls.first_row < at_least_rows:
+        if max(len(pushes) - pushes.first_row, len(pulls) - pulls.first_row) < RETIRE_AFTER_ROWS:
             return
         self.v2n.lte.expire()
         self._take_reached()

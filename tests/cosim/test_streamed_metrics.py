@@ -54,6 +54,8 @@ def _run(cache, monkeypatch: pytest.MonkeyPatch, retire_after_rows: int, keep_sa
 def streamed(scenario_cache):
     with pytest.MonkeyPatch.context() as monkeypatch:
         simulation, reads = _run(scenario_cache, monkeypatch, 64, keep_samples=True)  # retired every few updates
+        v2n = simulation.app.channel.technology("lte").v2n
+        assert v2n.pushes.first_row > 10 * 64 and v2n.pulls.first_row > 10 * 64
         return simulation.result(0.0).metrics, reads
 
 
@@ -95,6 +97,7 @@ def test_the_retired_rows_read_as_the_whole_tables_of_the_same_run(streamed, sce
     with pytest.MonkeyPatch.context() as monkeypatch:
         whole, _ = _run(scenario_cache, monkeypatch, 1 << 40, keep_samples=False)  # nothing retired
         v2n = whole.app.channel.technology("lte").v2n
+        assert v2n.pushes.first_row == v2n.pulls.first_row == 0
         pushes, pulls = v2n.push_table(), v2n.pull_table()
         reached = np.concatenate([v2n.deliveries.reached(), np.empty((0, 2), np.int64)])
         unretired = whole.result(0.0).metrics

@@ -7,18 +7,14 @@ from dataclasses import replace
 
 import pytest
 
-from cosim.appconfig import mode_preset
-from cosim.kernel import KernelConfig
-from cosim.runconfig import RunConfig
-from cosim.safety import SafetyConfig
 from cosim.simulation import assemble
 from cosim.technologies.v2n_tally import RETIRE_AFTER_ROWS
+from experiments.run import config_from_args, parser
 from radios.units import s_to_ns
-from scenarios.merge import MergeConfig
 
 SIM_TIME_S = 240.0
 #: A road a vehicle crosses in about half a minute: a few dozen on it at a time, hundreds through a run.
-_SHORT_ROAD = MergeConfig(highway_left_m=250.0, highway_right_m=100.0, ramp_m=150.0)
+_SHORT_ROAD = {"highway_left_m": 250.0, "highway_right_m": 100.0, "ramp_m": 150.0}
 
 
 def _sizes(simulation) -> dict[str, int]:
@@ -44,9 +40,8 @@ def _sizes(simulation) -> dict[str, int]:
 @pytest.fixture(scope="module")
 def samples(scenario_cache):
     """(learners on the road at most so far, learners departed so far, sizes) every 20 s of a V2X run."""
-    preset_comm, preset_app = mode_preset("v2x")
-    config = RunConfig(traffic=_SHORT_ROAD, kernel=KernelConfig(sim_time_s=SIM_TIME_S), seed=1, comm=preset_comm,
-                       app=replace(preset_app, safety=SafetyConfig(mode="sumo")))
+    study = config_from_args(parser().parse_args(["--mode", "v2x", "--sim-time", f"{SIM_TIME_S:g}", "--seed", "1"]))
+    config = replace(study, traffic=replace(study.traffic, **_SHORT_ROAD))  # the trained fleet flows
     simulation = assemble(config, cache_dir=scenario_cache)
     kernel, on_road, out = simulation.kernel, [0], []
     kernel.hooks.stepped.append(lambda kin: on_road.__setitem__(0, max(on_road[0], len(simulation.app.fleet.slot_of))))
