@@ -18,45 +18,34 @@ NO_SLOT = -1
 
 
 class NodeSlots:
-    """Node id -> learner slot of the nodes present (NO_SLOT for the others).
-
-    Node ids come in increasing order and are never reused, so the map covers only the ids from the oldest
-    present node on: those before it are dropped once they fill half of it, and its size follows the
-    vehicles on the road, not the departures."""
+    """Node id -> learner slot of the nodes present (NO_SLOT for the others): the present nodes' ids, sorted,
+    beside their slots, so its size is the fleet on the road however many vehicles left before."""
 
     def __init__(self) -> None:
-        self._first = 0  # the node id of `_slot[0]`
-        self._end = 0  # one past the largest node id added
-        self._slot = np.full(64, NO_SLOT, dtype=np.int64)
+        self._node = np.zeros(0, dtype=np.int64)
+        self._slot = np.zeros(0, dtype=np.int64)
 
     def add(self, nodes: np.ndarray, slots: np.ndarray) -> None:
-        if not nodes.size:
-            return
-        self._end = max(self._end, int(nodes.max()) + 1)
-        if self._end - self._first > self._slot.size:
-            grown = np.full(2 * (self._end - self._first), NO_SLOT, dtype=np.int64)
-            grown[: self._slot.size] = self._slot
-            self._slot = grown
-        self._slot[nodes - self._first] = slots
+        node = np.concatenate([self._node, nodes])
+        order = np.argsort(node, kind="stable")
+        self._node, self._slot = node[order], np.concatenate([self._slot, slots])[order]
 
     def remove(self, nodes: np.ndarray) -> None:
-        self._slot[nodes - self._first] = NO_SLOT
-        present = np.flatnonzero(self._slot[: self._end - self._first] != NO_SLOT)
-        gone = int(present[0]) if present.size else self._end - self._first
-        if 2 * gone >= self._slot.size:
-            self._slot = np.concatenate([self._slot[gone:], np.full(gone, NO_SLOT, dtype=np.int64)])
-            self._first += gone
+        keep = ~np.isin(self._node, nodes)
+        self._node, self._slot = self._node[keep], self._slot[keep]
 
     @property
     def size(self) -> int:
-        """Entries held (node ids from the oldest present one on, and room for the next)."""
-        return self._slot.size
+        """The nodes present."""
+        return self._node.size
 
     def slots_of(self, nodes: np.ndarray) -> np.ndarray:
         """The slot of each node id (NO_SLOT for a node not present)."""
-        index = np.asarray(nodes, dtype=np.int64) - self._first
-        inside = (index >= 0) & (index < self._slot.size)
-        return np.where(inside, self._slot[np.where(inside, index, 0)], NO_SLOT)
+        nodes = np.asarray(nodes, dtype=np.int64)
+        if not self._node.size:
+            return np.full(nodes.shape, NO_SLOT, dtype=np.int64)
+        at = np.minimum(np.searchsorted(self._node, nodes), self._node.size - 1)
+        return np.where(self._node[at] == nodes, self._slot[at], NO_SLOT)
 
 
 class FleetRegistry:

@@ -1,4 +1,4 @@
-"""The fleet's node id -> slot map: exact for the nodes present, and as large as the window they span."""
+"""The fleet's node id -> slot map: exact for the nodes present, and as large as their number."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ def test_the_map_follows_the_nodes_present_not_the_nodes_ever_seen():
         if node % 97 == 0:
             asked = np.arange(max(0, node - 40), node + 5)
             assert slots.slots_of(asked).tolist() == [present.get(int(n), NO_SLOT) for n in asked]
-    assert slots.size <= 64
+    assert slots.size == 10
 
 
 def test_node_ids_are_never_reused_and_only_present_learners_are_named():

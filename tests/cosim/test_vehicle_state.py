@@ -13,7 +13,7 @@ from experiments.run import config_from_args, parser
 from radios.units import s_to_ns
 
 SIM_TIME_S = 240.0
-#: A road a vehicle crosses in about half a minute: a few dozen on it at a time, hundreds through a run.
+#: A short road (500 m of the 1,100): some 45 learners on it at most, over 130 through a 240 s run.
 _SHORT_ROAD = {"highway_left_m": 250.0, "highway_right_m": 100.0, "ramp_m": 150.0}
 
 
@@ -57,15 +57,21 @@ def samples(scenario_cache):
     return out
 
 
-def test_the_run_sends_many_more_vehicles_through_than_the_road_holds(samples):
+def _bound(most_on_road: int) -> int:
+    """A table's largest size for the vehicles on the road: twice as many (capacities double), or its
+    initial capacity."""
+    return max(64, 2 * most_on_road)
+
+
+def test_the_run_sends_more_vehicles_through_than_any_table_may_hold(samples):
     most_on_road, departed, _, _ = samples[-1]
-    assert departed >= 4 * most_on_road
+    assert departed > _bound(most_on_road)  # a table growing with the departures would break the bound
 
 
-def test_every_per_vehicle_table_stays_within_twice_the_most_vehicles_on_the_road(samples):
+def test_every_per_vehicle_table_stays_within_the_bound_of_the_vehicles_on_the_road(samples):
     for most_on_road, departed, _, sizes in samples:
         for name, size in sizes.items():
-            assert size <= max(64, 2 * most_on_road), (name, size, most_on_road, departed)
+            assert size <= _bound(most_on_road), (name, size, most_on_road, departed)
 
 
 def test_the_push_and_pull_rows_held_are_those_of_the_last_seconds(samples):
