@@ -10,6 +10,7 @@ run's `--seed`; the generated files do not depend on the seed.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -29,6 +30,8 @@ HIGHWAY_LEFT = "highway_left"
 HIGHWAY_RIGHT = "highway_right"
 RAMP = "ramp"
 MERGE_JUNCTION = "merge"
+NET_FILE = "merge.net.xml"
+ROUTE_FILE = "merge.rou.xml"
 HIGHWAY_FLOW = "highway"
 RAMP_FLOW = "ramp"
 VEHICLE_TYPE = "car"
@@ -172,35 +175,86 @@ def netconvert_path() -> str:
     return os.path.join(sumo.SUMO_HOME, "bin", "netconvert")
 
 
+#: The file in each cache folder naming what built it (`build_digest`) and the SHA-256 of every file SUMO reads.
+MANIFEST = "manifest.json"
+
+
+def netconvert_command() -> list[str]:
+    return [netconvert_path(), "--node-files", "merge.nod.xml", "--edge-files", "merge.edg.xml",
+            "--output-file", NET_FILE, "--no-turnarounds", "true", "--no-warnings", "true"]
+
+
+def build_digest(cfg: MergeConfig) -> str:
+    """The SHA-256 of what builds the files of `cfg`: SUMO's version, the plain XML this module writes and the
+    netconvert command (so a change of the generator's code rebuilds the cache, whatever its folder's key)."""
+    text = json.dumps([SUMO_VERSION, _nodes_xml(cfg), _edges_xml(cfg), _routes_xml(cfg), netconvert_command()[1:]])
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def cached_whole(folder: Path, key: str) -> bool:
+    """Whether `folder` holds the whole output of the build of digest `key` (`build_digest`): its manifest names
+    that build and each file SUMO reads still has the digest it was built with (not truncated, not edited)."""
+    try:
+        manifest = json.loads((folder / MANIFEST).read_bytes().decode())
+        digests = manifest["files"]
+        return (manifest["key"] == key and set(digests) == {NET_FILE, ROUTE_FILE}
+                and all(_sha256(folder / name) == digest for name, digest in digests.items()))
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
 def build_merge(cfg: MergeConfig, cache_dir: Path | None = None) -> MergeFiles:
     """Generate (or reuse from the cache) the network and routes of `cfg`.
 
-    Files go to `<cache>/merge-<key>/`; the folder is built in a temporary sibling and
-    renamed into place, so parallel runs never see a half-written network.
+    Files go to `<cache>/merge-<key>/` with a manifest of their digests; the folder is built in a temporary
+    sibling and renamed into place, so parallel runs never see a half-written network. A cached folder whose
+    manifest or files do not match (tampered, truncated, from an interrupted older version) is moved aside and
+    built again, never used.
     """
     root = cache_dir or default_cache_dir()
+    key = build_digest(cfg)
     target = root / f"merge-{cfg.cache_key()}"
-    files = MergeFiles(target / "merge.net.xml", target / "merge.rou.xml")
-    if files.net_file.is_file() and files.route_file.is_file():
+    files = MergeFiles(target / NET_FILE, target / ROUTE_FILE)
+    if cached_whole(target, key):
         return files
     root.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=".merge-", dir=root))
     try:
-        (work / "merge.nod.xml").write_text(_nodes_xml(cfg))
-        (work / "merge.edg.xml").write_text(_edges_xml(cfg))
-        (work / "merge.rou.xml").write_text(_routes_xml(cfg))
-        (work / "config.json").write_text(json.dumps(asdict(cfg), indent=1, sort_keys=True))
-        cmd = [netconvert_path(), "--node-files", "merge.nod.xml", "--edge-files", "merge.edg.xml",
-               "--output-file", "merge.net.xml", "--no-turnarounds", "true", "--no-warnings", "true"]
-        done = subprocess.run(cmd, cwd=work, capture_output=True, text=True, check=False)
-        if done.returncode != 0:
-            raise RuntimeError(f"netconvert failed building the merge network: {done.stderr.strip()}")
-        try:
-            work.rename(target)
-        except OSError:  # another process won the race; its files are identical
-            if not files.net_file.is_file():
-                raise
+        _generate(cfg, work)
+        (work / MANIFEST).write_text(json.dumps({"key": key, "files": {name: _sha256(work / name)
+                                                                       for name in (NET_FILE, ROUTE_FILE)}}))
+        _put_in_place(work, target, key)
     finally:
         if work.exists():
             shutil.rmtree(work, ignore_errors=True)
     return files
+
+
+def _generate(cfg: MergeConfig, work: Path) -> None:
+    """Write the plain XML inputs and run netconvert in `work`."""
+    (work / "merge.nod.xml").write_text(_nodes_xml(cfg))
+    (work / "merge.edg.xml").write_text(_edges_xml(cfg))
+    (work / ROUTE_FILE).write_text(_routes_xml(cfg))
+    (work / "config.json").write_text(json.dumps(asdict(cfg), indent=1, sort_keys=True))
+    done = subprocess.run(netconvert_command(), cwd=work, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"netconvert failed building the merge network: {done.stderr.strip()}")
+
+
+def _put_in_place(work: Path, target: Path, key: str) -> None:
+    """Rename the built folder `work` to `target`, moving a broken one there aside first; another process that
+    put a whole one there first wins (its files are identical)."""
+    if target.exists() and not cached_whole(target, key):
+        aside = Path(tempfile.mkdtemp(prefix=f".{target.name}-broken-", dir=target.parent))
+        with contextlib.suppress(OSError):  # (another process moved it first)
+            target.rename(aside / target.name)
+        shutil.rmtree(aside, ignore_errors=True)
+    try:
+        work.rename(target)
+    except OSError:  # another process won the race
+        if not cached_whole(target, key):
+            raise
