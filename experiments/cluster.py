@@ -5,7 +5,8 @@ whatever `dashboard` says; with no address it takes 8787) and every worker one t
 `/metrics` and `/info` to anyone who reaches them. The local cluster gives both no routes and puts the
 scheduler's on a free loopback port, so nothing listens beyond 127.0.0.1 and nothing on 8787: what is left is
 a loopback socket that answers 404. Whoever reaches a scheduler runs code as its user (the client unpickles
-what workers send): a scheduler of other hosts must not be reachable by anyone else.
+what workers send), so a scheduler of other hosts is reached over TLS (`--scheduler tls://HOST:8786`, Dask's
+`Security` from its config: `TLS_SETTINGS`), and a plain `tcp://` one beyond loopback gets a warning.
 
 SIGTERM while the cluster starts is held until it is up (interrupting Dask half-way through its start prints its
 tracebacks), then the cluster is closed quietly and the sweep ends with one line. SIGINT is ignored for those
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import signal
+import sys
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -24,8 +26,11 @@ from typing import Any
 
 from experiments.cli import Terminated, UsageError
 
-#: Routes of the HTTP servers Dask starts anyway: none (dask config keys).
-NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+#: The local cluster's Dask settings: no routes for the HTTP servers Dask starts anyway, and a run whose worker
+#: dies (SIGKILL, the OOM killer) is tried once more on a fresh worker, then given up (KilledWorker: the sweep
+#: records it as failed with that error; Dask's default tries 3 times more).
+LOCAL_CONFIG = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": [],
+                "distributed.scheduler.allowed-failures": 1}
 #: Where the local scheduler's HTTP server listens: a free port on loopback, never 8787.
 LOCAL_HTTP_ADDRESS = "127.0.0.1:0"
 
@@ -60,7 +65,7 @@ def local_client(workers: int) -> Any:
     from distributed import Client, LocalCluster
 
     with _held_interrupts() as arrived:
-        with dask.config.set(NO_HTTP_ROUTES), warnings.catch_warnings():
+        with dask.config.set(LOCAL_CONFIG), warnings.catch_warnings():
             warnings.filterwarnings("ignore", "Port 8787 is already in use", UserWarning)
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    silence_logs=logging.ERROR, dashboard_address=LOCAL_HTTP_ADDRESS)
@@ -71,13 +76,32 @@ def local_client(workers: int) -> Any:
     return client
 
 
+#: The Dask settings (environment form; a ~/.config/dask YAML file works too) a `tls://` scheduler needs.
+TLS_SETTINGS = {"tls_ca_file": "DASK_DISTRIBUTED__COMM__TLS__CA_FILE",
+                "tls_client_cert": "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT",
+                "tls_client_key": "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY"}
+
+
+def remote_client(scheduler: str, prog: str = "experiments.sweep") -> Any:
+    """A client of the scheduler at `scheduler`: over TLS with Dask's `Security` from its config for `tls://`
+    (UsageError naming what is missing), with a one-line warning for plain `tcp://` beyond loopback."""
+    from distributed import Client
+    from distributed.security import Security
+
+    security = Security()  # (from Dask's config: the environment's DASK_DISTRIBUTED__COMM__TLS__* or YAML)
+    if scheduler.startswith("tls://"):
+        missing = [env for field, env in TLS_SETTINGS.items() if not getattr(security, field)]
+        if missing:
+            raise UsageError(f"argument --scheduler: {scheduler!r} needs Dask's TLS settings: set {', '.join(missing)}")
+    elif not scheduler.removeprefix("tcp://").startswith(("127.", "localhost", "[::1]")):
+        print(f"{prog}: warning: {scheduler} is neither encrypted nor authenticated: whoever reaches it runs code as "
+              "you (use tls://)", file=sys.stderr)
+    try:
+        return Client(scheduler, timeout="5s", security=security)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise UsageError(f"argument --scheduler: {scheduler!r} is unreachable ({exc})") from None
+
+
 def connect(scheduler: str | None, workers: int) -> Any:
     """A Dask client: a fresh local cluster, or the cluster at `scheduler` (one-line error if unreachable)."""
-    from distributed import Client
-
-    if scheduler is None:
-        return local_client(workers)
-    try:
-        return Client(scheduler, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise UsageError(f"argument --scheduler: {scheduler!r} is unreachable ({exc})") from None
+    return local_client(workers) if scheduler is None else remote_client(scheduler)

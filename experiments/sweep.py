@@ -16,6 +16,7 @@ run's), and the figure, drawn from those runs only, gets the outages' name.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import sys
@@ -87,6 +88,8 @@ def groups(specs: list[RunSpec]) -> list[list[RunSpec]]:
     return [sorted(group, key=lambda spec: spec.sim_time_s) for group in runs.values()]
 
 
+#: Why a record cannot be written that every later one shares: the sweep stops (one line) instead of running on.
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 #: Upper bounds of --seeds and --workers: beyond them the plan or the cluster alone would exhaust the machine.
 MAX_SEEDS = 1000
 MAX_WORKERS = 1024
@@ -179,7 +182,10 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
             for spec, record in zip(group, records, strict=True):
                 try:
                     write_record(record_path(out, spec), {**record, **prov})
-                except OSError as exc:  # reported with the failures; the other runs go on
+                except OSError as exc:  # reported with the failures; the other runs go on, unless the disk is full
+                    if exc.errno in DISK_FULL:
+                        raise OSError(exc.errno, f"cannot write {record_path(out, spec)}: {exc.strerror}: the "
+                                      f"{done} records written before are kept") from None
                     record = {"status": "failed", "error": f"cannot write {record_path(out, spec)}: {exc}"}
                 done += 1
                 if record["status"] == "failed":
