@@ -126,7 +126,7 @@ def update_interval(text: str) -> float:
         value = _DECISION_NUMBER(text)
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(f"{text!r} is not {accepted}") from None
-    if s_to_ns(value) % _SUMO_STEP.step_ns:
+    if s_to_ns(value) == 0 or s_to_ns(value) % _SUMO_STEP.step_ns:
         raise argparse.ArgumentTypeError(f"{text!r} is not {accepted} (e.g. 0.1, 0.2, 1)")
     return value
 
@@ -180,6 +180,7 @@ def decision_from_args(args: argparse.Namespace, t_u_s: float) -> dict[str, Any]
     """The `build_config` keywords that `add_decision_options` describe, at update interval `t_u_s`; UsageError
     naming --t-u and --decision if t_u does not divide the decision interval."""
     if args.decision is not None and s_to_ns(args.decision) % s_to_ns(t_u_s):
-        raise UsageError(f"argument --t-u: {t_u_s:g} s does not divide the decision interval {args.decision:g} s "
-                         f"(--decision): give a t_u that divides it, or --decision t_u (a decision every t_u)")
+        raise UsageError(f"arguments --t-u and --decision: t_u {t_u_s:g} s does not divide the decision interval "
+                         f"{args.decision:g} s: give a decision interval that t_u divides, or --decision t_u (a "
+                         "decision every t_u)")
     return {"decision_s": args.decision, "credit": args.credit, "freshness_s": horizon_s(args.freshness, t_u_s)}

@@ -32,7 +32,8 @@ def test_a_t_u_off_the_sumo_step_names_t_u_and_what_it_accepts(capsys, tmp_path,
 
 def test_a_t_u_that_does_not_divide_the_decision_interval_names_both_options(capsys, tmp_path):
     line = _one_line(capsys, "run", "--t-u", "0.3", "--sim-time", "1", "--out", str(tmp_path / "r.json"))
-    assert line.startswith("experiments.run: error: argument --t-u: 0.3 s does not divide the decision interval 1 s")
+    assert line.startswith("experiments.run: error: arguments --t-u and --decision: t_u 0.3 s does not divide the "
+                           "decision interval 1 s")
     assert "--decision t_u" in line
 
 

@@ -71,10 +71,10 @@ def test_a_run_starts_from_its_modes_trained_model_as_the_sweeps_do(tmp_path):
     (["--colour", "red"], "--colour"),
     # huge finite values: out of the documented ranges, not an overflow or a hang inside SUMO
     (["--sim-time", "1e300"], "sim_time_s"),
-    (["--t-u", "1e300"], "t_u_s"),
-    (["--t-u", "1e-12"], "t_u_s"),
+    (["--t-u", "1e300"], "--t-u"),
+    (["--t-u", "1e-12"], "--t-u"),
     (["--decision", "soon"], "--decision"),
-    (["--decision", "0.15"], "decision_s"),
+    (["--decision", "0.15"], "--decision"),
     (["--flow-rate", "1e9"], "flow_rate_veh_h"),
     (["--flow-rate", "10001"], "flow_rate_veh_h"),
     (["--shares", "-0.5,1,0.5"], "shares"),

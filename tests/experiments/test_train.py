@@ -118,7 +118,7 @@ def test_a_decision_timing_trains_its_own_model_and_runs_find_it_by_that_timing(
     (["--episodes", "2", "--episode-time", "30", "--out", "file"], "--out"),
     (["--episodes", "2", "--episode-time", "30", "--pooling", "mean"], "--pooling"),
     (["--episodes", "2", "--episode-time", "30", "--decision", "0"], "--decision"),
-    (["--episodes", "2", "--episode-time", "30", "--decision", "0.15"], "decision_s"),
+    (["--episodes", "2", "--episode-time", "30", "--decision", "0.15"], "--decision"),
     (["--episodes", "2", "--episode-time", "30", "--credit", "taken"], "credit"),
     (["--episodes", "2", "--episode-time", "30", "--relay-to-server", "copies"], "relay_to_server"),
 ])
