@@ -1,17 +1,18 @@
 """`python -m experiments.sweep flow_rate|departure_speed|sim_time|reward|all`: the paper's Figs. 5-7.
 
-Every (mode, federation, x, seed) is an independent task on Dask distributed: a LocalCluster of
-one single-threaded process worker per core by default (libsumo runs one simulation per
-process), or an existing cluster with `--scheduler tcp://host:8786`. Each finished run is
-written atomically to `<out>/runs/<sweep>/<key>.json` as it arrives, so an interrupted sweep
-keeps every finished run; running the same command again skips what is on disk. A run that
-raises is recorded as failed with its error and does not stop the sweep (`--retry-failed`
-re-runs those). A record that is not valid (unreadable, not the run's, not matching its checksum) is
-never used: the run is done again and the record reported. Then the tidy table `<out>/<sweep>.csv` (one
-row per run: the runs asked for, and any other run of the sweep already in the folder, such as a
-`--fedavg qtable` variant) and the figure. With `--bs-outage` / `--server-outage` every radio run of the
-sweep has those outages (its key and the table's `outages` column name them; its seed is the fault-free
-run's), and the figure, drawn from those runs only, gets the outages' name.
+Every (mode, federation, x, seed) is an independent task on Dask distributed: a LocalCluster of one
+single-threaded process worker per core by default (libsumo runs one simulation per process), or an existing
+cluster with `--scheduler tls://host:8786`. Each finished run is written atomically to
+`<out>/runs/<sweep>/<key>.json` as it arrives, so an interrupted sweep keeps every finished run; running the
+same command again skips what is on disk. A run that raises, or whose worker is killed twice, is recorded as
+failed with its error and does not stop the sweep (`--retry-failed` re-runs those; the summary line counts
+them); a full disk stops it. One sweep at a time writes into a folder (`experiments.folder_lock`). A record
+that is not valid (unreadable, not the run's, not matching its checksum) is never used: the run is done
+again and the record reported. Then the tidy table `<out>/<sweep>.csv` (one row per run: the runs asked for,
+and any other run of the sweep already in the folder, such as a `--fedavg qtable` variant) and the figure.
+With `--bs-outage` / `--server-outage` every radio run of the sweep has those outages (its key and the
+table's `outages` column name them; its seed is the fault-free run's), and the figure, drawn from those runs
+only, gets the outages' name.
 """
 
 from __future__ import annotations
