@@ -69,7 +69,8 @@ def test_a_model_for_another_state_space_or_a_changed_file_is_refused(trained, t
     (tmp_path / "other.json").write_text(json.dumps(meta))
     (tmp_path / "cut.npz").write_bytes(model.read_bytes()[:200])
     (tmp_path / "cut.json").write_text(model.with_suffix(".json").read_text())
-    for name, says in (("other.npz", "another state space"), ("cut.npz", "digest"), ("none.npz", "train it with")):
+    for name, says in (("other.npz", "another state space"), ("cut.npz", "digest"),
+                       ("none.npz", "nor an existing model .npz file")):
         done = _cli("experiments.run", "--sim-time", "10", "--prior", str(tmp_path / name), "--out", "r.json",
                     cwd=tmp_path)
         assert done.returncode == 2 and says in done.stderr and len(done.stderr.strip().splitlines()) == 1
