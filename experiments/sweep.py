@@ -1,21 +1,23 @@
 """`python -m experiments.sweep flow_rate|departure_speed|sim_time|reward|all`: the paper's Figs. 5-7.
 
-Every (mode, federation, x, seed) is an independent task on Dask distributed: a LocalCluster of
-one single-threaded process worker per core by default (libsumo runs one simulation per
-process), or an existing cluster with `--scheduler tcp://host:8786`. Each finished run is
-written atomically to `<out>/runs/<sweep>/<key>.json` as it arrives, so an interrupted sweep
-keeps every finished run; running the same command again skips what is on disk. A run that
-raises is recorded as failed with its error and does not stop the sweep (`--retry-failed`
-re-runs those). A record that is not valid (unreadable, not the run's, not matching its checksum) is
-never used: the run is done again and the record reported. Then the tidy table `<out>/<sweep>.csv` (one
-row per run: the runs asked for, and any other run of the sweep already in the folder, such as a
-`--fedavg qtable` variant) and the figure. With `--bs-outage` / `--server-outage` every radio run of the
-sweep has those outages (its key and the table's `outages` column name them; its seed is the fault-free
-run's), and the figure, drawn from those runs only, gets the outages' name.
+Every (mode, federation, x, seed) is an independent task on Dask distributed: a LocalCluster of one
+single-threaded process worker per core by default (libsumo runs one simulation per process), or an existing
+cluster with `--scheduler tls://host:8786`. Each finished run is written atomically to
+`<out>/runs/<sweep>/<key>.json` as it arrives, so an interrupted sweep keeps every finished run; running the
+same command again skips what is on disk. A run that raises, or whose worker is killed twice, is recorded as
+failed with its error and does not stop the sweep (`--retry-failed` re-runs those; the summary line counts
+them); a full disk stops it. One sweep at a time writes into a folder (`experiments.folder_lock`). A record
+that is not valid (unreadable, not the run's, not matching its checksum) is never used: the run is done
+again and the record reported. Then the tidy table `<out>/<sweep>.csv` (one row per run: the runs asked for,
+and any other run of the sweep already in the folder, such as a `--fedavg qtable` variant) and the figure.
+With `--bs-outage` / `--server-outage` every radio run of the sweep has those outages (its key and the
+table's `outages` column name them; its seed is the fault-free run's), and the figure, drawn from those runs
+only, gets the outages' name.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import sys
@@ -87,6 +89,8 @@ def groups(specs: list[RunSpec]) -> list[list[RunSpec]]:
     return [sorted(group, key=lambda spec: spec.sim_time_s) for group in runs.values()]
 
 
+#: Why a record cannot be written that every later one shares: the sweep stops (one line) instead of running on.
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 #: Upper bounds of --seeds and --workers: beyond them the plan or the cluster alone would exhaust the machine.
 MAX_SEEDS = 1000
 MAX_WORKERS = 1024
@@ -179,7 +183,10 @@ def run_sweep(specs: list[RunSpec], out: Path, client: Any, *, retry_failed: boo
             for spec, record in zip(group, records, strict=True):
                 try:
                     write_record(record_path(out, spec), {**record, **prov})
-                except OSError as exc:  # reported with the failures; the other runs go on
+                except OSError as exc:  # reported with the failures; the other runs go on, unless the disk is full
+                    if exc.errno in DISK_FULL:
+                        raise OSError(exc.errno, f"cannot write {record_path(out, spec)}: {exc.strerror}: the "
+                                      f"{done} records written before are kept") from None
                     record = {"status": "failed", "error": f"cannot write {record_path(out, spec)}: {exc}"}
                 done += 1
                 if record["status"] == "failed":
