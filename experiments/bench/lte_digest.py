@@ -87,7 +87,7 @@ def _echo(digest: Digest) -> Callable[[V2nRelay, LteInterface], None]:
     """Per-UE callbacks that are hashed and, for even nodes, push again from inside the callback."""
     def on_join(v2n: V2nRelay, ue: LteInterface) -> None:
         def got(d: PullDelivery) -> None:
-            digest.delivery(v2n.lte.env.now, d)
+            digest.delivery(v2n.lte.now_ns, d)
             if ue.node_id % 2 == 0 and len(d.messages) % 3 == 0:
                 v2n.push(ue, frame(ue.node_id, -1, 60))
         v2n.on_delivery[ue] = got

@@ -132,7 +132,7 @@ def run_vehicles(load: VehicleLoad, seed: int,
     def received(got: list[PullDelivery]) -> None:
         inbox.extend(got)
         if on_batch is not None:
-            on_batch(env.now, got)
+            on_batch(v2n.lte.now_ns, got)
 
     v2n.on_deliveries = received
     step_ns = load.interval_ms * NS_PER_MS

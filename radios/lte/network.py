@@ -22,10 +22,11 @@ data arrives; the eNB has an uplink transport block at the end of its TTI. No ha
 finished by the cell it was queued in; attachment (nearest site in range) follows each
 `set_positions`. Every payload ends with one report: arrived, or lost with an `Outcome`.
 
-Events: one SimPy handler per TTI in which something happens, for every cell and both directions. At
-the start of TTI n it hands out the payloads decoded then, gives the endpoint, in time order, the
-packets that reached it since the previous TTI (at their exact arrival instants: an endpoint that is
-pure bookkeeping, like the relay server, sees no difference), then schedules each link's TTI n.
+TTIs: the TTIs in which something happens run in a plain loop (`radios.lte.ttis`), for every cell
+and both directions, up to the present whenever the network is called and once per SimPy window. TTI
+n hands out the payloads decoded at its start, gives the endpoint, in time order, the packets that
+reached it since the previous TTI (at their exact arrival instants: an endpoint that is pure
+bookkeeping, like the relay server, sees no difference), then schedules each link's TTI n.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from radios.lte.harq import HarqDraws, mean_retx_delivered
 from radios.lte.link import LinkEngine, Sdu
 from radios.lte.phy import DOWNLINK, UPLINK, CqiByDistance
 from radios.lte.scheduler import make_scheduler
+from radios.lte.ttis import TtiLoop
 from radios.outages import Outages, outage_intervals_ns
 from radios.outcomes import Outcome
 
@@ -135,8 +137,8 @@ class LteNetwork:
         self._decode_ns = config.dl_decode_ttis * TTI_NS
         self._ues: dict[int, LteInterface] = {}
         self._links = [link for cell in zip(self._ul, self._dl, strict=True) for link in cell]
-        self._ttis_due: set[int] = set()  # TTIs with a handler scheduled
-        self._last_tti = -1  # the last TTI handled: later submissions go to the next one
+        self._loop = TtiLoop(env, self._tti)
+        self._last_tti = -1  # the last TTI past its endpoint phase: later submissions go to the next one
         self._at_core: dict[int, list[tuple[int, Sdu]]] = {}  # TTI -> (arrival_ns, packet) since the last
         self._decoded: dict[int, list[Sdu]] = {}  # TTI -> downlink payloads decoded at its start
         self._dl_last_ns = [0] * len(self._cells)
@@ -164,9 +166,10 @@ class LteNetwork:
         ue = self._ues.pop(node_id, None)
         if ue is None:
             raise ValueError(f"node {node_id} has no LTE interface")
-        ue.removed_ns = self.env.now
+        now = self._loop.sync()
+        ue.removed_ns = now
         for engine in (*self._ul, *self._dl):
-            engine.drop_ue(ue, self.env.now)
+            engine.drop_ue(ue, now)
 
     def ue(self, node_id: int) -> LteInterface:
         """The interface of a present node (ValueError naming it if it has none)."""
@@ -183,6 +186,7 @@ class LteNetwork:
             raise ValueError(f"{len(ids)} node ids but {len(xy)} positions")
         if not len(ids):
             return
+        self._loop.sync()
         cell, dist_m = self._cells.attach(xy)
         ul_bits = self._ul_cqi.bits_per_rb(dist_m).tolist()
         dl_bits = self._dl_cqi.bits_per_rb(dist_m).tolist()
@@ -196,26 +200,29 @@ class LteNetwork:
 
     def add_base_station_outage(self, start_ns: int, end_ns: int, site: int | None = None) -> None:
         """Take one site (or all) down for [start_ns, end_ns): nothing is sent or received there."""
+        self._loop.sync()
         for i, outages in enumerate(self._outages):
             if site is None or site == i:
                 outages.add(start_ns, end_ns)
 
-    # -- the TTI handler -------------------------------------------------------------------------
-    def _due(self, tti: int) -> None:
-        """Make sure TTI `tti` (not handled yet) gets its handler."""
-        if tti not in self._ttis_due:
-            self._ttis_due.add(tti)
-            self.env.timeout(tti * TTI_NS - self.env.now).callbacks.append(self._tti)
+    # -- the TTIs -------------------------------------------------------------------------------
+    @property
+    def now_ns(self) -> int:
+        """The current instant (inside a TTI, e.g. in an endpoint's callback: that TTI's start)."""
+        return self._loop.now_ns
+
+    def sync(self) -> int:
+        """Run the TTIs that start before `env.now` (the records are then up to date); returns `now_ns`."""
+        return self._loop.sync()
 
     def _submit(self, link: LinkEngine, sdu: Sdu, tti: int) -> None:
         """Queue a packet on a link from TTI `tti` on (or the first TTI not handled yet)."""
         tti = max(tti, self._last_tti + 1)
         link.submit(sdu, tti)
-        self._due(tti)
+        self._loop.due(tti)
 
-    def _tti(self, _event: simpy.Event) -> None:
+    def _tti(self, n: int) -> None:
         """TTI n of every cell: decoded downlink payloads, core arrivals since TTI n - 1, then scheduling."""
-        n = self.env.now // TTI_NS
         decoded = self._decoded.pop(n, None)
         if decoded:
             self._deliver(decoded, n * TTI_NS)
@@ -223,9 +230,8 @@ class LteNetwork:
             self._reach_core(sdu, arrival_ns)
         self._last_tti = n  # from here on, a new packet waits for TTI n + 1
         backlogged = [link.run_tti(n) for link in self._links]  # every link, in a fixed order
-        self._ttis_due.discard(n)
         if any(backlogged):
-            self._due(n + 1)
+            self._loop.due(n + 1)
 
     # -- uplink ---------------------------------------------------------------------------------
     def send_up(self, ue: LteInterface, size_bytes: int, tag: object) -> Sdu:
@@ -233,7 +239,7 @@ class LteNetwork:
         now; `tag` is the sender's own, handed back with the packet's report."""
         if ue.removed_ns is not None:
             raise ValueError(f"node {ue.node_id} was removed from the LTE network")
-        now = self.env.now
+        now = self._loop.sync()
         sdu = Sdu(tag, ue, ue.cell, size_bytes + self._overhead, now)
         if sdu.cell == NO_CELL:
             self._ul_dropped(sdu, now, Outcome.NO_COVERAGE)
@@ -256,7 +262,7 @@ class LteNetwork:
         arrival_ns = sdu.decoded_ns + self.backhaul.next()
         tti = -(-arrival_ns // TTI_NS)  # handled at the first TTI start at or after the arrival
         self._at_core.setdefault(tti, []).append((arrival_ns, sdu))
-        self._due(tti)
+        self._loop.due(tti)
 
     def _reach_core(self, sdu: Sdu, now: int) -> None:
         """The packet reaches the core network at `now` (at most a TTI ago), unless its cell went down
@@ -301,7 +307,7 @@ class LteNetwork:
             return
         tti = t // TTI_NS  # the decode delay is whole TTIs
         self._decoded.setdefault(tti, []).append(sdu)
-        self._due(tti)
+        self._loop.due(tti)
 
     def _deliver(self, decoded: list[Sdu], now: int) -> None:
         """Hand every payload decoded at this instant to the endpoint in one batch (unless its cell went
@@ -320,5 +326,6 @@ class LteNetwork:
 
     def expire(self) -> None:
         """Apply the PDCP discard timer to every queued packet now (before records are read)."""
+        now = self._loop.sync()
         for engine in (*self._ul, *self._dl):
-            engine.expire(self.env.now)
+            engine.expire(now)

@@ -85,7 +85,7 @@ class V2nRelay:
     def push(self, ue: LteInterface, message: bytes, on_behalf: Sequence[OnBehalf] = ()) -> int:
         """Send `message` (the latest awareness message) to the relay server, with the messages a relay
         pushes for their senders (each with its message header); returns the push id."""
-        now = self.lte.env.now
+        now = self.lte.sync()
         size = len(message) + sum(self._message_header_bytes + len(m.payload) for m in on_behalf)
         rec = self.pushes.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, size, UNSET))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
@@ -94,7 +94,7 @@ class V2nRelay:
 
     def pull(self, ue: LteInterface) -> int:
         """Ask the server for the fresh messages of `ue`'s area; returns the pull id."""
-        now = self.lte.env.now
+        now = self.lte.sync()
         rec = self.pulls.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, UNSET, UNSET, UNSET,
                               0, 0, 0))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
