@@ -52,10 +52,8 @@ class LteV2nTechnology:
         ue = self.lte.ue(node)
         if self._on_behalf:  # `relay_to_server="messages"`: a relay's piggybacks go as their senders' messages
             own, rows, frames = unpiggyback(payload)
-            self.v2n.push(ue, own, [OnBehalf(sender, generated_ns, x_m, y_m, frame)
-                                    for sender, generated_ns, x_m, y_m, frame in zip(
-                                        rows["sender_id"].tolist(), rows["timestamp_ns"].tolist(),
-                                        rows["x_m"].tolist(), rows["y_m"].tolist(), frames, strict=True)])
+            self.v2n.push(ue, own, OnBehalf(rows["sender_id"].astype(np.int64), rows["timestamp_ns"].astype(np.int64),
+                                            rows["x_m"].astype(float), rows["y_m"].astype(float), frames))
         else:
             self.v2n.push(ue, payload)
         self.v2n.pull(ue)
@@ -63,17 +61,17 @@ class LteV2nTechnology:
         self._sent["lte_pull"] += 1
 
     def _arrivals(self, pulls: list[PullDelivery]) -> list[Arrival]:
-        return [Arrival([m.payload for m in d.messages], np.array([d.receiver], dtype=np.int64),
-                        np.array([d.delivered_ns], dtype=np.int64),
-                        np.fromiter((m.relayed_by >= 0 for m in d.messages), bool, len(d.messages))
-                        if self._on_behalf else None) for d in pulls]
+        return [Arrival(d.payloads, np.array([d.receiver], dtype=np.int64), np.array([d.delivered_ns], dtype=np.int64),
+                        d.relayed if self._on_behalf else None) for d in pulls]
 
     def take(self) -> list[Arrival]:
+        self.lte.sync()
         pulls, self._pulls = self._pulls, []
         self._tally.retire()
         return self._arrivals(pulls)
 
     def waiting(self) -> list[Arrival]:
+        self.lte.sync()
         return self._arrivals(self._pulls)
 
     @property

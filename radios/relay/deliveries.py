@@ -2,7 +2,7 @@
 
 A delivered pull response carries tens of messages, each a row of the delivery table. Writing those
 rows field by field when the response arrives costs more than the rest of the delivery; instead the
-response is noted as one tuple and its rows are built with numpy, in arrival order, once
+response is noted as its served rows (`radios.relay.entries`) and its rows are built with numpy, in arrival order, once
 `BLOCK_MESSAGES` messages wait or whenever the table is read. The table only grows, so it is kept by
 column (each an `array('q')`): a block appends to each column with one copy, and reading a column is
 one contiguous copy. It reads like a `radios.records.Table` (`names`, `width`, `len`, `get`,
@@ -18,21 +18,19 @@ keeps only that and which stored messages reached some receiver (one row per mes
 from __future__ import annotations
 
 from array import array
-from itertools import chain
-from operator import itemgetter
 
 import numpy as np
 
 from radios.durations import DurationSummary
-from radios.relay.server import StoredMessage
+from radios.relay import entries
 
 BLOCK_MESSAGES = 1 << 16
 
 COLUMNS = ("receiver", "sender", "pull_id", "push_ns", "server_ns", "served_ns", "pull_ns", "delivered_ns")
 _PER_RESPONSE = [COLUMNS.index(c) for c in ("receiver", "pull_id", "served_ns", "pull_ns", "delivered_ns")]
-_PER_MESSAGE = [(COLUMNS.index(c), itemgetter(i)) for i, c in enumerate(("sender", "push_ns", "server_ns"))]
+_PER_MESSAGE = [(COLUMNS.index("sender"), entries.SENDER), (COLUMNS.index("push_ns"), entries.SERVED_PUSH_NS),
+                (COLUMNS.index("server_ns"), entries.SERVED_SERVER_NS)]
 _SENDER, _PUSH_NS, _DELIVERED_NS = COLUMNS.index("sender"), COLUMNS.index("push_ns"), COLUMNS.index("delivered_ns")
-_sender_of, _push_ns_of = itemgetter(0), itemgetter(1)  # StoredMessage.sender, .push_ns
 
 
 def _append(column: array, values: np.ndarray) -> None:
@@ -45,8 +43,18 @@ def _int64(column: array) -> np.ndarray:
 
 
 def _pairs(sender: np.ndarray, push_ns: np.ndarray) -> np.ndarray:
-    """The distinct (sender, push_ns) rows, n x 2, sorted."""
-    return np.unique(np.stack([sender, push_ns], axis=1), axis=0)
+    """The distinct (sender, push_ns) rows, n x 2, sorted: one 1-D sort of a key that orders as the pairs
+    (a sender's messages are pushed within the run, so the span of push_ns times the senders fits int64)."""
+    pairs = np.empty((0, 2), dtype=np.int64)
+    if sender.size:
+        low = push_ns.min()
+        span = int(push_ns.max()) - int(low) + 1
+        if max(int(sender.max()), -int(sender.min())) >= np.iinfo(np.int64).max // span:
+            raise OverflowError(f"senders {sender.min()}..{sender.max()} over a push span of {span} ns overflow "
+                                "an int64 key")
+        key = np.unique(sender * span + (push_ns - low))
+        pairs = np.stack([key // span, key % span + low], axis=1)
+    return pairs
 
 
 class DeliveryRows:
@@ -65,12 +73,12 @@ class DeliveryRows:
         self._taken = 0  # rows whose messages `take_reached` handed on (with the rows)
         self._reached: list[np.ndarray] = []  # per block, its distinct (sender, push_ns) (only without the rows)
         self._waiting: list[tuple[int, int, int, int, int]] = []
-        self._messages: list[tuple[StoredMessage, ...]] = []
+        self._messages: list[np.ndarray] = []
         self._count = 0
 
     def add(self, receiver: int, pull_id: int, served_ns: int, pull_ns: int, delivered_ns: int,
-            messages: tuple[StoredMessage, ...]) -> None:
-        """Note a delivered response and the messages it carried (kept as given: pass a tuple)."""
+            messages: np.ndarray) -> None:
+        """Note a delivered response and the messages it carried (its served rows, kept as given)."""
         self._waiting.append((receiver, pull_id, served_ns, pull_ns, delivered_ns))
         self._messages.append(messages)
         self._count += len(messages)
@@ -101,7 +109,8 @@ class DeliveryRows:
         self._write()
         if self.keep_rows:
             return _pairs(_int64(self._columns[_SENDER]), _int64(self._columns[_PUSH_NS]))
-        return np.unique(np.concatenate([np.empty((0, 2), np.int64), *self._reached]), axis=0)
+        reached = np.concatenate([np.empty((0, 2), np.int64), *self._reached])
+        return _pairs(reached[:, 0], reached[:, 1])
 
     def take_reached(self) -> np.ndarray:
         """The distinct messages delivered to some receiver in the rows written since the last call, as sorted
@@ -124,22 +133,20 @@ class DeliveryRows:
         """Append the waiting responses' rows in one block."""
         if not self._waiting:
             return
-        messages = list(chain.from_iterable(self._messages))
-        n = len(messages)
+        messages = np.concatenate([np.empty((0, 4), dtype=np.int64), *self._messages])
         counts = np.fromiter(map(len, self._messages), dtype=np.int64, count=len(self._messages))
         per_response = np.array(self._waiting, dtype=np.int64).reshape(-1, len(_PER_RESPONSE))
-        push_ns = np.fromiter(map(_push_ns_of, messages), dtype=np.int64, count=n)
+        push_ns = messages[:, entries.SERVED_PUSH_NS]
         delivered_ns = np.repeat(per_response[:, _PER_RESPONSE.index(_DELIVERED_NS)], counts)
         self._ages.add(delivered_ns - push_ns)
-        self._written += n
+        self._written += len(messages)
         if self.keep_rows:
             for column, field in _PER_MESSAGE:
-                _append(self._columns[column], np.fromiter(map(field, messages), dtype=np.int64, count=n))
+                _append(self._columns[column], messages[:, field])
             for j, column in enumerate(_PER_RESPONSE):
                 _append(self._columns[column], np.repeat(per_response[:, j], counts))
         else:
-            sender = np.fromiter(map(_sender_of, messages), dtype=np.int64, count=n)
-            self._reached.append(_pairs(sender, push_ns))
+            self._reached.append(_pairs(messages[:, entries.SENDER], push_ns))
         self._waiting.clear()
         self._messages.clear()
         self._count = 0

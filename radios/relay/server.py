@@ -16,25 +16,25 @@ keeps CAM information valid for about 1 s at most); a 16-byte pull request (requ
 sequence number), an 8-byte response header and an 8-byte header per carried message (sender id and
 generation time), sized like a compact binary (not JSON) protocol.
 
-Speed: each tile caches an immutable snapshot of its entries (rebuilt only after a store into it),
-with its payload bytes and oldest generation time, so a pull costs O(tiles), not O(messages): the
-response keeps the snapshots and lists its messages only when it is delivered. Each pull area keeps
-the list of its tiles that exist until a tile is made or deleted. Stale entries are
-deleted as soon as a pull meets them (they can never become fresh again) and by a sweep every TTL.
+Speed: the store is one row of numbers per sender (`radios.relay.entries`: tile, times, size, its
+place in its tile) with the payloads in a list beside it, so a pull is one pass over the rows of the senders
+in the puller's area, and a response carries those rows and the payloads' references, not a tuple per
+message. Stale entries are deleted as soon as a pull meets them (they can never become fresh again) and by
+a sweep every TTL.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
-from itertools import chain
-from operator import itemgetter
 from typing import NamedTuple
+
+import numpy as np
 
 from radios.config import check_choice, check_int, check_positive
 from radios.outages import Outages, outage_intervals_ns
 from radios.outcomes import Outcome
+from radios.relay import entries
 from radios.units import s_to_ns
 
 Tile = tuple[int, int]
@@ -49,9 +49,6 @@ class StoredMessage(NamedTuple):
     server_ns: int
     payload: bytes
     relayed_by: int = -1
-
-
-_push_ns = itemgetter(1)  # StoredMessage.push_ns, for C-level min()
 
 
 @dataclass(frozen=True)
@@ -81,58 +78,21 @@ class RelayConfig:
 
 
 class PullResponse:
-    """A pull's answer: the requested tiles' snapshots at serve time, minus the requester's message."""
+    """A pull's answer: the served messages' rows (`radios.relay.entries` served columns) and payloads,
+    every fresh one of the area but the requester's, as they were at serve time."""
 
-    __slots__ = ("_mine", "_parts", "count", "size_bytes")
+    __slots__ = ("count", "payloads", "rows", "size_bytes")
 
-    def __init__(self, parts: list[tuple[StoredMessage, ...]], mine: StoredMessage | None, count: int,
-                 size_bytes: int) -> None:
-        self._parts = parts
-        self._mine = mine  # the requester's own message if one of the parts holds it
-        self.count = count
+    def __init__(self, rows: np.ndarray, payloads: list[bytes], size_bytes: int) -> None:
+        self.rows = rows
+        self.payloads = payloads
+        self.count = len(payloads)
         self.size_bytes = size_bytes
 
     def messages(self) -> list[StoredMessage]:
-        """The carried messages (every fresh one of the area but the requester's)."""
-        out = list(chain.from_iterable(self._parts))
-        if self._mine is not None:
-            out.remove(self._mine)  # a sender has one message in the whole store: this one
-        return out
-
-
-class _Tile:
-    """One tile's entries (sender -> latest message) and its cached snapshot."""
-
-    __slots__ = ("entries", "oldest_push_ns", "payload_bytes", "snapshot")
-
-    def __init__(self) -> None:
-        self.entries: dict[int, StoredMessage] = {}
-        self.payload_bytes = 0
-        self.snapshot: tuple[StoredMessage, ...] | None = None
-        self.oldest_push_ns = 0
-
-    def put(self, message: StoredMessage) -> None:
-        old = self.entries.get(message.sender)
-        if old is not None:
-            self.payload_bytes -= len(old.payload)
-        self.entries[message.sender] = message
-        self.payload_bytes += len(message.payload)
-        self.snapshot = None
-
-    def take(self, sender: int) -> None:
-        self.payload_bytes -= len(self.entries.pop(sender).payload)
-        self.snapshot = None
-
-    def view(self, horizon_ns: int, forget: Callable[[int], None]) -> tuple[StoredMessage, ...]:
-        """The fresh entries (generated at or after `horizon_ns`); stale ones are deleted."""
-        if self.snapshot is None or self.oldest_push_ns < horizon_ns:
-            # every entry, not only the old snapshot's: a store since then must not shield stale ones
-            for m in [m for m in self.entries.values() if m.push_ns < horizon_ns]:
-                self.take(m.sender)
-                forget(m.sender)
-            self.snapshot = tuple(self.entries.values())
-            self.oldest_push_ns = min(map(_push_ns, self.snapshot), default=horizon_ns)
-        return self.snapshot
+        """The carried messages, one `StoredMessage` each (for reports and tests)."""
+        return [StoredMessage(sender, push_ns, server_ns, payload, relayed_by) for (sender, push_ns, server_ns,
+                relayed_by), payload in zip(self.rows.tolist(), self.payloads, strict=True)]
 
 
 class RelayServer:
@@ -145,18 +105,20 @@ class RelayServer:
         self._rings = self.config.neighbour_rings
         self._response_header_bytes = self.config.response_header_bytes
         self._message_header_bytes = self.config.message_header_bytes
-        rings = range(-self._rings, self._rings + 1)
-        self._offsets = [(dx, dy) for dx in rings for dy in rings]
-        self._tiles: dict[Tile, _Tile] = {}
-        self._layout = 0  # counts the tiles made and deleted: the areas below hold while it stays
-        self._areas: dict[Tile, tuple[int, list[_Tile]]] = {}  # a tile -> its pull area's tiles in use
-        self._latest: dict[int, tuple[Tile, StoredMessage]] = {}
+        self._rows = np.zeros((0, entries.WIDTH), dtype=np.int64)  # row `sender`: its latest message
+        self._payloads: list[bytes | None] = []
+        self._stores = 0  # stores so far: a message's place in the tile it comes into
         self._restarted_at = -1
         self._next_sweep_ns = self._ttl_ns
 
     def tile_of(self, x_m: float, y_m: float) -> Tile:
         """The tile a position falls in."""
         return math.floor(x_m / self.config.tile_m), math.floor(y_m / self.config.tile_m)
+
+    def tiles_of(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tiles (x, y indices) positions fall in, as `tile_of` for each."""
+        tile_m = self.config.tile_m
+        return np.floor(x_m / tile_m).astype(np.int64), np.floor(y_m / tile_m).astype(np.int64)
 
     def add_outage(self, start_ns: int, end_ns: int) -> None:
         """Take the server down for [start_ns, end_ns)."""
@@ -166,58 +128,53 @@ class RelayServer:
         """True while the server is down."""
         return bool(self._outages) and self._outages.down_at(t_ns)
 
+    def _room(self, sender: int) -> None:
+        """Rows up to `sender` (node ids index the rows)."""
+        if sender >= len(self._payloads):
+            grow = max(sender + 1, 2 * len(self._payloads)) - len(self._payloads)
+            self._rows = np.concatenate([self._rows, np.zeros((grow, entries.WIDTH), dtype=np.int64)])
+            self._payloads.extend([None] * grow)
+
     def store(self, sender: int, tile: Tile, push_ns: int, now_ns: int, payload: bytes,
               relayed_by: int = -1) -> Outcome:
         """Keep `payload` as `sender`'s latest message: DELIVERED, SUPERSEDED (older; for a copy a relay
         pushed, `relayed_by`, also the same message again) or SERVER_DOWN."""
         if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return Outcome.SERVER_DOWN
-        latest = self._latest.get(sender)
-        if latest is not None:
-            old_tile, old = latest
-            if old.push_ns > push_ns or (relayed_by >= 0 and old.push_ns == push_ns):
-                return Outcome.SUPERSEDED
-            if old_tile != tile:
-                self._tiles[old_tile].take(sender)
-        place = self._tiles.get(tile)
-        if place is None:
-            place = self._tiles[tile] = _Tile()
-            self._layout += 1
-        message = StoredMessage(sender, push_ns, now_ns, payload, relayed_by)
-        place.put(message)
-        self._latest[sender] = (tile, message)
-        return Outcome.DELIVERED
+        self._room(sender)
+        self._stores += 1
+        outcome = entries.store_one(self._rows, sender, tile[0], tile[1], push_ns, now_ns, len(payload), relayed_by,
+                                    self._stores)
+        if outcome == Outcome.DELIVERED:
+            self._payloads[sender] = payload
+        return Outcome(outcome)
+
+    def store_copies(self, senders: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, push_ns: np.ndarray,
+                     now_ns: int, payloads: list[bytes], relayed_by: int) -> np.ndarray:
+        """`store` of each message a relay pushed on behalf of its sender, in turn, each under the tile of the
+        position it reports; their outcomes (as `Outcome` codes)."""
+        if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
+            return np.full(len(payloads), int(Outcome.SERVER_DOWN), dtype=np.int64)
+        if len(payloads):
+            self._room(int(senders.max()))
+        tile_x, tile_y = self.tiles_of(x_m, y_m)
+        sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
+        outcomes = entries.store_many(self._rows, senders, tile_x, tile_y, push_ns, now_ns, sizes, relayed_by,
+                                      self._stores + 1)
+        self._stores += len(payloads)
+        for i in np.flatnonzero(outcomes == Outcome.DELIVERED).tolist():
+            self._payloads[senders[i]] = payloads[i]
+        return outcomes
 
     def serve(self, requester: int, tile: Tile, now_ns: int) -> PullResponse | None:
         """Every fresh message of `tile` and its neighbours except the requester's (None: server down)."""
         if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return None
-        horizon = now_ns - self._ttl_ns
-        area = self._areas.get(tile)
-        if area is None or area[0] != self._layout:
-            tiles = self._tiles
-            keys = [(tile[0] + dx, tile[1] + dy) for dx, dy in self._offsets]
-            area = self._areas[tile] = (self._layout, [tiles[key] for key in keys if key in tiles])
-        parts = []
-        count = payload = 0
-        for place in area[1]:
-            if place.entries:
-                part = place.snapshot
-                if part is None or place.oldest_push_ns < horizon:  # as place.view(), which is valid
-                    part = place.view(horizon, self._latest.__delitem__)
-                parts.append(part)
-                count += len(part)
-                payload += place.payload_bytes
-        latest = self._latest.get(requester)
-        mine = None
-        if latest is not None:
-            (mx, my), message = latest
-            if abs(mx - tile[0]) <= self._rings and abs(my - tile[1]) <= self._rings:
-                mine = message
-                count -= 1
-                payload -= len(message.payload)
-        size = self._response_header_bytes + payload + self._message_header_bytes * count
-        return PullResponse(parts, mine, count, size)
+        rows, senders, payload = entries.serve_area(self._rows, requester, tile[0], tile[1], self._rings,
+                                                    now_ns - self._ttl_ns)
+        payloads = list(map(self._payloads.__getitem__, senders.tolist()))
+        size = self._response_header_bytes + int(payload) + self._message_header_bytes * len(payloads)
+        return PullResponse(rows, payloads, size)
 
     def _up(self, now_ns: int) -> bool:
         """False while down; on the first access after an outage, forget everything (restart). Also
@@ -227,9 +184,7 @@ class RelayServer:
                 return False
             start = self._outages.last_start_at_or_before(now_ns)
             if start is not None and start > self._restarted_at:
-                self._tiles.clear()
-                self._layout += 1
-                self._latest.clear()
+                self._rows[:, entries.STORED] = 0
                 self._restarted_at = start
         if now_ns >= self._next_sweep_ns:
             self._sweep(now_ns - self._ttl_ns)
@@ -237,11 +192,9 @@ class RelayServer:
         return True
 
     def _sweep(self, horizon_ns: int) -> None:
-        """Drop entries generated before `horizon_ns` everywhere (they can never be served again)."""
-        for key, place in list(self._tiles.items()):
-            for sender in [s for s, m in place.entries.items() if m.push_ns < horizon_ns]:
-                place.take(sender)
-                del self._latest[sender]
-            if not place.entries:
-                del self._tiles[key]
-                self._layout += 1
+        """Drop entries generated before `horizon_ns` everywhere (they can never be served again), and the
+        payloads of every sender that holds none."""
+        rows = self._rows
+        rows[rows[:, entries.PUSH_NS] < horizon_ns, entries.STORED] = 0
+        for sender in np.flatnonzero(rows[:, entries.STORED] == 0).tolist():
+            self._payloads[sender] = None

@@ -15,7 +15,8 @@ and one row per delivered message.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -24,7 +25,7 @@ from radios.lte.link import Sdu
 from radios.lte.network import LteInterface, LteNetwork
 from radios.outcomes import Outcome
 from radios.records import UNSET, Table
-from radios.relay import deliveries
+from radios.relay import deliveries, entries
 from radios.relay.server import PullResponse, RelayServer, StoredMessage
 
 _PUSH, _PULL = 0, 1
@@ -37,26 +38,45 @@ PULL_COLUMNS = (*_COMMON, "pull_ns", "served_ns", "dl_enb_ns", "delivered_ns", "
 DELIVERY_COLUMNS = deliveries.COLUMNS
 
 
-class OnBehalf(NamedTuple):
-    """A message a relay pushes for its sender: the sender, when it generated the message and where
-    from (the server stores it there), and its bytes."""
+@dataclass(frozen=True, eq=False)
+class OnBehalf:
+    """The messages a relay pushes for their senders: each one's sender, when it generated the message and
+    where from (the server stores it there), and its bytes."""
 
-    sender: int
-    generated_ns: int
-    x_m: float
-    y_m: float
-    payload: bytes
+    senders: np.ndarray
+    generated_ns: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    payloads: list[bytes]
+
+
+NO_COPIES = OnBehalf(*(np.zeros(0, dtype=np.int64),) * 2, *(np.zeros(0),) * 2, [])
 
 
 class PullDelivery(NamedTuple):
-    """A pull response as the vehicle receives it: the carried messages and the pull's times."""
+    """A pull response as the vehicle receives it: the pull's times and the response it carried."""
 
     receiver: int
     pull_id: int
     pull_ns: int
     served_ns: int
     delivered_ns: int
-    messages: list[StoredMessage]
+    response: PullResponse
+
+    @property
+    def payloads(self) -> list[bytes]:
+        """The carried messages' bytes."""
+        return self.response.payloads
+
+    @property
+    def relayed(self) -> np.ndarray:
+        """Per carried message: whether a relay pushed it on its sender's behalf."""
+        return self.response.rows[:, entries.SERVED_RELAYED_BY] >= 0
+
+    @property
+    def messages(self) -> list[StoredMessage]:
+        """The carried messages, one `StoredMessage` each."""
+        return self.response.messages()
 
 
 class V2nRelay:
@@ -78,15 +98,20 @@ class V2nRelay:
         self._delivered = deliveries.DeliveryRows(server.config.record_deliveries)
         self._tables = (self.pushes, self.pulls)
         self._message_header_bytes = server.config.message_header_bytes
-        #: What the server made of the messages pushed on behalf of their senders that reached it.
-        self.copies: Counter[Outcome] = Counter()
+        self._copies = np.zeros(len(Outcome), dtype=np.int64)
+
+    @property
+    def copies(self) -> Counter[Outcome]:
+        """What the server made of the messages pushed on behalf of their senders that reached it."""
+        return Counter({Outcome(code): n for code, n in enumerate(self._copies.tolist()) if n})
 
     # -- the vehicle's side -----------------------------------------------------------------------
-    def push(self, ue: LteInterface, message: bytes, on_behalf: Sequence[OnBehalf] = ()) -> int:
+    def push(self, ue: LteInterface, message: bytes, on_behalf: OnBehalf = NO_COPIES) -> int:
         """Send `message` (the latest awareness message) to the relay server, with the messages a relay
         pushes for their senders (each with its message header); returns the push id."""
         now = self.lte.sync()
-        size = len(message) + sum(self._message_header_bytes + len(m.payload) for m in on_behalf)
+        copies = on_behalf.payloads
+        size = len(message) + self._message_header_bytes * len(copies) + sum(map(len, copies))
         rec = self.pushes.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, size, UNSET))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
         self.lte.send_up(ue, size, (_PUSH, rec, tile, message, on_behalf))
@@ -98,7 +123,7 @@ class V2nRelay:
         rec = self.pulls.add((ue.node_id, ue.cell, Outcome.PENDING, UNSET, UNSET, 0, now, UNSET, UNSET, UNSET,
                               0, 0, 0))
         tile = self.server.tile_of(ue.x_m, ue.y_m)
-        self.lte.send_up(ue, self._request_bytes, (_PULL, rec, tile, b"", ()))
+        self.lte.send_up(ue, self._request_bytes, (_PULL, rec, tile, b"", NO_COPIES))
         return rec
 
     # -- the LTE network's reports (radios.lte.network.Endpoint) ----------------------------------
@@ -115,21 +140,23 @@ class V2nRelay:
             server_ns = UNSET if outcome == Outcome.SERVER_DOWN else arrival_ns
             self.pushes.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, server_ns=server_ns, outcome=outcome,
                             end_ns=arrival_ns)
-            for sender, generated_ns, x_m, y_m, payload in on_behalf:
-                self.copies[self.server.store(sender, self.server.tile_of(x_m, y_m), generated_ns, arrival_ns,
-                                              payload, ue.node_id)] += 1
+            if on_behalf.payloads:
+                outcomes = self.server.store_copies(on_behalf.senders, on_behalf.x_m, on_behalf.y_m,
+                                                    on_behalf.generated_ns, arrival_ns, on_behalf.payloads,
+                                                    ue.node_id)
+                self._copies += np.bincount(outcomes, minlength=len(Outcome))
             return
-        self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx)
         response = self.server.serve(ue.node_id, tile, arrival_ns)
         if response is None:
-            self.pulls.set(rec, outcome=Outcome.SERVER_DOWN, end_ns=arrival_ns)
+            self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, outcome=Outcome.SERVER_DOWN,
+                           end_ns=arrival_ns)
             return
         t_enb = self.lte.send_down(ue, response.size_bytes, (rec, response), arrival_ns)
         if t_enb is None:  # lost at once (reported to downlink_lost)
-            self.pulls.set(rec, served_ns=arrival_ns)
+            self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, served_ns=arrival_ns)
         else:
-            self.pulls.set(rec, served_ns=arrival_ns, dl_enb_ns=t_enb, n_messages=response.count,
-                           response_bytes=response.size_bytes)
+            self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, served_ns=arrival_ns, dl_enb_ns=t_enb,
+                           n_messages=response.count, response_bytes=response.size_bytes)
 
     def downlink_lost(self, sdu: Sdu, t_ns: int, outcome: Outcome) -> None:
         self.pulls.set(sdu.tag[0], dl_retx=sdu.retx, outcome=outcome, end_ns=t_ns)  # type: ignore[index]
@@ -152,9 +179,8 @@ class V2nRelay:
         """Record pull `rec` as delivered at `now_ns`, with a row per carried message."""
         self.pulls.set(rec, dl_retx=dl_retx, delivered_ns=now_ns, outcome=Outcome.DELIVERED, end_ns=now_ns)
         pull_ns, served_ns = self.pulls.get(rec, "pull_ns"), self.pulls.get(rec, "served_ns")
-        messages = response.messages()
-        self._delivered.add(node, rec, served_ns, pull_ns, now_ns, tuple(messages))
-        return PullDelivery(node, rec, pull_ns, served_ns, now_ns, messages)
+        self._delivered.add(node, rec, served_ns, pull_ns, now_ns, response.rows)
+        return PullDelivery(node, rec, pull_ns, served_ns, now_ns, response)
 
     # -- records ----------------------------------------------------------------------------------
     @property

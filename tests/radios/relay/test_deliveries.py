@@ -6,19 +6,20 @@ import numpy as np
 import pytest
 
 from radios.records import Table
-from radios.relay import StoredMessage, deliveries
+from radios.relay import deliveries
 from radios.relay.deliveries import COLUMNS, DeliveryRows
 
 
-def _messages(k: int, n: int) -> tuple[StoredMessage, ...]:
-    return tuple(StoredMessage(100 * k + i, 10 * k + i, 10 * k + i + 3, b"x") for i in range(n))
+def _messages(k: int, n: int) -> np.ndarray:
+    """Served rows (sender, push_ns, server_ns, relayed_by) of `n` messages."""
+    return np.array([(100 * k + i, 10 * k + i, 10 * k + i + 3, -1) for i in range(n)], dtype=np.int64).reshape(-1, 4)
 
 
 def _row_by_row(responses) -> dict[str, np.ndarray]:
     table = Table(*COLUMNS)
     for receiver, pull_id, served, pull, delivered, messages in responses:
-        for m in messages:
-            table.add((receiver, m.sender, pull_id, m.push_ns, m.server_ns, served, pull, delivered))
+        for sender, push_ns, server_ns, _ in messages.tolist():
+            table.add((receiver, sender, pull_id, push_ns, server_ns, served, pull, delivered))
     return table.to_columns()
 
 
@@ -43,7 +44,7 @@ def test_rows_follow_the_responses_in_order_across_blocks(monkeypatch):
 
 def test_an_empty_log_reads_as_an_empty_table():
     rows = DeliveryRows()
-    rows.add(1, 2, 3, 4, 5, ())
+    rows.add(1, 2, 3, 4, 5, _messages(0, 0))
     assert len(rows) == 0
     assert _same(rows.to_columns(), Table(*COLUMNS).to_columns())
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import simpy
 
 from radios.outcomes import Outcome
@@ -12,9 +13,10 @@ from tests.radios.lte.conftest import EXACT, MS, at, build, place
 def test_messages_pushed_on_behalf_are_stored_as_their_senders_once_and_served_as_relayed(env: simpy.Environment):
     net = build(env, **EXACT)
     relay_a, relay_b, puller = place(net, [(10.0, 0.0), (20.0, 0.0), (30.0, 0.0)])
-    copy = OnBehalf(sender=7, generated_ns=0, x_m=600.0, y_m=0.0, payload=b"m" * 51)  # tile (2, 0)
-    at(env, 1 * MS, lambda: net.push(relay_a, b"a" * 51, [copy]))
-    at(env, 1 * MS, lambda: net.push(relay_b, b"b" * 51, [copy]))
+    copy = OnBehalf(senders=np.array([7]), generated_ns=np.array([0]), x_m=np.array([600.0]), y_m=np.array([0.0]),
+                    payloads=[b"m" * 51])  # tile (2, 0)
+    at(env, 1 * MS, lambda: net.push(relay_a, b"a" * 51, copy))
+    at(env, 1 * MS, lambda: net.push(relay_b, b"b" * 51, copy))
     pulls = []
     at(env, 40 * MS, lambda: pulls.append(net.pull(puller)))
     env.run(until=100 * MS)
@@ -24,7 +26,8 @@ def test_messages_pushed_on_behalf_are_stored_as_their_senders_once_and_served_a
     assert net.copies == {Outcome.DELIVERED: 1, Outcome.SUPERSEDED: 1}
     stored = net.server.serve(99, net.server.tile_of(600.0, 0.0), env.now).messages()  # where its sender was
     (kept,) = stored  # the copy that arrived first, marked with the relay that pushed it
-    assert (kept.sender, kept.payload) == (7, copy.payload) and kept.relayed_by in (relay_a.node_id, relay_b.node_id)
+    assert (kept.sender, kept.payload) == (7, copy.payloads[0])
+    assert kept.relayed_by in (relay_a.node_id, relay_b.node_id)
     table = net.delivery_table()
     assert sorted(table["sender"].tolist()) == [0, 1]  # (0, 0)'s area does not reach tile (2, 0)
     net.server.store(8, (2, 0), 50 * MS, 50 * MS, b"x")

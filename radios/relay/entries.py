@@ -1,0 +1,97 @@
+"""The relay server's store as one row per sender: its latest message's tile, times and size.
+
+`RelayServer` (`radios.relay.server`) keeps a vehicle's latest message in row `sender` of an int64 table
+(columns below); the payload bytes stay beside it in a list, so these functions see only numbers. A
+store replaces the sender's row unless it holds the same message or a newer one; a pull is a pass over
+the rows: the stored ones in the puller's tile or a neighbour, the stale ones deleted, the fresh ones
+served in the order the server has always listed them (tile by tile of the area, then in the order each
+message came into its tile). Plain loops, compiled with numba (`NUMBA_DISABLE_JIT=1` runs them as Python).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from radios.outcomes import Outcome
+
+#: The columns of a sender's row: whether it holds a message, that message's tile, its push (generation) and
+#: server instants, the relay that pushed it (-1: the sender itself), its place in its tile and its bytes.
+STORED, TILE_X, TILE_Y, PUSH_NS, SERVER_NS, RELAYED_BY, ORDER, SIZE = range(8)
+WIDTH = 8
+#: The columns of a served message (`serve_area`): what the pull response carries of each.
+SENDER, SERVED_PUSH_NS, SERVED_SERVER_NS, SERVED_RELAYED_BY = range(4)
+
+_DELIVERED, _SUPERSEDED = int(Outcome.DELIVERED), int(Outcome.SUPERSEDED)
+
+
+@njit(cache=True)
+def store_one(rows: np.ndarray, sender: int, tile_x: int, tile_y: int, push_ns: int, now_ns: int, size: int,
+              relayed_by: int, order: int) -> int:
+    """Keep a message as `sender`'s latest (DELIVERED) unless its row holds a newer one, or, for a copy a
+    relay pushed (`relayed_by` >= 0), the same one (SUPERSEDED). A message that moves into a tile (new, or
+    from another) takes place `order` there; one that replaces its sender's in the same tile keeps its."""
+    row = rows[sender]
+    if row[STORED]:
+        if row[PUSH_NS] > push_ns or (relayed_by >= 0 and row[PUSH_NS] == push_ns):
+            return _SUPERSEDED
+        if row[TILE_X] != tile_x or row[TILE_Y] != tile_y:
+            row[ORDER] = order
+    else:
+        row[ORDER] = order
+    row[STORED] = 1
+    row[TILE_X] = tile_x
+    row[TILE_Y] = tile_y
+    row[PUSH_NS] = push_ns
+    row[SERVER_NS] = now_ns
+    row[RELAYED_BY] = relayed_by
+    row[SIZE] = size
+    return _DELIVERED
+
+
+@njit(cache=True)
+def store_many(rows: np.ndarray, senders: np.ndarray, tile_x: np.ndarray, tile_y: np.ndarray,
+               push_ns: np.ndarray, now_ns: int, sizes: np.ndarray, relayed_by: int, first_order: int) -> np.ndarray:
+    """`store_one` for each message in turn (the i-th takes place `first_order + i`); their outcomes."""
+    outcomes = np.empty(senders.size, np.int64)
+    for i in range(senders.size):
+        outcomes[i] = store_one(rows, senders[i], tile_x[i], tile_y[i], push_ns[i], now_ns, sizes[i], relayed_by,
+                                first_order + i)
+    return outcomes
+
+
+@njit(cache=True)
+def serve_area(rows: np.ndarray, requester: int, tile_x: int, tile_y: int, rings: int,
+               horizon_ns: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """The fresh messages (pushed at or after `horizon_ns`) of tile (tile_x, tile_y) and its `rings` rings of
+    neighbours but the requester's, deleting the stale ones met there: (served rows, n x 4 by the columns
+    above; their senders; their payload bytes). Order: tile by tile (x outer, y inner), then by place."""
+    width = 2 * rings + 1
+    keys = np.empty(rows.shape[0], np.int64)
+    found = np.empty(rows.shape[0], np.int64)
+    n = 0
+    places = 1  # above every place in use
+    for sender in range(rows.shape[0]):
+        row = rows[sender]
+        dx, dy = row[TILE_X] - tile_x, row[TILE_Y] - tile_y
+        if not row[STORED] or abs(dx) > rings or abs(dy) > rings:
+            continue
+        if row[PUSH_NS] < horizon_ns:
+            row[STORED] = 0  # stale: it can never be served again
+        elif sender != requester:
+            keys[n] = (dx + rings) * width + dy + rings
+            found[n] = sender
+            places = max(places, row[ORDER] + 1)
+            n += 1
+    ranked = np.argsort(keys[:n] * places + rows[found[:n], ORDER])
+    senders = found[:n][ranked]
+    served = np.empty((n, 4), np.int64)
+    payload_bytes = 0
+    for i in range(n):
+        row = rows[senders[i]]
+        served[i, SENDER] = senders[i]
+        served[i, SERVED_PUSH_NS] = row[PUSH_NS]
+        served[i, SERVED_SERVER_NS] = row[SERVER_NS]
+        served[i, SERVED_RELAYED_BY] = row[RELAYED_BY]
+        payload_bytes += row[SIZE]
+    return served, senders, payload_bytes
