@@ -58,11 +58,15 @@ class Outages:
 
     def down_at(self, t_ns: int) -> bool:
         """True if t_ns falls inside an outage."""
+        if not self.any:
+            return False
         i = bisect.bisect_right(self._starts, t_ns) - 1
         return i >= 0 and t_ns < self._ends[i]
 
     def first_down_in(self, t0_ns: int, t1_ns: int) -> int | None:
         """The first instant of [t0_ns, t1_ns] spent in an outage, or None if there is none."""
+        if not self.any:
+            return None
         i = bisect.bisect_right(self._starts, t0_ns) - 1
         if i >= 0 and t0_ns < self._ends[i]:
             return t0_ns

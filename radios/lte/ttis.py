@@ -49,17 +49,22 @@ class TtiLoop:
 
     def sync(self) -> int:
         """Run every due TTI that starts before `env.now` (nothing inside the loop); return `now_ns`."""
-        if self._running is None:
-            end_ns = self.env.now
-            due = self._due
-            while due and due[0] * TTI_NS < end_ns:
-                n = heapq.heappop(due)
-                self._queued.discard(n)
-                self._running = n
-                self._run_tti(n)
-            self._running = None
-            self._wake()
-        return self.now_ns
+        if self._running is not None:
+            return self._running * TTI_NS
+        if self._due and self._due[0] * TTI_NS < self.env.now:
+            self._run_before(self.env.now)
+        return self.env.now
+
+    def _run_before(self, end_ns: int) -> None:
+        """Run, in order, the due TTIs that start before `end_ns`, then have SimPy wake for the next."""
+        due = self._due
+        while due and due[0] * TTI_NS < end_ns:
+            n = heapq.heappop(due)
+            self._queued.discard(n)
+            self._running = n
+            self._run_tti(n)
+        self._running = None
+        self._wake()
 
     def _wake(self) -> None:
         """Have SimPy wake the loop just before the end of the first due TTI's window (if not already)."""
@@ -69,4 +74,4 @@ class TtiLoop:
 
     def _on_wake(self, _event: simpy.Event) -> None:
         self._wake_ns = None
-        self.sync()
+        self._run_before(self.env.now)

@@ -31,21 +31,20 @@ def store_one(rows: np.ndarray, sender: int, tile_x: int, tile_y: int, push_ns: 
     """Keep a message as `sender`'s latest (DELIVERED) unless its row holds a newer one, or, for a copy a
     relay pushed (`relayed_by` >= 0), the same one (SUPERSEDED). A message that moves into a tile (new, or
     from another) takes place `order` there; one that replaces its sender's in the same tile keeps its."""
-    row = rows[sender]
-    if row[STORED]:
-        if row[PUSH_NS] > push_ns or (relayed_by >= 0 and row[PUSH_NS] == push_ns):
+    if rows[sender, STORED]:
+        if rows[sender, PUSH_NS] > push_ns or (relayed_by >= 0 and rows[sender, PUSH_NS] == push_ns):
             return _SUPERSEDED
-        if row[TILE_X] != tile_x or row[TILE_Y] != tile_y:
-            row[ORDER] = order
+        if rows[sender, TILE_X] != tile_x or rows[sender, TILE_Y] != tile_y:
+            rows[sender, ORDER] = order
     else:
-        row[ORDER] = order
-    row[STORED] = 1
-    row[TILE_X] = tile_x
-    row[TILE_Y] = tile_y
-    row[PUSH_NS] = push_ns
-    row[SERVER_NS] = now_ns
-    row[RELAYED_BY] = relayed_by
-    row[SIZE] = size
+        rows[sender, ORDER] = order
+    rows[sender, STORED] = 1
+    rows[sender, TILE_X] = tile_x
+    rows[sender, TILE_Y] = tile_y
+    rows[sender, PUSH_NS] = push_ns
+    rows[sender, SERVER_NS] = now_ns
+    rows[sender, RELAYED_BY] = relayed_by
+    rows[sender, SIZE] = size
     return _DELIVERED
 
 
@@ -72,26 +71,26 @@ def serve_area(rows: np.ndarray, requester: int, tile_x: int, tile_y: int, rings
     n = 0
     places = 1  # above every place in use
     for sender in range(rows.shape[0]):
-        row = rows[sender]
-        dx, dy = row[TILE_X] - tile_x, row[TILE_Y] - tile_y
-        if not row[STORED] or abs(dx) > rings or abs(dy) > rings:
+        dx, dy = rows[sender, TILE_X] - tile_x, rows[sender, TILE_Y] - tile_y
+        if not rows[sender, STORED] or abs(dx) > rings or abs(dy) > rings:
             continue
-        if row[PUSH_NS] < horizon_ns:
-            row[STORED] = 0  # stale: it can never be served again
+        if rows[sender, PUSH_NS] < horizon_ns:
+            rows[sender, STORED] = 0  # stale: it can never be served again
         elif sender != requester:
             keys[n] = (dx + rings) * width + dy + rings
             found[n] = sender
-            places = max(places, row[ORDER] + 1)
+            places = max(places, rows[sender, ORDER] + 1)
             n += 1
-    ranked = np.argsort(keys[:n] * places + rows[found[:n], ORDER])
-    senders = found[:n][ranked]
+    for i in range(n):
+        keys[i] = keys[i] * places + rows[found[i], ORDER]
+    senders = found[:n][np.argsort(keys[:n])]
     served = np.empty((n, 4), np.int64)
     payload_bytes = 0
     for i in range(n):
-        row = rows[senders[i]]
-        served[i, SENDER] = senders[i]
-        served[i, SERVED_PUSH_NS] = row[PUSH_NS]
-        served[i, SERVED_SERVER_NS] = row[SERVER_NS]
-        served[i, SERVED_RELAYED_BY] = row[RELAYED_BY]
-        payload_bytes += row[SIZE]
+        sender = senders[i]
+        served[i, SENDER] = sender
+        served[i, SERVED_PUSH_NS] = rows[sender, PUSH_NS]
+        served[i, SERVED_SERVER_NS] = rows[sender, SERVER_NS]
+        served[i, SERVED_RELAYED_BY] = rows[sender, RELAYED_BY]
+        payload_bytes += rows[sender, SIZE]
     return served, senders, payload_bytes

@@ -151,7 +151,7 @@ class V2nRelay:
             self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, outcome=Outcome.SERVER_DOWN,
                            end_ns=arrival_ns)
             return
-        t_enb = self.lte.send_down(ue, response.size_bytes, (rec, response), arrival_ns)
+        t_enb = self.lte.send_down(ue, response.size_bytes, (rec, response, sdu.created_ns, arrival_ns), arrival_ns)
         if t_enb is None:  # lost at once (reported to downlink_lost)
             self.pulls.set(rec, enb_ns=sdu.decoded_ns, ul_retx=sdu.retx, served_ns=arrival_ns)
         else:
@@ -165,22 +165,17 @@ class V2nRelay:
         """The responses the UEs decoded at `now_ns`: recorded, then handed to the callbacks."""
         delivered = []
         for sdu in sdus:
-            rec, response = sdu.tag  # type: ignore[misc]
+            rec, response, pull_ns, served_ns = sdu.tag  # type: ignore[misc]
             ue: LteInterface = sdu.ue  # type: ignore[assignment]
-            delivery = self._delivery(rec, ue.node_id, response, sdu.retx, now_ns)
+            delivery = PullDelivery(ue.node_id, rec, pull_ns, served_ns, now_ns, response)
+            self.pulls.set(rec, dl_retx=sdu.retx, delivered_ns=now_ns, outcome=Outcome.DELIVERED, end_ns=now_ns)
+            self._delivered.add(ue.node_id, rec, served_ns, pull_ns, now_ns, response.rows)
             callback = self.on_delivery.get(ue)
             if callback is not None:
                 callback(delivery)
             delivered.append(delivery)
         if self.on_deliveries is not None:
             self.on_deliveries(delivered)
-
-    def _delivery(self, rec: int, node: int, response: PullResponse, dl_retx: int, now_ns: int) -> PullDelivery:
-        """Record pull `rec` as delivered at `now_ns`, with a row per carried message."""
-        self.pulls.set(rec, dl_retx=dl_retx, delivered_ns=now_ns, outcome=Outcome.DELIVERED, end_ns=now_ns)
-        pull_ns, served_ns = self.pulls.get(rec, "pull_ns"), self.pulls.get(rec, "served_ns")
-        self._delivered.add(node, rec, served_ns, pull_ns, now_ns, response.rows)
-        return PullDelivery(node, rec, pull_ns, served_ns, now_ns, response)
 
     # -- records ----------------------------------------------------------------------------------
     @property
