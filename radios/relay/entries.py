@@ -60,16 +60,17 @@ def store_many(rows: np.ndarray, senders: np.ndarray, tile_x: np.ndarray, tile_y
 
 
 @njit(cache=True)
-def serve_area(rows: np.ndarray, requester: int, tile_x: int, tile_y: int, rings: int,
-               horizon_ns: int) -> tuple[np.ndarray, np.ndarray, int]:
+def serve_area(rows: np.ndarray, requester: int, tile_x: int, tile_y: int, rings: int, horizon_ns: int,
+               keys: np.ndarray) -> tuple[np.ndarray, int]:
     """The fresh messages (pushed at or after `horizon_ns`) of tile (tile_x, tile_y) and its `rings` rings of
     neighbours but the requester's, deleting the stale ones met there: (served rows, n x 4 by the columns
-    above; their senders; their payload bytes). Order: tile by tile (x outer, y inner), then by place."""
+    above; their payload bytes). Order: tile by tile (x outer, y inner), then by place in the tile, as one
+    sort of keys (tile, place, sender) packed in int64 in `keys` (scratch, one per row)."""
     width = 2 * rings + 1
-    keys = np.empty(rows.shape[0], np.int64)
-    found = np.empty(rows.shape[0], np.int64)
-    n = 0
     places = 1  # above every place in use
+    for sender in range(rows.shape[0]):
+        places = max(places, rows[sender, ORDER] + 1)
+    n = 0
     for sender in range(rows.shape[0]):
         dx, dy = rows[sender, TILE_X] - tile_x, rows[sender, TILE_Y] - tile_y
         if not rows[sender, STORED] or abs(dx) > rings or abs(dy) > rings:
@@ -77,20 +78,17 @@ def serve_area(rows: np.ndarray, requester: int, tile_x: int, tile_y: int, rings
         if rows[sender, PUSH_NS] < horizon_ns:
             rows[sender, STORED] = 0  # stale: it can never be served again
         elif sender != requester:
-            keys[n] = (dx + rings) * width + dy + rings
-            found[n] = sender
-            places = max(places, rows[sender, ORDER] + 1)
+            tile = (dx + rings) * width + dy + rings
+            keys[n] = (tile * places + rows[sender, ORDER]) * rows.shape[0] + sender
             n += 1
-    for i in range(n):
-        keys[i] = keys[i] * places + rows[found[i], ORDER]
-    senders = found[:n][np.argsort(keys[:n])]
+    ranked = np.sort(keys[:n])
     served = np.empty((n, 4), np.int64)
     payload_bytes = 0
     for i in range(n):
-        sender = senders[i]
+        sender = ranked[i] % rows.shape[0]
         served[i, SENDER] = sender
         served[i, SERVED_PUSH_NS] = rows[sender, PUSH_NS]
         served[i, SERVED_SERVER_NS] = rows[sender, SERVER_NS]
         served[i, SERVED_RELAYED_BY] = rows[sender, RELAYED_BY]
         payload_bytes += rows[sender, SIZE]
-    return served, senders, payload_bytes
+    return served, payload_bytes

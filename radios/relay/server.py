@@ -51,6 +51,9 @@ class StoredMessage(NamedTuple):
     relayed_by: int = -1
 
 
+_OUTCOMES = tuple(Outcome)  # by code, as the store functions return them
+
+
 @dataclass(frozen=True)
 class RelayConfig:
     """Tiling, freshness, protocol sizes and fault injection of the relay server; `record_deliveries=False`
@@ -107,6 +110,7 @@ class RelayServer:
         self._message_header_bytes = self.config.message_header_bytes
         self._rows = np.zeros((0, entries.WIDTH), dtype=np.int64)  # row `sender`: its latest message
         self._payloads: list[bytes | None] = []
+        self._keys = np.empty(0, dtype=np.int64)  # serve_area's scratch, one per row
         self._stores = 0  # stores so far: a message's place in the tile it comes into
         self._restarted_at = -1
         self._next_sweep_ns = self._ttl_ns
@@ -133,6 +137,7 @@ class RelayServer:
         if sender >= len(self._payloads):
             grow = max(sender + 1, 2 * len(self._payloads)) - len(self._payloads)
             self._rows = np.concatenate([self._rows, np.zeros((grow, entries.WIDTH), dtype=np.int64)])
+            self._keys = np.empty(len(self._rows), dtype=np.int64)
             self._payloads.extend([None] * grow)
 
     def store(self, sender: int, tile: Tile, push_ns: int, now_ns: int, payload: bytes,
@@ -147,7 +152,7 @@ class RelayServer:
                                     self._stores)
         if outcome == Outcome.DELIVERED:
             self._payloads[sender] = payload
-        return Outcome(outcome)
+        return _OUTCOMES[outcome]
 
     def store_copies(self, senders: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, push_ns: np.ndarray,
                      now_ns: int, payloads: list[bytes], relayed_by: int) -> np.ndarray:
@@ -170,9 +175,9 @@ class RelayServer:
         """Every fresh message of `tile` and its neighbours except the requester's (None: server down)."""
         if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return None
-        rows, senders, payload = entries.serve_area(self._rows, requester, tile[0], tile[1], self._rings,
-                                                    now_ns - self._ttl_ns)
-        payloads = list(map(self._payloads.__getitem__, senders.tolist()))
+        rows, payload = entries.serve_area(self._rows, requester, tile[0], tile[1], self._rings,
+                                           now_ns - self._ttl_ns, self._keys)
+        payloads = list(map(self._payloads.__getitem__, rows[:, entries.SENDER].tolist()))
         size = self._response_header_bytes + int(payload) + self._message_header_bytes * len(payloads)
         return PullResponse(rows, payloads, size)
 
