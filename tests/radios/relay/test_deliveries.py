@@ -77,7 +77,7 @@ def test_the_messages_reached_are_handed_on_once_each_block(monkeypatch, keep_ro
     rows = DeliveryRows(keep_rows=keep_rows)
     rows.add(0, 1, 50, 20, 200, _messages(1, 3))
     first = rows.take_reached()
-    rows.add(1, 2, 51, 21, 201, _messages(2, 2) + _messages(1, 1))
+    rows.add(1, 2, 51, 21, 201, np.concatenate([_messages(2, 2), _messages(1, 1)]))
     second = rows.take_reached()
     assert first.tolist() == [[100, 10], [101, 11], [102, 12]]
     assert second.tolist() == [[100, 10], [200, 20], [201, 21]]
