@@ -133,7 +133,9 @@ class RelayServer:
         return bool(self._outages) and self._outages.down_at(t_ns)
 
     def _room(self, sender: int) -> None:
-        """Rows up to `sender` (node ids index the rows)."""
+        """Rows up to `sender` (node ids, which are >= 0, index the rows)."""
+        if sender < 0:
+            raise ValueError(f"sender {sender}: node ids are >= 0")
         if sender >= len(self._payloads):
             grow = max(sender + 1, 2 * len(self._payloads)) - len(self._payloads)
             self._rows = np.concatenate([self._rows, np.zeros((grow, entries.WIDTH), dtype=np.int64)])
@@ -161,6 +163,7 @@ class RelayServer:
         if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return np.full(len(payloads), int(Outcome.SERVER_DOWN), dtype=np.int64)
         if len(payloads):
+            self._room(int(senders.min()))
             self._room(int(senders.max()))
         tile_x, tile_y = self.tiles_of(x_m, y_m)
         sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
