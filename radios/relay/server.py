@@ -108,8 +108,10 @@ class RelayServer:
         self._rings = self.config.neighbour_rings
         self._response_header_bytes = self.config.response_header_bytes
         self._message_header_bytes = self.config.message_header_bytes
-        self._rows = np.zeros((0, entries.WIDTH), dtype=np.int64)  # row `sender`: its latest message
-        self._payloads: list[bytes | None] = []
+        self._rows = np.zeros((0, entries.WIDTH), dtype=np.int64)  # a sender's row: its latest message
+        self._payloads: list[bytes | None] = []  # by row
+        self._slots: dict[int, int] = {}  # sender -> its row, while it may hold a message
+        self._free: list[int] = []  # rows of no sender
         self._keys = np.empty(0, dtype=np.int64)  # serve_area's scratch, one per row
         self._stores = 0  # stores so far: a message's place in the tile it comes into
         self._restarted_at = -1
@@ -132,15 +134,20 @@ class RelayServer:
         """True while the server is down."""
         return bool(self._outages) and self._outages.down_at(t_ns)
 
-    def _room(self, sender: int) -> None:
-        """Rows up to `sender` (node ids, which are >= 0, index the rows)."""
-        if sender < 0:
-            raise ValueError(f"sender {sender}: node ids are >= 0")
-        if sender >= len(self._payloads):
-            grow = max(sender + 1, 2 * len(self._payloads)) - len(self._payloads)
-            self._rows = np.concatenate([self._rows, np.zeros((grow, entries.WIDTH), dtype=np.int64)])
-            self._keys = np.empty(len(self._rows), dtype=np.int64)
-            self._payloads.extend([None] * grow)
+    def _slot(self, sender: int) -> int:
+        """The row of `sender` (a free one, or a new one, if it has none): rows follow the senders that may
+        hold a message, not every sender there was."""
+        slot = self._slots.get(sender)
+        if slot is None:
+            if not self._free:
+                size = len(self._payloads)
+                grow = max(16, size)
+                self._rows = np.concatenate([self._rows, np.zeros((grow, entries.WIDTH), dtype=np.int64)])
+                self._keys = np.empty(len(self._rows), dtype=np.int64)
+                self._payloads.extend([None] * grow)
+                self._free.extend(range(size + grow - 1, size - 1, -1))
+            slot = self._slots[sender] = self._free.pop()
+        return slot
 
     def store(self, sender: int, tile: Tile, push_ns: int, now_ns: int, payload: bytes,
               relayed_by: int = -1) -> Outcome:
@@ -148,12 +155,12 @@ class RelayServer:
         pushed, `relayed_by`, also the same message again) or SERVER_DOWN."""
         if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return Outcome.SERVER_DOWN
-        self._room(sender)
+        slot = self._slot(sender)
         self._stores += 1
-        outcome = entries.store_one(self._rows, sender, tile[0], tile[1], push_ns, now_ns, len(payload), relayed_by,
-                                    self._stores)
+        outcome = entries.store_one(self._rows, slot, sender, tile[0], tile[1], push_ns, now_ns, len(payload),
+                                    relayed_by, self._stores)
         if outcome == Outcome.DELIVERED:
-            self._payloads[sender] = payload
+            self._payloads[slot] = payload
         return _OUTCOMES[outcome]
 
     def store_copies(self, senders: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, push_ns: np.ndarray,
@@ -162,16 +169,14 @@ class RelayServer:
         position it reports; their outcomes (as `Outcome` codes)."""
         if (self._outages.any or now_ns >= self._next_sweep_ns) and not self._up(now_ns):
             return np.full(len(payloads), int(Outcome.SERVER_DOWN), dtype=np.int64)
-        if len(payloads):
-            self._room(int(senders.min()))
-            self._room(int(senders.max()))
+        slots = np.fromiter(map(self._slot, senders.tolist()), dtype=np.int64, count=len(payloads))
         tile_x, tile_y = self.tiles_of(x_m, y_m)
         sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
-        outcomes = entries.store_many(self._rows, senders, tile_x, tile_y, push_ns, now_ns, sizes, relayed_by,
+        outcomes = entries.store_many(self._rows, slots, senders, tile_x, tile_y, push_ns, now_ns, sizes, relayed_by,
                                       self._stores + 1)
         self._stores += len(payloads)
         for i in np.flatnonzero(outcomes == Outcome.DELIVERED).tolist():
-            self._payloads[senders[i]] = payloads[i]
+            self._payloads[slots[i]] = payloads[i]
         return outcomes
 
     def serve(self, requester: int, tile: Tile, now_ns: int) -> PullResponse | None:
@@ -180,7 +185,8 @@ class RelayServer:
             return None
         rows, payload = entries.serve_area(self._rows, requester, tile[0], tile[1], self._rings,
                                            now_ns - self._ttl_ns, self._keys)
-        payloads = list(map(self._payloads.__getitem__, rows[:, entries.SENDER].tolist()))
+        slots = self._slots
+        payloads = [self._payloads[slots[sender]] for sender in rows[:, entries.SENDER].tolist()]
         size = self._response_header_bytes + int(payload) + self._message_header_bytes * len(payloads)
         return PullResponse(rows, payloads, size)
 
@@ -200,9 +206,12 @@ class RelayServer:
         return True
 
     def _sweep(self, horizon_ns: int) -> None:
-        """Drop entries generated before `horizon_ns` everywhere (they can never be served again), and the
-        payloads of every sender that holds none."""
+        """Drop entries generated before `horizon_ns` everywhere (they can never be served again), and free the
+        row of every sender that holds none."""
         rows = self._rows
         rows[rows[:, entries.PUSH_NS] < horizon_ns, entries.STORED] = 0
-        for sender in np.flatnonzero(rows[:, entries.STORED] == 0).tolist():
-            self._payloads[sender] = None
+        for sender, slot in list(self._slots.items()):
+            if not rows[slot, entries.STORED]:
+                del self._slots[sender]
+                self._payloads[slot] = None
+                self._free.append(slot)

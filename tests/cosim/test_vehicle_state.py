@@ -33,7 +33,7 @@ def _sizes(simulation) -> dict[str, int]:
         "relay tables": channel._forwarded.shape[0],
         "802.11p stations": medium.phy.n_stations,
         "LTE UEs": len(lte.lte._ues),
-        "relay server senders": len(lte.v2n.server._latest),
+        "relay server senders": len(lte.v2n.server._slots),
     }
 
 

@@ -8,7 +8,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from radios.relay import RelayConfig, RelayServer
 
@@ -47,8 +46,3 @@ def test_the_store_runs_the_same_compiled_and_as_plain_python():
     assert any(isinstance(o, list) and o and o[0] for o in compiled)  # some responses carry messages
     assert json.loads(plain.stdout) == compiled
 
-
-def test_a_negative_sender_is_refused_rather_than_stored_in_another_row():
-    server = RelayServer()
-    with pytest.raises(ValueError, match="sender -1"):
-        server.store(-1, (0, 0), 0, 1, b"x")
