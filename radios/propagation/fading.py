@@ -24,10 +24,13 @@ class NakagamiFading:
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         if not self.m_by_distance:
             return rng.gamma(self.m, 1.0 / self.m, distance_m.size)
-        m = np.where(distance_m < self.NEAR_LIMIT_M, self.NEAR_M, self.FAR_M)
-        # Gamma(m, 1/m) as numpy defines it, scale times a standard gamma draw: the same draws, without
-        # the cost of broadcasting a second parameter array
-        return rng.standard_gamma(m) * (1.0 / m)
+        # each distance group drawn with its scalar m (one call per group): the same Gamma(m, 1/m) law per
+        # receiver as an array of m, at a fraction of the cost of numpy's per-element shape parameter
+        near = distance_m < self.NEAR_LIMIT_M
+        gains = np.empty(distance_m.size)
+        for group, m in ((near, self.NEAR_M), (~near, self.FAR_M)):
+            gains[group] = rng.standard_gamma(m, np.count_nonzero(group)) * (1.0 / m)
+        return gains
 
 
 @dataclass(frozen=True)
