@@ -12,7 +12,7 @@ from cosim.knowledge import Route
 from cosim.seeding import component_seed
 from cosim.technologies.base import Arrival
 from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
-from radios.ieee80211p.frames import AccessCategory, Frame
+from radios.ieee80211p.frames import AccessCategory
 from radios.ieee80211p.medium import Medium
 
 
@@ -24,14 +24,15 @@ class Ieee80211pTechnology:
 
     def __init__(self, env: simpy.Environment, config: Any, seed: int) -> None:
         self.medium = Medium(env, component_seed(seed, "ieee80211p"), config.ieee80211p)
-        self.medium.on_delivery = self._on_frame
         self._ac = AccessCategory[config.access_category]
         self._frames: list[Arrival] = []
         self._sent = 0
+        self._collect()  # from now on the medium keeps its deliveries for `take`
 
-    def _on_frame(self, frame: Frame, receiver_ids: np.ndarray, rx_power_dbm: np.ndarray,
-                  rx_end_ns: np.ndarray) -> None:
-        self._frames.append(Arrival([frame.payload], receiver_ids, rx_end_ns))
+    def _collect(self) -> None:
+        """The frames decoded since the last look, as arrivals at their exact reception ends."""
+        self._frames += [Arrival([frame.payload], ids, rx_end_ns)
+                         for frame, ids, _power_dbm, rx_end_ns in self.medium.take_deliveries()]
 
     def add(self, node: int) -> None:
         self.medium.add_radio(node)
@@ -47,10 +48,12 @@ class Ieee80211pTechnology:
         self._sent += 1
 
     def take(self) -> list[Arrival]:
+        self._collect()
         frames, self._frames = self._frames, []
         return frames
 
     def waiting(self) -> list[Arrival]:
+        self._collect()
         return list(self._frames)
 
     @property

@@ -100,7 +100,7 @@ def frame_success(rate_mbps: float, sinr: np.ndarray, n_bits: int) -> tuple[np.n
     return np.exp(-SIGNAL_BITS * np.exp(both.real)), np.exp(-n_bits * np.exp(both.imag))
 
 
-def frame_draws_pass(rate_mbps: float, sinr: np.ndarray, n_bits: int, gumbel_signal: np.ndarray,
+def frame_draws_pass(rate_mbps: float, sinr: np.ndarray, n_bits: int | np.ndarray, gumbel_signal: np.ndarray,
                      gumbel_rest: np.ndarray) -> np.ndarray:
     """Whether both chunks of a frame survive their draw, the draws given as standard Gumbel variates g.
     A uniform draw u passes a success rate exp(-n e^y) iff u < exp(-n e^y); with g = -log(-log u) that is
@@ -108,7 +108,7 @@ def frame_draws_pass(rate_mbps: float, sinr: np.ndarray, n_bits: int, gumbel_sig
     grid_lg, y = _pair_table(rate_mbps)
     both = np.interp(np.log10(sinr), grid_lg, y)
     signal = both.real + gumbel_signal < -math.log(SIGNAL_BITS)
-    return signal & (both.imag + gumbel_rest < -math.log(n_bits))
+    return signal & (both.imag + gumbel_rest < -np.log(n_bits))
 
 
 @lru_cache(maxsize=256)

@@ -1,12 +1,15 @@
 """The shared 802.11p channel in a SimPy environment: radios join and leave, the kernel pushes positions,
 frames are broadcast with EDCA and received through the PHY model.
 
-Time is integer nanoseconds (`env.now`). Per frame there are two events: it goes on air (the MAC timer,
-shared by all nodes) and its end at the farthest in-range receiver. Everything at the receivers is
-computed with array operations over the nodes within the interference range.
+Time is integer nanoseconds (`env.now`). Channel access, carrier sense and locks run in a sequential core
+with its own event heap (`core`), advanced lazily to `env.now` whenever the medium is used (a send, a node
+joining or leaving, positions, records, metrics); SimPy sees at most one wake-up of the medium pending, at
+the next time a callback is due (or, without callbacks, at the latest event known, so that a run lasts
+until the channel's work is done). Frames that have ended are decided, recorded and delivered in batches.
 
 Delivery. When a frame has ended at every in-range receiver (at `max(rx_end_ns)` over them), the
-medium calls, in this order, `medium.on_delivery(frame, receiver_ids, rx_power_dbm, rx_end_ns)` once
+medium calls (at that instant when these callbacks are set; `take_deliveries()` instead hands the same
+over at the next call), in this order, `medium.on_delivery(frame, receiver_ids, rx_power_dbm, rx_end_ns)` once
 with every receiver that decoded it, then `radio.on_receive(frame, rx_power_dbm, time_ns)` of each of
 those receivers that set one (time_ns is that receiver's own end of reception). So no receiver learns of
 a frame before its exact end of reception; a receiver may learn of it up to the spread of propagation
@@ -27,23 +30,24 @@ from collections.abc import Callable, Hashable
 import numpy as np
 import simpy
 
+from radios.ieee80211p import core
 from radios.ieee80211p.config import Ieee80211pConfig
 from radios.ieee80211p.constants import MAX_PAYLOAD_BYTES
-from radios.ieee80211p.draws import DrawAhead
+from radios.ieee80211p.decider import Decider
+from radios.ieee80211p.finished import Finished, take_finished
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
-from radios.ieee80211p.mac import FOREVER_NS, Edca
+from radios.ieee80211p.geometry import near_table
 from radios.ieee80211p.phy import airtime_ns, noise_floor_dbm
-from radios.ieee80211p.receivers import Receivers
 from radios.ieee80211p.records import Records
+from radios.ieee80211p.runner import CoreRunner
 from radios.ieee80211p.spatial import SpatialGrid
 from radios.units import NS_PER_S, SPEED_OF_LIGHT_M_S, dbm_to_mw
 
-Geometry = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
+Delivery = tuple[Frame, np.ndarray, np.ndarray, np.ndarray]  # frame, receiver ids, rx_power_dbm, rx_end_ns
 DeliveryHook = Callable[[Frame, np.ndarray, np.ndarray, np.ndarray], None]
 ReceiveCallback = Callable[[Frame, float, int], None]
 
 INTERFERENCE_MARGIN_DB = 10.0  # signals weaker than noise - 10 dB are ignored
-_NS_PER_M = NS_PER_S / SPEED_OF_LIGHT_M_S
 
 
 class Radio:
@@ -82,31 +86,24 @@ class Medium:
                  config: Ieee80211pConfig | None = None, initial_nodes: int = 64) -> None:
         self.env = env
         self.config = config = config or Ieee80211pConfig()
-        # the propagation models draw from a plain Generator (any of its methods); the decider's Gumbel
-        # draws and the MAC's backoffs come in blocks from theirs (radios.ieee80211p.draws)
         fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
         phy = config.phy
-        self._rate_mbps = phy.rate_mbps
         eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
         self._tx_mw = float(dbm_to_mw(eirp_dbm))
+        self._rate_mbps = phy.rate_mbps
         noise_dbm = noise_floor_dbm(phy.noise_figure_db)
         self._chain = config.channel.chain()
-        self._fading_rng = fading_rng
-        # Beyond this the batched reception logic would see arrivals later than the shortest frame lasts.
+        # Beyond this a frame could reach a receiver after a later frame's start there had to be decided.
         limit_m = SPEED_OF_LIGHT_M_S * (airtime_ns(0, phy.rate_mbps) - 1) / NS_PER_S
         self.range_m = self._chain.range_m(eirp_dbm, noise_dbm - INTERFERENCE_MARGIN_DB, limit_m)
         n = initial_nodes
-        self.phy = Receivers(n, phy.rate_mbps, float(dbm_to_mw(phy.sensitivity_dbm)), float(dbm_to_mw(noise_dbm)),
-                             float(dbm_to_mw(phy.cca_threshold_dbm)), DrawAhead(decoding_rng))
-        self.mac = Edca(config.mac, n, DrawAhead(backoff_rng), self.phy.sensing)
-        self.records = Records(config.record_receptions)
+        self.core = CoreRunner(n, config.mac.queue_length, self._tx_mw, float(dbm_to_mw(phy.sensitivity_dbm)),
+                               float(dbm_to_mw(phy.cca_threshold_dbm)), self._chain, fading_rng, backoff_rng)
+        self.decider = Decider(phy.rate_mbps, float(dbm_to_mw(noise_dbm)), decoding_rng)
+        self._records = Records(config.record_receptions)
         self.on_delivery: DeliveryHook | None = None
         self._grid = SpatialGrid(self.range_m)
         self._grid_dirty = False
-        # per grid row, the geometry towards the nodes within range, in scan order (see _rebuild_grid)
-        self._near: tuple[np.ndarray, ...] = ()
-        self._near_count: list[int] = []
-        self._max_delay_ns: list[int] = []
         self._station_of: dict[int, int] = {}
         self._radio_at: list[Radio | None] = [None] * n
         self._node_at = np.full(n, -1, np.int64)
@@ -116,10 +113,39 @@ class Medium:
         self._has_callback = np.zeros(n, bool)
         self._listeners = 0  # radios with an on_receive callback
         self._free_stations = list(range(n - 1, -1, -1))
-        self._retiring: list[tuple[int, int]] = []  # (station, first row serial it cannot appear in)
+        self._retiring: list[tuple[int, int]] = []  # (station, first transmission it cannot appear in)
         self._past_nodes: list[tuple[int, int, int, int]] = []  # (node, joined, removed, busy), removed nodes
-        self._timers: list[int] = []  # pending MAC timer times, latest first
+        self._frames: dict[int, Frame] = {}  # queued or on air, by frame id
+        self._recorded_tx = 0  # transmissions recorded so far
+        self._deliveries: list[Delivery] | None = None  # kept for take_deliveries once it is called
+        self._wake_ns: int | None = None
         self._next_frame_id = 0
+
+    @property
+    def records(self) -> Records:
+        """Every transmission, (frame, in-range receiver) outcome and drop up to now."""
+        self.advance()
+        return self._records
+
+    def advance(self) -> None:
+        """Run the channel up to now: frames that went on air, ended and were decided meanwhile."""
+        now = self.env.now
+        if self._grid_dirty:
+            self._rebuild_grid()
+        self.core.advance(now)
+        self._record_transmissions()
+        if self.core.meta[0]["oldest_tx"] < self.core.meta[0]["next_tx"]:
+            self._receive(take_finished(self.core, self.decider, self._frames, now))
+        self._schedule_wake()
+
+    def take_deliveries(self) -> list[Delivery]:
+        """The frames decoded somewhere since the last call, in the order they ended (from the first call on:
+        a caller that polls instead of being called back)."""
+        if self._deliveries is None:
+            self._deliveries = []
+        self.advance()
+        taken, self._deliveries = self._deliveries, []
+        return taken
 
     # --- nodes -------------------------------------------------------------------------------------
 
@@ -127,6 +153,7 @@ class Medium:
         """A radio for a new node (optionally at a position; otherwise set it with set_positions)."""
         if node_id in self._station_of:
             raise ValueError(f"node {node_id} already has a radio on this medium")
+        self.advance()
         station = self._take_station()
         radio = Radio(self, node_id, station)
         self._station_of[node_id] = station
@@ -136,8 +163,7 @@ class Medium:
         self._alive[station] = True
         self._xy[station] = np.nan if xy_m is None else _finite(xy_m)
         self._grid_dirty = True
-        self.mac.reset(station)
-        self.phy.join(station)
+        core.join(self.core.st, self.core.counters, station)
         return radio
 
     def remove_radio(self, node_id: int) -> None:
@@ -146,11 +172,14 @@ class Medium:
         those that ended less than the delay spread ago: a frame is decided at its farthest receiver)."""
         if node_id not in self._station_of:
             raise ValueError(f"node {node_id} has no radio on this medium")
+        self.advance()
         station = self._station_of.pop(node_id)
         now = self.env.now
-        for frame in self.mac.reset(station):
-            self.records.drop(frame, Reason.NODE_REMOVED, now)
-        self._past_nodes.append((node_id, int(self._joined_ns[station]), now, self.phy.leave(station, now)))
+        for frame_id in self._queued_ids(station):
+            self._records.drop(self._frames.pop(frame_id), Reason.NODE_REMOVED, now)
+        self._past_nodes.append((node_id, int(self._joined_ns[station]), now, self._busy_ns(station, now)))
+        c = self.core
+        core.leave(c.st, c.counters, c.txs, c.rx, c.meta, station, now)
         radio = self._radio_at[station]
         assert radio is not None
         radio.removed = True
@@ -158,7 +187,7 @@ class Medium:
         self._alive[station] = False
         self._listen(station, False)
         self._grid_dirty = True
-        self._retiring.append((station, self.phy.next_serial()))
+        self._retiring.append((station, int(c.meta[0]["next_tx"])))
 
     def set_positions(self, node_ids: np.ndarray, xy_m: np.ndarray) -> None:
         """Positions (metres, shape (n, 2)) of these nodes, constant until the next update."""
@@ -166,7 +195,9 @@ class Medium:
             stations = np.fromiter((self._station_of[int(i)] for i in node_ids), np.int64, len(node_ids))
         except KeyError as exc:
             raise ValueError(f"node {exc.args[0]} has no radio on this medium") from None
-        self._xy[stations] = _finite(xy_m)
+        xy = _finite(xy_m)
+        self.advance()  # frames up to now went on air with the positions before
+        self._xy[stations] = xy
         self._grid_dirty = True
 
     def _listen(self, station: int, on: bool) -> None:
@@ -182,8 +213,9 @@ class Medium:
 
     def channel_busy_ratio(self) -> dict[str, np.ndarray]:
         """Per node (present and past): time observed, time the medium was sensed busy, their ratio."""
+        self.advance()
         now = self.env.now
-        rows = self._past_nodes + [(node, int(self._joined_ns[station]), now, self.phy.busy_ns(station, now))
+        rows = self._past_nodes + [(node, int(self._joined_ns[station]), now, self._busy_ns(station, now))
                                    for node, station in self._station_of.items()]
         node, joined, until, busy = np.array(rows, np.int64).reshape(-1, 4).T
         observed = until - joined
@@ -191,9 +223,14 @@ class Medium:
             ratio = np.where(observed > 0, busy / observed, np.nan)
         return {"node_id": node, "observed_ns": observed, "busy_ns": busy, "busy_ratio": ratio}
 
+    def _busy_ns(self, station: int, now_ns: int) -> int:
+        s = self.core.st[station]
+        return int(s["past_busy_ns"]) + (now_ns - int(s["busy_since_ns"]) if s["busy"] else 0)
+
     def queued_frames(self) -> int:
         """Frames still waiting in a MAC queue (neither on air nor dropped): "pending" at the end of a run."""
-        return self.mac.queued()
+        self.advance()
+        return int(self.core.counters["queued"][self._alive].sum())
 
     # --- sending -----------------------------------------------------------------------------------
 
@@ -204,89 +241,96 @@ class Medium:
             raise ValueError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD_BYTES}-byte maximum")
         if math.isnan(self._xy[radio._station, 0]):
             raise RuntimeError(f"node {radio.node_id} sends but its position was never set")
+        self.advance()
         now = self.env.now
         frame = Frame(self._next_frame_id, radio.node_id, payload, ac, now, replace_key)
         self._next_frame_id += 1
-        station = radio._station
-        dropped = self.mac.enqueue(station, frame, now)
+        dropped = self._replace_or_refuse(radio._station, frame)
         if dropped is not None:
-            self.records.drop(dropped[0], dropped[1], now)
-        elif self.mac.due_now(station, ac, now):  # an idle medium: on air at once (no timer event needed)
-            self._transmit(station, self.mac.begin_transmission(station, now))
-        self._schedule_timer()
+            self._records.drop(dropped[0], dropped[1], now)
+        else:
+            self._frames[frame.frame_id] = frame
+            self.core.enqueue(radio._station, ac, frame.frame_id, airtime_ns(len(payload), self._rate_mbps), now)
+            self.core.advance(now)  # on air at once on an idle medium
+            self._schedule_wake()
         return frame
 
-    def _schedule_timer(self) -> None:
-        due = self.mac.next_due_ns()
-        if due < FOREVER_NS and (not self._timers or due < self._timers[-1]):
-            self._timers.append(due)
-            self.env.timeout(due - self.env.now).callbacks.append(self._on_timer)
+    def _queued_ids(self, station: int) -> list[int]:
+        """The frames queued at a node, by access category and in queue order."""
+        queues, counters = self.core.queues[station], self.core.counters[station]
+        size = queues.shape[1]
+        return [int(queues[ac, (counters[ac]["head"] + i) % size]["frame_id"])
+                for ac in range(queues.shape[0]) for i in range(int(counters[ac]["queued"]))]
 
-    def _on_timer(self, _event: simpy.Event) -> None:
-        now = self.env.now
-        self._timers.pop()
-        for station in self.mac.due_stations(now):
-            self._transmit(station, self.mac.begin_transmission(station, now))
-        self._schedule_timer()
+    def _replace_or_refuse(self, station: int, frame: Frame) -> tuple[Frame, Reason] | None:
+        """Put the frame in place of a queued one with the same replace key (returning that one), or refuse
+        it if its queue is full; None: it is to be queued."""
+        counter, queue = self.core.counters[station, frame.ac], self.core.queues[station, frame.ac]
+        if frame.replace_key is not None:
+            for i in range(int(counter["queued"])):
+                slot = (int(counter["head"]) + i) % queue.size
+                old = self._frames[int(queue[slot]["frame_id"])]
+                if old.replace_key == frame.replace_key:
+                    queue[slot] = (frame.frame_id, airtime_ns(len(frame.payload), self._rate_mbps))
+                    del self._frames[old.frame_id]
+                    self._frames[frame.frame_id] = frame
+                    return old, Reason.REPLACED
+        if counter["queued"] >= queue.size:
+            return frame, Reason.QUEUE_FULL
+        return None
 
-    def _transmit(self, station: int, frame: Frame) -> None:
-        now = self.env.now
-        airtime = airtime_ns(len(frame.payload), self._rate_mbps)
-        frame.tx_start_ns = now
-        rx, ids, distance, delay, median_mw, max_delay = self._geometry(station)
-        power = self._chain.apply_random(median_mw, distance, self._fading_rng, self._tx_mw)
-        last_end = now + max_delay + airtime
-        on_air = self.phy.transmit(frame, station, now, airtime, rx, ids, distance, delay, power, last_end)
-        self.records.transmission(frame, airtime)
-        self.mac.on_busy(on_air.busy, now)
-        if on_air.withdrawn.size:
-            self.phy.recompute(on_air.withdrawn, now)
-            self.mac.refresh(on_air.withdrawn, now)
-        end = self.env.timeout(last_end - now)
-        end.callbacks.append(lambda _event, row=on_air.row: self._end_of_frame(row))
+    def _schedule_wake(self) -> None:
+        """Keep one wake-up pending: at the next frame end or counter due with callbacks to call at their
+        exact time; else at the latest event known (the run goes on until the channel's work is done)."""
+        exact = self.on_delivery is not None or self._listeners > 0
+        wake = self.core.next_wake_ns(earliest=exact)
+        if wake < 0 or (self._wake_ns is not None and self._wake_ns <= wake):
+            return
+        self._wake_ns = wake
+        self.env.timeout(wake - self.env.now).callbacks.append(self._on_wake)
 
-    def _geometry(self, station: int) -> Geometry:
-        """The nodes within range of a sender (stations and node ids), their distance, propagation delay (ns) and
-        median received power (mW), and the longest delay; views into the all-pairs arrays."""
-        if self._grid_dirty:
-            self._rebuild_grid()
-        row = self._grid.row(station)
-        n = self._near_count[row]
-        rx, ids, distance, delay, median_mw = self._near
-        return rx[row, :n], ids[row, :n], distance[row, :n], delay[row, :n], median_mw[row, :n], \
-            self._max_delay_ns[row]
-
-    def _rebuild_grid(self) -> None:
-        """All pairs at once: distances, propagation delays and median received powers (elementwise, so
-        exactly the values a per-sender computation gives), each row put in its scan order."""
-        stations = np.flatnonzero(self._alive & ~np.isnan(self._xy[:, 0]))
-        grid = self._grid
-        grid.rebuild(stations, self._xy[stations])
-        distance = grid.distance_m
-        delay_ns = (distance * _NS_PER_M + 0.5).astype(np.int64)
-        median_mw = self._tx_mw * self._chain.median_gain(distance)
-        rx, delay_ns = grid.in_scan_order(np.broadcast_to(stations, distance.shape)), grid.in_scan_order(delay_ns)
-        self._near = rx, self._node_at[rx], grid.in_scan_order(distance), delay_ns, grid.in_scan_order(median_mw)
-        self._near_count = count = grid.counts()
-        near = np.arange(stations.size) < np.array(count, np.int64)[:, None]
-        self._max_delay_ns = np.where(near, delay_ns, 0).max(axis=1, initial=0).tolist()
-        self._grid_dirty = False
+    def _on_wake(self, _event: simpy.Event) -> None:
+        if self._wake_ns == self.env.now:
+            self._wake_ns = None
+        self.advance()
 
     # --- receiving ---------------------------------------------------------------------------------
 
-    def _end_of_frame(self, row: int) -> None:
-        tx, status, locked, sinr, ok = self.phy.end_of_frame(row, self.env.now)
-        frame, airtime, ids, power = tx.frame, tx.airtime_ns, tx.receiver_ids, tx.power_mw
-        self.records.receptions_of(frame, airtime, ids, tx.distance_m, power, tx.delay_ns, status, locked,
-                                   sinr)
-        if (self.on_delivery is not None or self._listeners) and ok.any():
-            decoded = locked[ok]
-            self._deliver(frame, tx.receivers[decoded], ids[decoded], power[decoded],
-                          tx.arrival_ns[decoded] + airtime)
+    def _record_transmissions(self) -> None:
+        """The frames that went on air since the last look, in the order they did."""
+        txs = self.core.txs
+        for tx_id in range(self._recorded_tx, int(self.core.meta[0]["next_tx"])):
+            tx = txs[tx_id % txs.size]
+            frame = self._frames[int(tx["frame_id"])]
+            frame.tx_start_ns = int(tx["start_ns"])
+            self._records.transmission(frame, int(tx["airtime_ns"]))
+        self._recorded_tx = int(self.core.meta[0]["next_tx"])
 
-    def _deliver(self, frame: Frame, stations: np.ndarray, ids: np.ndarray, power_mw: np.ndarray,
+    def _receive(self, done: Finished) -> None:
+        """Record the receptions of frames that ended and hand over the decoded ones."""
+        tx, sizes, rx = done.tx, done.sizes, done.rx
+        if tx.size == 0:
+            return
+        receivers = self._node_at[rx["station"]]
+        frame_ids = tx["frame_id"]
+        self._records.receptions_batch(frame_ids, tx["start_ns"], tx["airtime_ns"], sizes, receivers,
+                                       rx["distance_m"], rx["power_mw"], rx["delay_ns"], done.status, done.sinr)
+        frames = [self._frames.pop(f) for f in frame_ids.tolist()]
+        if self.on_delivery is None and not self._listeners and self._deliveries is None:
+            return
+        decoded = done.status == Reason.DECODED
+        ends = np.cumsum(sizes)
+        rx_end_ns = np.repeat(tx["start_ns"] + tx["airtime_ns"], sizes) + rx["delay_ns"]
+        power_dbm = 10.0 * np.log10(rx["power_mw"])
+        for frame, start, end in zip(frames, (ends - sizes).tolist(), ends.tolist(), strict=True):
+            got = decoded[start:end].nonzero()[0] + start
+            if got.size:
+                self._deliver(frame, rx["station"][got], receivers[got], power_dbm[got], rx_end_ns[got])
+
+    def _deliver(self, frame: Frame, stations: np.ndarray, ids: np.ndarray, power_dbm: np.ndarray,
                  rx_end_ns: np.ndarray) -> None:
-        power_dbm = 10.0 * np.log10(power_mw)
+        if self._deliveries is not None:
+            self._deliveries.append((frame, ids, power_dbm, rx_end_ns))
         if self.on_delivery is not None:
             self.on_delivery(frame, ids, power_dbm, rx_end_ns)
         if not self._listeners:
@@ -296,12 +340,20 @@ class Medium:
             assert radio is not None and radio.on_receive is not None
             radio.on_receive(frame, float(power_dbm[i]), int(rx_end_ns[i]))
 
+    def _rebuild_grid(self) -> None:
+        """The geometry towards the nodes within range of each node, for the core."""
+        stations = np.flatnonzero(self._alive & ~np.isnan(self._xy[:, 0]))
+        if stations.size:  # (with none, no frame can go on air)
+            self._grid.rebuild(stations, self._xy[stations])
+            self.core.near, self.core.near_count = near_table(self._grid, stations, self._tx_mw, self._chain)
+        self.core.row_of[:] = -1
+        self.core.row_of[stations] = np.arange(stations.size)
+        self._grid_dirty = False
+
     # --- stations -----------------------------------------------------------------------------------
 
     def _take_station(self) -> int:
-        if self._retiring:
-            self.phy.release(self.env.now)
-        oldest = self.phy.oldest_serial()
+        oldest = int(self.core.meta[0]["oldest_tx"])  # every transmission before it is decided and taken
         reusable = [s for s, serial in self._retiring if serial <= oldest]
         if reusable:
             self._retiring = [(s, serial) for s, serial in self._retiring if serial > oldest]
@@ -313,8 +365,7 @@ class Medium:
 
     def _grow(self, n: int) -> None:
         old = self._node_at.size
-        self.phy.grow(n)
-        self.mac.grow(n)
+        self.core.grow(n)
         self._radio_at.extend([None] * (n - old))
         self._node_at = np.pad(self._node_at, (0, n - old), constant_values=-1)
         self._joined_ns = np.pad(self._joined_ns, (0, n - old))
@@ -322,6 +373,11 @@ class Medium:
         self._alive = np.pad(self._alive, (0, n - old))
         self._has_callback = np.pad(self._has_callback, (0, n - old))
         self._free_stations.extend(range(n - 1, old - 1, -1))
+
+    @property
+    def n_stations(self) -> int:
+        """Stations allocated (nodes present, and those whose old signals may still be decided)."""
+        return self._node_at.size
 
 
 def _finite(xy_m: object) -> np.ndarray:

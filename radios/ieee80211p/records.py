@@ -83,6 +83,24 @@ class Records:
         if len(self._pending) >= _COMPACT_EVERY:
             self._compact()
 
+    def receptions_batch(self, frame_ids: np.ndarray, tx_start_ns: np.ndarray, airtime_ns: np.ndarray,
+                         sizes: np.ndarray, receivers: np.ndarray, distance_m: np.ndarray, power_mw: np.ndarray,
+                         delay_ns: np.ndarray, reason: np.ndarray, sinr: np.ndarray) -> None:
+        """The outcomes of many frames at once: per frame its id, start, airtime and number of in-range
+        receivers (`sizes`), then per (frame, receiver) row the columns of `receptions_of`, `sinr` being NaN
+        where the receiver did not lock on the frame."""
+        self._compact()
+        reason = reason.astype(np.int8)
+        if not self.keep_receptions:
+            self._outcomes += np.bincount(reason, minlength=self._outcomes.size)
+            return
+        self._blocks.append({
+            "frames": np.array((frame_ids, tx_start_ns, airtime_ns, sizes), np.int64).reshape(4, -1),
+            "receiver": receivers.astype(np.int32), "distance_m": distance_m.astype(np.float32),
+            "rx_power_mw": power_mw.astype(np.float32), "sinr": sinr.astype(np.float32),
+            "delay_ns": delay_ns.astype(np.int32), "reason": reason,
+        })
+
     def _compact(self) -> None:
         if not self._pending:
             return

@@ -63,6 +63,24 @@ class Chain:
             total = total * model.gain(distance_m, rng)
         return np.minimum(total, ceiling)
 
+    @property
+    def has_random(self) -> bool:
+        return bool(self._random)
+
+    def random_groups(self, distance_m: np.ndarray) -> np.ndarray:
+        """Per distance, the group whose random factors are identically distributed there (-1: no random
+        factor), so that factors can be drawn ahead by group (`random_factors`)."""
+        if not self._random:
+            return np.full(distance_m.shape, -1, np.int64)
+        return np.max([m.group_of(distance_m) for m in self._random], axis=0)
+
+    def random_factors(self, group: int, n: int, rng: np.random.Generator) -> np.ndarray:
+        """n independent draws of the product of the random factors at distances of this group."""
+        total = np.ones(n)
+        for model in self._random:
+            total = total * model.factors(group, n, rng)
+        return total
+
     def range_m(self, tx_power_dbm: float, threshold_dbm: float, limit_m: float) -> float:
         """The largest distance up to limit_m at which the median received power is at or above
         threshold_dbm, found on a logarithmic grid of 0.1 % steps and rounded up to the next step."""

@@ -32,6 +32,16 @@ class NakagamiFading:
             gains[group] = rng.standard_gamma(m, np.count_nonzero(group)) * (1.0 / m)
         return gains
 
+    def group_of(self, distance_m: np.ndarray) -> np.ndarray:
+        """0 where m is the near (or only) one, 1 beyond NEAR_LIMIT_M with `m_by_distance`."""
+        far = distance_m >= self.NEAR_LIMIT_M if self.m_by_distance else np.zeros(distance_m.shape, bool)
+        return far.astype(np.int64)
+
+    def factors(self, group: int, n: int, rng: np.random.Generator) -> np.ndarray:
+        """n gains at distances of this group: Gamma(m, 1/m) with that group's scalar m."""
+        m = (self.NEAR_M, self.FAR_M)[group] if self.m_by_distance else self.m
+        return rng.standard_gamma(m, n) * (1.0 / m)
+
 
 @dataclass(frozen=True)
 class LogNormalShadowing:
@@ -42,4 +52,11 @@ class LogNormalShadowing:
     random: ClassVar[bool] = True
 
     def gain(self, distance_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        return 10.0 ** (rng.standard_normal(distance_m.size) * (self.sigma_db / 10.0))
+        return self.factors(0, distance_m.size, rng)
+
+    def group_of(self, distance_m: np.ndarray) -> np.ndarray:
+        """One group: the same law at every distance."""
+        return np.zeros(distance_m.shape, np.int64)
+
+    def factors(self, group: int, n: int, rng: np.random.Generator) -> np.ndarray:
+        return 10.0 ** (rng.standard_normal(n) * (self.sigma_db / 10.0))

@@ -39,15 +39,7 @@ def send_at(env: simpy.Environment, radio: Radio, time_ns: int, payload: bytes =
 
 def fixed_backoffs(medium: Medium, slots: list[int]) -> list[int]:
     """Make the MAC draw these backoffs in order; returns the list of CWs it drew them with."""
-    windows: list[int] = []
-    queue = list(slots)
-
-    def draw(cw: int) -> int:
-        windows.append(cw)
-        return queue.pop(0)
-
-    medium.mac.draw_backoff = draw
-    return windows
+    return medium.core.fix_backoffs(slots)
 
 
 def receptions_at(medium: Medium, receiver: int) -> dict[str, np.ndarray]:

@@ -114,7 +114,7 @@ def test_nodes_join_at_run_time_and_stations_are_reused(env: simpy.Environment) 
     for frame, sender in zip(tx["frame_id"].tolist(), tx["sender"].tolist(), strict=True):
         heard_by = set(rx["receiver"][rx["frame_id"] == frame].tolist())
         assert heard_by == {n for n in range(max(0, sender - 2), sender) if n != sender}
-    assert medium.phy.n_stations <= 4  # two nodes alive at a time, stations reused
+    assert medium.n_stations <= 4  # two nodes alive at a time, stations reused
     cbr = medium.channel_busy_ratio()
     assert sorted(cbr["node_id"].tolist()) == list(range(12))
 

@@ -1,0 +1,124 @@
+"""The channel core's arrays and the calls into it: advance to a time, queue a frame, make room.
+
+The core (`core`, `access`) stops when its rings, heap or pre-drawn numbers could overflow at the next
+event; `advance` then grows or refills them and lets it go on, so a run's results do not depend on the
+sizes chosen here. Fading factors are drawn in blocks per distance group (`Chain.random_factors`), backoff
+uniforms in blocks, each from its own generator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from radios.ieee80211p import access, core, state
+from radios.ieee80211p.constants import EDCA_PARAMETERS
+from radios.propagation.chain import Chain
+
+BLOCK = 1 << 16  # fading factors per group, and backoff uniforms, drawn at a time
+GROUPS = 2  # distance groups of the fading factors
+
+
+class CoreRunner:
+    """Owns the core's arrays; the medium reads them between calls."""
+
+    def __init__(self, n_stations: int, queue_length: int, tx_mw: float, sensitivity_mw: float,
+                 cca_threshold_mw: float, chain: Chain, fading_rng: np.random.Generator,
+                 backoff_rng: np.random.Generator) -> None:
+        self.st = state.stations(n_stations)
+        self.counters = state.counters(n_stations)
+        self.queues = np.zeros((n_stations, len(EDCA_PARAMETERS), queue_length), state.QUEUED)
+        self.row_of = np.full(n_stations, -1, np.int64)
+        self.heap = np.zeros(1024, state.EVENT)
+        self.txs = np.zeros(256, state.TRANSMISSION)
+        self.rx = np.zeros(1 << 14, state.RECEPTION)
+        self.near = np.zeros((0, 0), state.NEAR)
+        self.near_count = np.zeros(0, np.int64)
+        self.meta = np.zeros(1, state.META)
+        m = self.meta[0]
+        m["tx_mw"], m["sensitivity_mw"], m["cca_threshold_mw"] = tx_mw, sensitivity_mw, cca_threshold_mw
+        self._chain, self._fading_rng, self._backoff_rng = chain, fading_rng, backoff_rng
+        self.fading = np.ones((GROUPS, BLOCK))
+        self.backoffs, self.backoff_cw = np.zeros(0), np.zeros(0, np.int64)
+        self._fixed_windows: list[int] | None = None
+        self._logged_draws = 0
+        self._refill_fading()
+        self._refill_backoffs()
+
+    def advance(self, until_ns: int) -> None:
+        """Run the core's events up to and including until_ns."""
+        while core.advance(self.st, self.counters, self.queues, self.heap, self.meta, self.txs, self.rx, self.near,
+                           self.near_count, self.row_of, self.fading, self.backoffs, self.backoff_cw,
+                           until_ns) == core.NEED_ROOM:
+            self._make_room()
+        self._log_windows()
+
+    def enqueue(self, station: int, ac: int, frame_id: int, airtime_ns: int, now_ns: int) -> None:
+        """Queue a frame at a node (advanced to now, queue not full)."""
+        m = self.meta[0]
+        if m["heap_size"] + 1 > self.heap.size or m["backoff_used"] + 1 > m["backoff_size"]:
+            self._make_room()
+        access.enqueue(self.st, self.counters, self.queues, self.heap, self.meta, self.backoffs, self.backoff_cw,
+                       station, ac, frame_id, airtime_ns, now_ns)
+        self._log_windows()
+
+    def fix_backoffs(self, slots: list[int]) -> list[int]:
+        """Draw these backoffs (slot counts) in order instead of uniform ones; returns the list that gets
+        the contention window of every draw made from then on (a test's handle on channel access)."""
+        self._log_windows()
+        self.backoffs, self.backoff_cw = np.array(slots, float), np.zeros(len(slots), np.int64)
+        m = self.meta[0]
+        m["fixed_backoffs"], m["backoff_used"], m["backoff_size"] = True, 0, len(slots) + 8
+        self.backoffs = np.pad(self.backoffs, (0, 8), constant_values=np.nan)
+        self.backoff_cw = np.pad(self.backoff_cw, (0, 8))
+        self._fixed_windows, self._logged_draws = [], 0
+        return self._fixed_windows
+
+    def next_wake_ns(self, earliest: bool) -> int:
+        return int(core.next_wake_ns(self.heap, self.meta, self.txs, earliest))
+
+    def grow(self, n_stations: int) -> None:
+        old = self.st.size
+        self.st = state.grown(self.st, n_stations, state.stations(n_stations))
+        self.counters = state.grown(self.counters, n_stations, state.counters(n_stations))
+        self.queues = np.concatenate((self.queues, np.zeros((n_stations - old, *self.queues.shape[1:]),
+                                                             state.QUEUED)))
+        self.row_of = np.pad(self.row_of, (0, n_stations - old), constant_values=-1)
+
+    def _make_room(self) -> None:
+        m = self.meta[0]
+        n = self.near.shape[1]
+        if m["heap_size"] + 2 * n + 4 * self.near.shape[0] + 8 > self.heap.size:
+            self.heap = np.concatenate((self.heap, np.zeros(max(self.heap.size, 4 * n + 64), state.EVENT)))
+        if m["next_tx"] - m["oldest_tx"] >= self.txs.size:
+            self.txs = state.regrown_ring(self.txs, int(m["oldest_tx"]), int(m["next_tx"]), 2 * self.txs.size)
+        size = self.rx.size
+        while m["next_row"] + n - m["oldest_row"] > size:
+            size *= 2
+        if size > self.rx.size:
+            self.rx = state.regrown_ring(self.rx, int(m["oldest_row"]), int(m["next_row"]), size)
+        if max(m["fading_used"]) + n > m["fading_size"]:
+            self._refill_fading()
+        if m["backoff_used"] + 8 > m["backoff_size"]:
+            self._refill_backoffs()
+
+    def _refill_fading(self) -> None:
+        m = self.meta[0]
+        size = max(BLOCK, 2 * self.near.shape[1])
+        if self._chain.has_random:
+            self.fading = np.stack([self._chain.random_factors(g, size, self._fading_rng) for g in range(GROUPS)])
+        m["fading_used"], m["fading_size"] = 0, size
+
+    def _refill_backoffs(self) -> None:
+        m = self.meta[0]
+        if m["fixed_backoffs"]:
+            raise IndexError("the fixed backoffs given are used up")
+        self._log_windows()
+        self.backoffs, self.backoff_cw = self._backoff_rng.random(BLOCK), np.zeros(BLOCK, np.int64)
+        m["backoff_used"], m["backoff_size"] = 0, BLOCK
+        self._logged_draws = 0
+
+    def _log_windows(self) -> None:
+        used = int(self.meta[0]["backoff_used"])
+        if self._fixed_windows is not None and used > self._logged_draws:
+            self._fixed_windows.extend(self.backoff_cw[self._logged_draws:used].tolist())
+        self._logged_draws = used
