@@ -23,20 +23,19 @@ from radios.ieee80211p.state import DUE, FOREVER_NS, PRIORITY
 @njit(cache=True)
 def draw_backoff(c, backoffs, backoff_cw, meta) -> int:
     """A backoff uniform in [0, CW] slots (10.22.2.2), from the next pre-drawn uniform (or a fixed count)."""
-    i = meta[0].backoff_used
-    meta[0].backoff_used = i + 1
-    backoff_cw[i] = c.cw
-    if meta[0].fixed_backoffs:
+    i = meta[0]["backoff_used"]
+    meta[0]["backoff_used"] = i + 1
+    backoff_cw[i] = c["cw"]
+    if meta[0]["fixed_backoffs"]:
         return int(backoffs[i])
-    return int(backoffs[i] * (c.cw + 1))
+    return int(backoffs[i] * (c["cw"] + 1))
 
 
 @njit(cache=True)
 def _schedule(c, heap, meta, station: int, ac: int) -> None:
     """The counter reaches 0 at due_ns: if it has a frame, that is when it may go on air."""
-    c.generation += 1
-    if c.queued > 0:
-        push(heap, meta, c.due_ns, PRIORITY[DUE], 4 * station + ac, DUE, 4 * station + ac, c.generation)
+    if c["queued"] > 0:  # (an event left behind by a counter retimed since is ignored: it is not due then)
+        push(heap, meta, c["due_ns"], PRIORITY[DUE], 4 * station + ac, DUE, 4 * station + ac)
 
 
 @njit(cache=True)
@@ -44,14 +43,13 @@ def freeze(counters, station: int, now_ns: int) -> None:
     """The node's medium turned busy now: count the slots elapsed in the idle period in, and stop."""
     for ac in range(counters.shape[1]):
         c = counters[station, ac]
-        if not c.counting or c.due_ns == FOREVER_NS:
+        if not c["counting"] or c["due_ns"] == FOREVER_NS:
             continue
-        if c.queued == 0 and c.due_ns <= now_ns:  # the post-transmission backoff was over
-            c.counting, c.slots_left, c.due_ns = False, 0, FOREVER_NS
+        if c["queued"] == 0 and c["due_ns"] <= now_ns:  # the post-transmission backoff was over
+            c["counting"], c["slots_left"], c["due_ns"] = False, 0, FOREVER_NS
             continue
-        c.slots_left -= max((now_ns - c.gap_start_ns - c.aifs_ns) // SLOT_NS, 0)
-        c.due_ns = FOREVER_NS
-        c.generation += 1
+        c["slots_left"] -= max((now_ns - c["gap_start_ns"] - c["aifs_ns"]) // SLOT_NS, 0)
+        c["due_ns"] = FOREVER_NS
 
 
 @njit(cache=True)
@@ -59,9 +57,9 @@ def resume(counters, heap, meta, station: int, now_ns: int) -> None:
     """The node's medium turned idle now: each counting counter resumes after AIFS."""
     for ac in range(counters.shape[1]):
         c = counters[station, ac]
-        if c.counting:
-            c.gap_start_ns = now_ns
-            c.due_ns = now_ns + c.aifs_ns + c.slots_left * SLOT_NS
+        if c["counting"]:
+            c["gap_start_ns"] = now_ns
+            c["due_ns"] = now_ns + c["aifs_ns"] + c["slots_left"] * SLOT_NS
             _schedule(c, heap, meta, station, ac)
 
 
@@ -71,35 +69,33 @@ def enqueue(st, counters, queues, heap, meta, backoffs, backoff_cw, station: int
     """Queue a frame (the caller has checked the queue's bound); an idle counter starts counting: at once
     on a medium idle for AIFS, else after a backoff."""
     c = counters[station, ac]
-    slot = queues[station, ac, (c.head + c.queued) % queues.shape[2]]
-    slot.frame_id, slot.airtime_ns = frame_id, airtime_ns
-    c.queued += 1
-    post_backoff_over = c.queued == 1 and c.due_ns <= now_ns
-    if c.counting and not post_backoff_over:
-        if c.queued == 1 and c.due_ns != FOREVER_NS:  # a post-transmission backoff still running
+    slot = queues[station, ac, (c["head"] + c["queued"]) % queues.shape[2]]
+    slot["frame_id"], slot["airtime_ns"] = frame_id, airtime_ns
+    c["queued"] += 1
+    post_backoff_over = c["queued"] == 1 and c["due_ns"] <= now_ns
+    if c["counting"] and not post_backoff_over:
+        if c["queued"] == 1 and c["due_ns"] != FOREVER_NS:  # a post-transmission backoff still running
             _schedule(c, heap, meta, station, ac)
         return
-    c.counting = True
+    c["counting"] = True
     s = st[station]
-    if not s.busy and now_ns - s.idle_since_ns >= c.aifs_ns:
-        c.slots_left, c.gap_start_ns, c.due_ns = 0, s.idle_since_ns, now_ns
+    if not s["busy"] and now_ns - s["idle_since_ns"] >= c["aifs_ns"]:
+        c["slots_left"], c["gap_start_ns"], c["due_ns"] = 0, s["idle_since_ns"], now_ns
     else:
-        c.slots_left = draw_backoff(c, backoffs, backoff_cw, meta)
-        c.gap_start_ns = now_ns if s.busy else s.idle_since_ns
-        c.due_ns = FOREVER_NS if s.busy else max(c.gap_start_ns + c.aifs_ns + c.slots_left * SLOT_NS, now_ns)
-    if c.due_ns == FOREVER_NS:
-        c.generation += 1
-    else:
+        c["slots_left"] = draw_backoff(c, backoffs, backoff_cw, meta)
+        c["gap_start_ns"] = now_ns if s["busy"] else s["idle_since_ns"]
+        after_backoff_ns = c["gap_start_ns"] + c["aifs_ns"] + c["slots_left"] * SLOT_NS
+        c["due_ns"] = FOREVER_NS if s["busy"] else max(after_backoff_ns, now_ns)
+    if c["due_ns"] != FOREVER_NS:
         _schedule(c, heap, meta, station, ac)
 
 
 @njit(cache=True)
 def _restart(c, backoffs, backoff_cw, meta, now_ns: int) -> None:
     """After a transmission attempt: a new backoff, counted once the node's medium is idle again."""
-    c.counting = True
-    c.slots_left = draw_backoff(c, backoffs, backoff_cw, meta)
-    c.gap_start_ns, c.due_ns = now_ns, FOREVER_NS
-    c.generation += 1
+    c["counting"] = True
+    c["slots_left"] = draw_backoff(c, backoffs, backoff_cw, meta)
+    c["gap_start_ns"], c["due_ns"] = now_ns, FOREVER_NS
 
 
 @njit(cache=True)
@@ -109,15 +105,15 @@ def begin_transmission(counters, backoffs, backoff_cw, meta, station: int, now_n
     winner = -1
     for ac in range(counters.shape[1]):
         c = counters[station, ac]
-        if c.counting and c.queued > 0 and c.due_ns == now_ns:
+        if c["counting"] and c["queued"] > 0 and c["due_ns"] == now_ns:
             winner = ac
     for ac in range(winner):  # internal collision: as after an unsuccessful attempt
         c = counters[station, ac]
-        if c.counting and c.queued > 0 and c.due_ns == now_ns:
-            c.cw = min(2 * c.cw + 1, c.cw_max)
+        if c["counting"] and c["queued"] > 0 and c["due_ns"] == now_ns:
+            c["cw"] = min(2 * c["cw"] + 1, c["cw_max"])
             _restart(c, backoffs, backoff_cw, meta, now_ns)
     c = counters[station, winner]
-    c.cw = c.cw_min  # broadcast: no acknowledgement, no retry
+    c["cw"] = c["cw_min"]  # broadcast: no acknowledgement, no retry
     _restart(c, backoffs, backoff_cw, meta, now_ns)
     return winner
 
@@ -126,7 +122,7 @@ def begin_transmission(counters, backoffs, backoff_cw, meta, station: int, now_n
 def take_head(counters, queues, station: int, ac: int) -> tuple[int, int]:
     """Take the frame at the head of a queue: (frame id, airtime)."""
     c = counters[station, ac]
-    slot = queues[station, ac, c.head]
-    c.head = (c.head + 1) % queues.shape[2]
-    c.queued -= 1
-    return slot.frame_id, slot.airtime_ns
+    slot = queues[station, ac, c["head"]]
+    c["head"] = (c["head"] + 1) % queues.shape[2]
+    c["queued"] -= 1
+    return slot["frame_id"], slot["airtime_ns"]

@@ -8,31 +8,31 @@ from __future__ import annotations
 
 from numba import njit
 
-from radios.ieee80211p.state import PRIORITY_SHIFT
+from radios.ieee80211p.state import EVENT_KINDS, PRIORITY_SHIFT
 
 
 @njit(cache=True)
 def _before(heap, i, j) -> bool:
     a, b = heap[i], heap[j]
-    return a.time_ns < b.time_ns or (a.time_ns == b.time_ns and a.order < b.order)
+    return a["time_ns"] < b["time_ns"] or (a["time_ns"] == b["time_ns"] and a["order"] < b["order"])
 
 
 @njit(cache=True)
 def _swap(heap, i, j) -> None:
-    t, o, k, r, g = heap[i].time_ns, heap[i].order, heap[i].kind, heap[i].ref, heap[i].generation
-    heap[i].time_ns, heap[i].order, heap[i].kind = heap[j].time_ns, heap[j].order, heap[j].kind
-    heap[i].ref, heap[i].generation = heap[j].ref, heap[j].generation
-    heap[j].time_ns, heap[j].order, heap[j].kind, heap[j].ref, heap[j].generation = t, o, k, r, g
+    a, b = heap[i], heap[j]
+    a["time_ns"], b["time_ns"] = b["time_ns"], a["time_ns"]
+    a["order"], b["order"] = b["order"], a["order"]
+    a["event"], b["event"] = b["event"], a["event"]
 
 
 @njit(cache=True)
-def push(heap, meta, time_ns: int, priority: int, sequence: int, kind: int, ref: int, generation: int) -> None:
-    """Add an event; equal times are ordered by priority, then by sequence number."""
-    i = meta[0].heap_size
-    meta[0].heap_size = i + 1
+def push(heap, meta, time_ns: int, priority: int, sequence: int, kind: int, ref: int) -> None:
+    """Add an event of a kind about `ref` (a row, a station, a counter); equal times are ordered by priority,
+    then by sequence number."""
+    i = meta[0]["heap_size"]
+    meta[0]["heap_size"] = i + 1
     e = heap[i]
-    e.time_ns, e.order, e.kind, e.ref, e.generation = (time_ns, (priority << PRIORITY_SHIFT) | sequence, kind,
-                                                       ref, generation)
+    e["time_ns"], e["order"], e["event"] = time_ns, (priority << PRIORITY_SHIFT) | sequence, ref * EVENT_KINDS + kind
     while i > 0:
         parent = (i - 1) // 2
         if not _before(heap, i, parent):
@@ -44,8 +44,8 @@ def push(heap, meta, time_ns: int, priority: int, sequence: int, kind: int, ref:
 @njit(cache=True)
 def pop(heap, meta) -> None:
     """Remove the earliest event (read it at heap[0] first)."""
-    n = meta[0].heap_size - 1
-    meta[0].heap_size = n
+    n = meta[0]["heap_size"] - 1
+    meta[0]["heap_size"] = n
     _swap(heap, 0, n)
     i = 0
     while True:

@@ -38,45 +38,18 @@ from radios.ieee80211p.finished import Finished, take_finished
 from radios.ieee80211p.frames import AccessCategory, Frame, Reason
 from radios.ieee80211p.geometry import near_table
 from radios.ieee80211p.phy import airtime_ns, noise_floor_dbm
+from radios.ieee80211p.queues import queued_ids, replace_or_refuse, same_key_slot
+from radios.ieee80211p.radio import Radio
 from radios.ieee80211p.records import Records
-from radios.ieee80211p.runner import CoreRunner
+from radios.ieee80211p.runner import CoreRunner, generators
 from radios.ieee80211p.spatial import SpatialGrid
 from radios.units import NS_PER_S, SPEED_OF_LIGHT_M_S, dbm_to_mw
 
 Delivery = tuple[Frame, np.ndarray, np.ndarray, np.ndarray]  # frame, receiver ids, rx_power_dbm, rx_end_ns
 DeliveryHook = Callable[[Frame, np.ndarray, np.ndarray, np.ndarray], None]
-ReceiveCallback = Callable[[Frame, float, int], None]
 
 INTERFERENCE_MARGIN_DB = 10.0  # signals weaker than noise - 10 dB are ignored
-
-
-class Radio:
-    """A node's 802.11p interface: `send(payload, ac)`; set `on_receive` to hear decoded frames."""
-
-    __slots__ = ("_medium", "_on_receive", "_station", "node_id", "removed")
-
-    def __init__(self, medium: Medium, node_id: int, station: int) -> None:
-        self._medium = medium
-        self._station = station
-        self._on_receive: ReceiveCallback | None = None
-        self.node_id = node_id
-        self.removed = False
-
-    @property
-    def on_receive(self) -> ReceiveCallback | None:
-        """fn(frame, rx_power_dbm, time_ns), called for each frame this node decodes."""
-        return self._on_receive
-
-    @on_receive.setter
-    def on_receive(self, fn: ReceiveCallback | None) -> None:
-        self._on_receive = fn
-        self._medium._listen(self._station, fn is not None)
-
-    def send(self, payload: bytes, ac: AccessCategory = AccessCategory.BE,
-             replace_key: Hashable | None = None) -> Frame:
-        """Queue a broadcast of these payload bytes; a queued frame with the same replace_key is replaced."""
-        return self._medium._send(self, payload, ac if type(ac) is AccessCategory else AccessCategory(ac),
-                                  replace_key)
+SETTLE_EVERY = 512  # transmissions: frames that ended are decided, recorded and delivered in batches
 
 
 class Medium:
@@ -86,7 +59,7 @@ class Medium:
                  config: Ieee80211pConfig | None = None, initial_nodes: int = 64) -> None:
         self.env = env
         self.config = config = config or Ieee80211pConfig()
-        fading_rng, decoding_rng, backoff_rng = _generators(rng, 3)
+        fading_rng, decoding_rng, backoff_rng = generators(rng, 3)
         phy = config.phy
         eirp_dbm = phy.tx_power_dbm + 2.0 * phy.antenna_gain_dbi
         self._tx_mw = float(dbm_to_mw(eirp_dbm))
@@ -128,15 +101,27 @@ class Medium:
         return self._records
 
     def advance(self) -> None:
-        """Run the channel up to now: frames that went on air, ended and were decided meanwhile."""
+        """Run the channel up to now, and record, decide and deliver what ended meanwhile."""
+        self._run(settle=True)
+
+    def _run(self, settle: bool, send: tuple[int, int, int, int] = (-1, 0, 0, 0)) -> None:
+        """Run the core up to now (queueing a frame first: station, access category, frame id, airtime);
+        settle the frames that ended when asked to, when callbacks are due at their exact time, or once enough
+        have piled up (they are settled in batches)."""
         now = self.env.now
         if self._grid_dirty:
             self._rebuild_grid()
-        self.core.advance(now)
-        self._record_transmissions()
-        if self.core.meta[0]["oldest_tx"] < self.core.meta[0]["next_tx"]:
-            self._receive(take_finished(self.core, self.decider, self._frames, now))
-        self._schedule_wake()
+        wake = self.core.run(now, self._exact_callbacks(), *send)
+        m = self.core.meta[0]
+        settle = settle or self._exact_callbacks() or m["next_tx"] - m["oldest_tx"] >= SETTLE_EVERY
+        if settle:
+            self._record_transmissions()
+            if m["oldest_tx"] < m["next_tx"]:
+                self._receive(take_finished(self.core, self.decider, self._frames, now))
+        self._schedule_wake(wake)
+
+    def _exact_callbacks(self) -> bool:
+        return self.on_delivery is not None or self._listeners > 0
 
     def take_deliveries(self) -> list[Delivery]:
         """The frames decoded somewhere since the last call, in the order they ended (from the first call on:
@@ -175,7 +160,7 @@ class Medium:
         self.advance()
         station = self._station_of.pop(node_id)
         now = self.env.now
-        for frame_id in self._queued_ids(station):
+        for frame_id in queued_ids(self.core, station):
             self._records.drop(self._frames.pop(frame_id), Reason.NODE_REMOVED, now)
         self._past_nodes.append((node_id, int(self._joined_ns[station]), now, self._busy_ns(station, now)))
         c = self.core
@@ -241,49 +226,25 @@ class Medium:
             raise ValueError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD_BYTES}-byte maximum")
         if math.isnan(self._xy[radio._station, 0]):
             raise RuntimeError(f"node {radio.node_id} sends but its position was never set")
-        self.advance()
         now = self.env.now
         frame = Frame(self._next_frame_id, radio.node_id, payload, ac, now, replace_key)
         self._next_frame_id += 1
-        dropped = self._replace_or_refuse(radio._station, frame)
+        station = radio._station
+        if self.core.counters[station, ac]["queued"] >= self.config.mac.queue_length or \
+                same_key_slot(self.core, self._frames, station, frame) is not None:
+            self._run(settle=False)  # frames may have left that queue for the air since the core last ran
+        airtime = airtime_ns(len(payload), self._rate_mbps)
+        dropped = replace_or_refuse(self.core, self._frames, station, frame, airtime)
         if dropped is not None:
             self._records.drop(dropped[0], dropped[1], now)
         else:
             self._frames[frame.frame_id] = frame
-            self.core.enqueue(radio._station, ac, frame.frame_id, airtime_ns(len(payload), self._rate_mbps), now)
-            self.core.advance(now)  # on air at once on an idle medium
-            self._schedule_wake()
+            self._run(False, (station, int(ac), frame.frame_id, airtime))
         return frame
 
-    def _queued_ids(self, station: int) -> list[int]:
-        """The frames queued at a node, by access category and in queue order."""
-        queues, counters = self.core.queues[station], self.core.counters[station]
-        size = queues.shape[1]
-        return [int(queues[ac, (counters[ac]["head"] + i) % size]["frame_id"])
-                for ac in range(queues.shape[0]) for i in range(int(counters[ac]["queued"]))]
-
-    def _replace_or_refuse(self, station: int, frame: Frame) -> tuple[Frame, Reason] | None:
-        """Put the frame in place of a queued one with the same replace key (returning that one), or refuse
-        it if its queue is full; None: it is to be queued."""
-        counter, queue = self.core.counters[station, frame.ac], self.core.queues[station, frame.ac]
-        if frame.replace_key is not None:
-            for i in range(int(counter["queued"])):
-                slot = (int(counter["head"]) + i) % queue.size
-                old = self._frames[int(queue[slot]["frame_id"])]
-                if old.replace_key == frame.replace_key:
-                    queue[slot] = (frame.frame_id, airtime_ns(len(frame.payload), self._rate_mbps))
-                    del self._frames[old.frame_id]
-                    self._frames[frame.frame_id] = frame
-                    return old, Reason.REPLACED
-        if counter["queued"] >= queue.size:
-            return frame, Reason.QUEUE_FULL
-        return None
-
-    def _schedule_wake(self) -> None:
+    def _schedule_wake(self, wake: int) -> None:
         """Keep one wake-up pending: at the next frame end or counter due with callbacks to call at their
         exact time; else at the latest event known (the run goes on until the channel's work is done)."""
-        exact = self.on_delivery is not None or self._listeners > 0
-        wake = self.core.next_wake_ns(earliest=exact)
         if wake < 0 or (self._wake_ns is not None and self._wake_ns <= wake):
             return
         self._wake_ns = wake
@@ -292,7 +253,7 @@ class Medium:
     def _on_wake(self, _event: simpy.Event) -> None:
         if self._wake_ns == self.env.now:
             self._wake_ns = None
-        self.advance()
+        self._run(settle=False)
 
     # --- receiving ---------------------------------------------------------------------------------
 
@@ -385,10 +346,3 @@ def _finite(xy_m: object) -> np.ndarray:
     if not np.isfinite(xy).all():
         raise ValueError(f"positions must be finite metres, got {xy_m!r}")
     return xy
-
-
-def _generators(rng: np.random.SeedSequence | np.random.Generator, n: int) -> list[np.random.Generator]:
-    """Independent generators, one per purpose, from the seed sequence or generator given."""
-    if isinstance(rng, np.random.SeedSequence):
-        return [np.random.default_rng(s) for s in rng.spawn(n)]
-    return rng.spawn(n)

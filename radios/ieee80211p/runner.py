@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from radios.ieee80211p import access, core, state
+from radios.ieee80211p import core, state
 from radios.ieee80211p.constants import EDCA_PARAMETERS
 from radios.propagation.chain import Chain
 
@@ -38,28 +38,27 @@ class CoreRunner:
         m["tx_mw"], m["sensitivity_mw"], m["cca_threshold_mw"] = tx_mw, sensitivity_mw, cca_threshold_mw
         self._chain, self._fading_rng, self._backoff_rng = chain, fading_rng, backoff_rng
         self.fading = np.ones((GROUPS, BLOCK))
+        self.fading_used = np.zeros(GROUPS, np.int64)  # per group, the factors taken from its block
         self.backoffs, self.backoff_cw = np.zeros(0), np.zeros(0, np.int64)
         self._fixed_windows: list[int] | None = None
         self._logged_draws = 0
         self._refill_fading()
         self._refill_backoffs()
 
-    def advance(self, until_ns: int) -> None:
-        """Run the core's events up to and including until_ns."""
-        while core.advance(self.st, self.counters, self.queues, self.heap, self.meta, self.txs, self.rx, self.near,
-                           self.near_count, self.row_of, self.fading, self.backoffs, self.backoff_cw,
-                           until_ns) == core.NEED_ROOM:
+    def run(self, until_ns: int, earliest: bool, station: int = -1, ac: int = 0, frame_id: int = 0,
+            airtime_ns: int = 0) -> int:
+        """Advance the core to until_ns, first queueing a frame at `station` there if >= 0 (the caller has
+        checked its queue's bound); returns when the medium must look again (`core.next_wake_ns`, -1: never)."""
+        while True:
+            code, queued, wake = _direct(core.run)(
+                self.st, self.counters, self.queues, self.heap, self.meta, self.txs, self.rx, self.near,
+                self.near_count, self.row_of, self.fading, self.fading_used, self.backoffs, self.backoff_cw,
+                until_ns, station, ac, frame_id, airtime_ns, earliest)
+            station = -1 if queued else station
+            if code == core.DONE:
+                self._log_windows()
+                return wake
             self._make_room()
-        self._log_windows()
-
-    def enqueue(self, station: int, ac: int, frame_id: int, airtime_ns: int, now_ns: int) -> None:
-        """Queue a frame at a node (advanced to now, queue not full)."""
-        m = self.meta[0]
-        if m["heap_size"] + 1 > self.heap.size or m["backoff_used"] + 1 > m["backoff_size"]:
-            self._make_room()
-        access.enqueue(self.st, self.counters, self.queues, self.heap, self.meta, self.backoffs, self.backoff_cw,
-                       station, ac, frame_id, airtime_ns, now_ns)
-        self._log_windows()
 
     def fix_backoffs(self, slots: list[int]) -> list[int]:
         """Draw these backoffs (slot counts) in order instead of uniform ones; returns the list that gets
@@ -73,9 +72,6 @@ class CoreRunner:
         self._fixed_windows, self._logged_draws = [], 0
         return self._fixed_windows
 
-    def next_wake_ns(self, earliest: bool) -> int:
-        return int(core.next_wake_ns(self.heap, self.meta, self.txs, earliest))
-
     def grow(self, n_stations: int) -> None:
         old = self.st.size
         self.st = state.grown(self.st, n_stations, state.stations(n_stations))
@@ -87,7 +83,7 @@ class CoreRunner:
     def _make_room(self) -> None:
         m = self.meta[0]
         n = self.near.shape[1]
-        if m["heap_size"] + 2 * n + 4 * self.near.shape[0] + 8 > self.heap.size:
+        if m["heap_size"] + 4 * self.near.shape[0] + 8 > self.heap.size:
             self.heap = np.concatenate((self.heap, np.zeros(max(self.heap.size, 4 * n + 64), state.EVENT)))
         if m["next_tx"] - m["oldest_tx"] >= self.txs.size:
             self.txs = state.regrown_ring(self.txs, int(m["oldest_tx"]), int(m["next_tx"]), 2 * self.txs.size)
@@ -96,7 +92,7 @@ class CoreRunner:
             size *= 2
         if size > self.rx.size:
             self.rx = state.regrown_ring(self.rx, int(m["oldest_row"]), int(m["next_row"]), size)
-        if max(m["fading_used"]) + n > m["fading_size"]:
+        if self.fading_used.max() + n > m["fading_size"]:
             self._refill_fading()
         if m["backoff_used"] + 8 > m["backoff_size"]:
             self._refill_backoffs()
@@ -106,7 +102,8 @@ class CoreRunner:
         size = max(BLOCK, 2 * self.near.shape[1])
         if self._chain.has_random:
             self.fading = np.stack([self._chain.random_factors(g, size, self._fading_rng) for g in range(GROUPS)])
-        m["fading_used"], m["fading_size"] = 0, size
+        self.fading_used[:] = 0
+        m["fading_size"] = size
 
     def _refill_backoffs(self) -> None:
         m = self.meta[0]
@@ -118,7 +115,44 @@ class CoreRunner:
         self._logged_draws = 0
 
     def _log_windows(self) -> None:
+        if self._fixed_windows is None:
+            return
         used = int(self.meta[0]["backoff_used"])
-        if self._fixed_windows is not None and used > self._logged_draws:
-            self._fixed_windows.extend(self.backoff_cw[self._logged_draws:used].tolist())
+        self._fixed_windows.extend(self.backoff_cw[self._logged_draws:used].tolist())
         self._logged_draws = used
+
+
+def generators(rng: np.random.SeedSequence | np.random.Generator, n: int) -> list[np.random.Generator]:
+    """Independent generators, one per purpose, from the seed sequence or generator given."""
+    if isinstance(rng, np.random.SeedSequence):
+        return [np.random.default_rng(s) for s in rng.spawn(n)]
+    return rng.spawn(n)
+
+
+_ENTRY_POINTS: dict[object, object] = {}
+
+
+def _direct(function):
+    """The compiled entry point of a numba function that is always called with the same argument types: the
+    first call goes through numba's dispatcher (compiling it, or loading it from the cache), later ones skip
+    its per-call typing of every argument (tens of microseconds for structured arrays). Under
+    NUMBA_DISABLE_JIT=1 the plain function."""
+    entry = _ENTRY_POINTS.get(function)
+    if entry is not None:
+        return entry
+    signatures = getattr(function, "signatures", None)
+    if signatures is None:
+        return function
+    if len(signatures) != 1:
+        return _first_call(function)
+    entry = _ENTRY_POINTS[function] = function.overloads[signatures[0]].entry_point
+    return entry
+
+
+def _first_call(function):
+    """Call through the dispatcher until the function has its one compiled signature."""
+    def call(*args):
+        result = function(*args)
+        _ENTRY_POINTS.pop(function, None)
+        return result
+    return call

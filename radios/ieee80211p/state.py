@@ -24,6 +24,7 @@ LOCKED = 9
 # Heap event kinds, in their order at equal times: signals end (intervals are half-open), counters reach 0
 # (a signal arriving exactly at a slot boundary does not stop a transmission there), signals arrive.
 END, TX_END, DUE, ARRIVE = 0, 1, 2, 3
+EVENT_KINDS = 4  # an event is stored as ref * EVENT_KINDS + kind
 PRIORITY = (0, 0, 1, 2)
 PRIORITY_SHIFT = 56  # heap order key: priority above the sequence number (a row id, or station * 4 + ac)
 
@@ -33,28 +34,27 @@ STATION = np.dtype([
     ("max_interference_mw", np.float64), ("interference_due", np.bool_),  # not yet taken at the preamble end
     ("energy_mw", np.float64), ("signals", np.int64),
     ("busy", np.bool_), ("busy_since_ns", np.int64), ("idle_since_ns", np.int64), ("past_busy_ns", np.int64),
-])
+], align=True)
 COUNTER = np.dtype([
     ("aifs_ns", np.int64), ("cw", np.int64), ("cw_min", np.int64), ("cw_max", np.int64),
     ("counting", np.bool_), ("slots_left", np.int64), ("gap_start_ns", np.int64), ("due_ns", np.int64),
-    ("generation", np.int64), ("head", np.int64), ("queued", np.int64),
-])
-QUEUED = np.dtype([("frame_id", np.int64), ("airtime_ns", np.int64)])
-EVENT = np.dtype([("time_ns", np.int64), ("order", np.int64), ("kind", np.int64), ("ref", np.int64),
-                  ("generation", np.int64)])
+    ("head", np.int64), ("queued", np.int64),
+], align=True)
+QUEUED = np.dtype([("frame_id", np.int64), ("airtime_ns", np.int64)], align=True)
+EVENT = np.dtype([("time_ns", np.int64), ("order", np.int64), ("event", np.int64)], align=True)
 TRANSMISSION = np.dtype([("frame_id", np.int64), ("sender", np.int64), ("start_ns", np.int64),
                          ("airtime_ns", np.int64), ("finish_ns", np.int64), ("first_row", np.int64),
-                         ("receivers", np.int64), ("consumed", np.bool_)])
-RECEPTION = np.dtype([("station", np.int64), ("distance_m", np.float64), ("power_mw", np.float64),
-                      ("delay_ns", np.int64), ("status", np.int64), ("interference_mw", np.float64)])
+                         ("receivers", np.int64), ("consumed", np.bool_)], align=True)
+RECEPTION = np.dtype([("tx_id", np.int64), ("station", np.int64), ("distance_m", np.float64), ("power_mw", np.float64),
+                      ("delay_ns", np.int64), ("status", np.int64), ("interference_mw", np.float64)], align=True)
 NEAR = np.dtype([("station", np.int64), ("distance_m", np.float64), ("delay_ns", np.int64),
-                 ("median_mw", np.float64), ("group", np.int64)])
+                 ("median_mw", np.float64), ("group", np.int64)], align=True)
 #: counts and cursors; `fixed_backoffs`: the backoff draws are slot counts, not uniforms (tests)
 META = np.dtype([("heap_size", np.int64), ("next_tx", np.int64), ("next_row", np.int64),
                  ("oldest_tx", np.int64), ("oldest_row", np.int64), ("backoff_used", np.int64),
-                 ("backoff_size", np.int64), ("fixed_backoffs", np.bool_), ("fading_used", np.int64, 2),
-                 ("fading_size", np.int64), ("now_ns", np.int64), ("tx_mw", np.float64),
-                 ("sensitivity_mw", np.float64), ("cca_threshold_mw", np.float64)])
+                 ("backoff_size", np.int64), ("fixed_backoffs", np.bool_), ("fading_size", np.int64),
+                 ("now_ns", np.int64), ("latest_finish_ns", np.int64), ("tx_mw", np.float64),
+                 ("sensitivity_mw", np.float64), ("cca_threshold_mw", np.float64)], align=True)
 
 
 def stations(n: int) -> np.ndarray:
