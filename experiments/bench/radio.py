@@ -2,10 +2,12 @@
 
 100 and 200 nodes evenly spaced over 1000 m, all beaconing 200-byte frames at 10 Hz for 20 s simulated,
 log-distance path loss (exponent 2) with Nakagami m = 3 fading (the ns-3 reference workload). Prints, per
-size, the median wall time of several runs and the cost per frame; then the growth of the cost from 100
-to 200 nodes (target <= 2.5x). With an ns-3 reference program (`--ns3 PATH`, or the environment variable
-NS3_REF80211P), each size is also run there, as `PATH --nodes=N --duration=S`, and timed the same way, in
-turn with ours so that the machine's load hits both alike; ours must be >= 20x faster at 100 nodes.
+size, the median wall time of several runs, the cost per frame and per reception (a frame at a node within its
+interference range, which senses it); then the cost per reception at 200 nodes over that at 100 (target <= 1.25x:
+nothing superlinear in the nodes; at 200 nodes there are 4x the receptions). With an ns-3 reference program
+(`--ns3 PATH`, or the environment variable NS3_REF80211P), each size is also run there, as
+`PATH --nodes=N --duration=S`, and timed the same way, in turn with ours so that the machine's load hits both
+alike; ours must be >= 25x faster at 100 nodes.
 """
 
 from __future__ import annotations
@@ -28,8 +30,8 @@ from radios.ieee80211p.medium import Medium
 
 SIZES = (100, 200)
 LENGTH_M, INTERVAL_S, PAYLOAD_BYTES = 1000.0, 0.1, 200
-TARGET_GROWTH = 2.5  # cost at 200 nodes over cost at 100
-TARGET_VS_NS3 = 20.0  # ns-3 wall time over ours, at 100 nodes
+TARGET_GROWTH = 1.25  # cost per reception at 200 nodes over that at 100
+TARGET_VS_NS3 = 25.0  # ns-3 wall time over ours, at 100 nodes
 NS3_VARIABLE = "NS3_REF80211P"
 
 
@@ -59,6 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"radio bench: line of {LENGTH_M:g} m, {1 / INTERVAL_S:g} Hz, {PAYLOAD_BYTES} B, "
           f"log-distance n=2 + Nakagami m=3, {args.duration:g} s simulated, median of {args.repeats}")
     wall: dict[int, float] = {}
+    per_reception: dict[int, float] = {}
     ns3: dict[int, float] = {}
     for nodes in SIZES:
         xs = np.linspace(0.0, LENGTH_M, nodes)
@@ -74,14 +77,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 ns3_samples.append(ns3_wall_s(args.ns3, nodes, args.duration))
         median_s = wall[nodes] = statistics.median(samples)
         frames = last[0].records.transmissions()["frame_id"].size
-        line = (f"nodes={nodes} frames={frames} median_wall_s={median_s:.2f} "
-                f"us_per_frame={median_s / frames * 1e6:.0f} runs_s={' '.join(f'{s:.2f}' for s in samples)}")
+        receptions = sum(last[0].records.outcome_counts().values())
+        per_reception[nodes] = median_s / receptions
+        line = (f"nodes={nodes} frames={frames} receptions={receptions} median_wall_s={median_s:.2f} "
+                f"us_per_frame={median_s / frames * 1e6:.0f} us_per_reception={per_reception[nodes] * 1e6:.2f} "
+                f"runs_s={' '.join(f'{s:.2f}' for s in samples)}")
         if ns3_samples:
             ns3[nodes] = statistics.median(ns3_samples)
             line += f" ns3_wall_s={ns3[nodes]:.2f} ns3_over_ours={ns3[nodes] / median_s:.1f}"
         print(line)
-    growth = wall[200] / wall[100]
-    print(f"cost 200/100 nodes = {growth:.2f}x (target <= {TARGET_GROWTH:g}x: "
+    growth = per_reception[200] / per_reception[100]
+    print(f"cost per reception 200/100 nodes = {growth:.2f}x, wall {wall[200] / wall[100]:.2f}x "
+          f"(target <= {TARGET_GROWTH:g}x: "
           f"{'met' if growth <= TARGET_GROWTH else 'missed'})")
     if ns3:
         ratio = ns3[100] / wall[100]

@@ -72,6 +72,7 @@ def enqueue(st, counters, queues, heap, meta, backoffs, backoff_cw, station: int
     slot = queues[station, ac, (c["head"] + c["queued"]) % queues.shape[2]]
     slot["frame_id"], slot["airtime_ns"] = frame_id, airtime_ns
     c["queued"] += 1
+    meta[0]["queued"] += 1
     post_backoff_over = c["queued"] == 1 and c["due_ns"] <= now_ns
     if c["counting"] and not post_backoff_over:
         if c["queued"] == 1 and c["due_ns"] != FOREVER_NS:  # a post-transmission backoff still running
@@ -119,8 +120,9 @@ def begin_transmission(counters, backoffs, backoff_cw, meta, station: int, now_n
 
 
 @njit(cache=True)
-def take_head(counters, queues, station: int, ac: int) -> tuple[int, int]:
+def take_head(counters, queues, meta, station: int, ac: int) -> tuple[int, int]:
     """Take the frame at the head of a queue: (frame id, airtime)."""
+    meta[0]["queued"] -= 1
     c = counters[station, ac]
     slot = queues[station, ac, c["head"]]
     c["head"] = (c["head"] + 1) % queues.shape[2]

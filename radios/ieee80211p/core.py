@@ -207,7 +207,7 @@ def advance(st, counters, queues, heap, meta, txs, rx, near, near_count, row_of,
             c = counters[station, ac]
             if c["counting"] and c["queued"] > 0 and c["due_ns"] == now_ns:
                 winner = begin_transmission(counters, backoffs, backoff_cw, meta, station, now_ns)
-                frame_id, airtime_ns = take_head(counters, queues, station, winner)
+                frame_id, airtime_ns = take_head(counters, queues, meta, station, winner)
                 _transmit(st, counters, heap, meta, txs, rx, near, near_count, row_of, fading, fading_used, station,
                           frame_id, airtime_ns, now_ns)
     meta[0]["now_ns"] = max(meta[0]["now_ns"], until_ns)
@@ -220,15 +220,15 @@ def run(st, counters, queues, heap, meta, txs, rx, near, near_count, row_of, fad
         earliest: bool) -> tuple[int, bool, int]:
     """Advance to until_ns; then, if `station` >= 0, queue a frame there at until_ns and advance again (an idle
     medium sends it at once). Returns (DONE or NEED_ROOM, whether the frame was queued, `next_wake_ns`)."""
-    args = (st, counters, queues, heap, meta, txs, rx, near, near_count, row_of, fading, fading_used, backoffs,
-            backoff_cw, until_ns)
-    if advance(*args) == NEED_ROOM:
+    if advance(st, counters, queues, heap, meta, txs, rx, near, near_count, row_of, fading, fading_used, backoffs,
+               backoff_cw, until_ns) == NEED_ROOM:
         return NEED_ROOM, False, -1
     if station >= 0:
         if meta[0]["heap_size"] + 8 > heap.size or meta[0]["backoff_used"] + 8 > meta[0]["backoff_size"]:
             return NEED_ROOM, False, -1
         enqueue(st, counters, queues, heap, meta, backoffs, backoff_cw, station, ac, frame_id, airtime_ns, until_ns)
-        if advance(*args) == NEED_ROOM:
+        if advance(st, counters, queues, heap, meta, txs, rx, near, near_count, row_of, fading, fading_used,
+                   backoffs, backoff_cw, until_ns) == NEED_ROOM:
             return NEED_ROOM, True, -1
     return DONE, station >= 0, next_wake_ns(heap, meta, txs, earliest)
 
@@ -265,6 +265,7 @@ def leave(st, counters, txs, rx, meta, station: int, now_ns: int) -> None:
             r = rx[row % rx.size]
             if r["station"] == station and (r["status"] == LOCKED or r["status"] == PENDING):
                 r["status"] = _REMOVED
+    m["queued"] -= counters[station]["queued"].sum()
     join(st, counters, station)
     st[station]["alive"] = False
 

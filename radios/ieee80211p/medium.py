@@ -109,7 +109,7 @@ class Medium:
         settle the frames that ended when asked to, when callbacks are due at their exact time, or once enough
         have piled up (they are settled in batches)."""
         now = self.env.now
-        if self._grid_dirty:
+        if self._grid_dirty and (send[0] >= 0 or self.core.meta[0]["heap_size"] > 0):  # (else none can send)
             self._rebuild_grid()
         wake = self.core.run(now, self._exact_callbacks(), *send)
         m = self.core.meta[0]
@@ -245,27 +245,32 @@ class Medium:
     def _schedule_wake(self, wake: int) -> None:
         """Keep one wake-up pending: at the next frame end or counter due with callbacks to call at their
         exact time; else at the latest event known (the run goes on until the channel's work is done)."""
-        if wake < 0 or (self._wake_ns is not None and self._wake_ns <= wake):
+        if wake < self.env.now or (self._wake_ns is not None and self._wake_ns <= wake):
             return
         self._wake_ns = wake
         self.env.timeout(wake - self.env.now).callbacks.append(self._on_wake)
 
     def _on_wake(self, _event: simpy.Event) -> None:
-        if self._wake_ns == self.env.now:
-            self._wake_ns = None
-        self._run(settle=False)
+        if self._wake_ns != self.env.now:
+            return  # an earlier wake-up took its place
+        self._wake_ns = None
+        if self._exact_callbacks() or self.core.meta[0]["queued"] > 0:
+            self._run(settle=False)
+        elif self.core.latest_ns() > self.env.now:  # nothing queued: no frame can go on air before the next
+            self._schedule_wake(self.core.latest_ns())  # send; the work known may wait for the next look
 
     # --- receiving ---------------------------------------------------------------------------------
 
     def _record_transmissions(self) -> None:
         """The frames that went on air since the last look, in the order they did."""
-        txs = self.core.txs
-        for tx_id in range(self._recorded_tx, int(self.core.meta[0]["next_tx"])):
-            tx = txs[tx_id % txs.size]
-            frame = self._frames[int(tx["frame_id"])]
-            frame.tx_start_ns = int(tx["start_ns"])
-            self._records.transmission(frame, int(tx["airtime_ns"]))
-        self._recorded_tx = int(self.core.meta[0]["next_tx"])
+        txs, next_tx = self.core.txs, int(self.core.meta[0]["next_tx"])
+        new = txs[np.arange(self._recorded_tx, next_tx) % txs.size]
+        for frame_id, start_ns, airtime in zip(*(new[c].tolist() for c in ("frame_id", "start_ns", "airtime_ns")),
+                                               strict=True):
+            frame = self._frames[frame_id]
+            frame.tx_start_ns = start_ns
+            self._records.transmission(frame, airtime)
+        self._recorded_tx = next_tx
 
     def _receive(self, done: Finished) -> None:
         """Record the receptions of frames that ended and hand over the decoded ones."""

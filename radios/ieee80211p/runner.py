@@ -60,6 +60,10 @@ class CoreRunner:
                 return wake
             self._make_room()
 
+    def latest_ns(self) -> int:
+        """The latest event the core knows of, without running it (-1: none ahead)."""
+        return int(_direct(core.next_wake_ns)(self.heap, self.meta, self.txs, False))
+
     def fix_backoffs(self, slots: list[int]) -> list[int]:
         """Draw these backoffs (slot counts) in order instead of uniform ones; returns the list that gets
         the contention window of every draw made from then on (a test's handle on channel access)."""

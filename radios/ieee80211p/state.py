@@ -49,8 +49,9 @@ RECEPTION = np.dtype([("tx_id", np.int64), ("station", np.int64), ("distance_m",
                       ("delay_ns", np.int64), ("status", np.int64), ("interference_mw", np.float64)], align=True)
 NEAR = np.dtype([("station", np.int64), ("distance_m", np.float64), ("delay_ns", np.int64),
                  ("median_mw", np.float64), ("group", np.int64)], align=True)
-#: counts and cursors; `fixed_backoffs`: the backoff draws are slot counts, not uniforms (tests)
-META = np.dtype([("heap_size", np.int64), ("next_tx", np.int64), ("next_row", np.int64),
+#: counts (`queued`: the frames in every queue) and cursors; `fixed_backoffs`: the backoff draws are slot
+#: counts, not uniforms (tests)
+META = np.dtype([("heap_size", np.int64), ("queued", np.int64), ("next_tx", np.int64), ("next_row", np.int64),
                  ("oldest_tx", np.int64), ("oldest_row", np.int64), ("backoff_used", np.int64),
                  ("backoff_size", np.int64), ("fixed_backoffs", np.bool_), ("fading_size", np.int64),
                  ("now_ns", np.int64), ("latest_finish_ns", np.int64), ("tx_mw", np.float64),

@@ -10,7 +10,8 @@ import pytest
 from experiments.bench.__main__ import main
 from experiments.cli import run_cli
 
-SIZE_LINE = r"nodes=(\d+) frames=(\d+) median_wall_s=([\d.]+) us_per_frame=(\d+) runs_s=[\d. ]+"
+SIZE_LINE = (r"nodes=(\d+) frames=(\d+) receptions=(\d+) median_wall_s=([\d.]+) us_per_frame=(\d+) "
+             r"us_per_reception=([\d.]+) runs_s=[\d. ]+")
 
 
 def test_short_bench_prints_one_line_per_size_and_the_growth(capsys: pytest.CaptureFixture[str],
@@ -21,11 +22,13 @@ def test_short_bench_prints_one_line_per_size_and_the_growth(capsys: pytest.Capt
     assert lines[0].startswith("radio bench: line of 1000 m, 10 Hz, 200 B")
     sizes = [re.fullmatch(SIZE_LINE, line).groups() for line in lines[1:3]]
     assert [s[:2] for s in sizes] == [("100", "200"), ("200", "400")]
-    reported = re.fullmatch(r"cost 200/100 nodes = ([\d.]+)x \(target <= 2.5x: (met|missed)\)", lines[3])
-    half = 0.005  # the wall times are printed to two decimals
-    low = (float(sizes[1][2]) - half) / (float(sizes[0][2]) + half)
-    high = (float(sizes[1][2]) + half) / (float(sizes[0][2]) - half)
+    reported = re.fullmatch(r"cost per reception 200/100 nodes = ([\d.]+)x, wall ([\d.]+)x "
+                            r"\(target <= 1.25x: (met|missed)\)", lines[3])
+    half = 0.005  # the costs are printed to two decimals
+    low = (float(sizes[1][5]) - half) / (float(sizes[0][5]) + half)
+    high = (float(sizes[1][5]) + half) / (float(sizes[0][5]) - half)
     assert low - 0.005 <= float(reported.group(1)) <= high + 0.005
+    assert int(sizes[1][2]) > 3 * int(sizes[0][2])  # about 4x the receptions at twice the nodes
     assert lines[4] == "ns-3: not run (give --ns3 PATH or set NS3_REF80211P)"
 
 
@@ -35,7 +38,7 @@ def test_an_ns3_program_is_timed_beside_ours(capsys: pytest.CaptureFixture[str],
     assert run_cli("experiments.bench", main, ["radio", "--duration", "0.2", "--repeats", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert all(re.fullmatch(SIZE_LINE + r" ns3_wall_s=[\d.]+ ns3_over_ours=[\d.]+", line) for line in lines[1:3])
-    assert re.fullmatch(r"ns-3 / ours at 100 nodes = [\d.]+x \(target >= 20x: (met|missed)\)", lines[4])
+    assert re.fullmatch(r"ns-3 / ours at 100 nodes = [\d.]+x \(target >= 25x: (met|missed)\)", lines[4])
 
 
 @pytest.mark.parametrize(("argv", "error"), [
