@@ -2,10 +2,9 @@
 frames are broadcast with EDCA and received through the PHY model.
 
 Time is integer nanoseconds (`env.now`). Channel access, carrier sense and locks run in a sequential core
-with its own event heap (`core`), advanced lazily to `env.now` whenever the medium is used (a send, a node
-joining or leaving, positions, records, metrics); SimPy sees at most one wake-up of the medium pending, at
-the next time a callback is due (or, without callbacks, at the latest event known, so that a run lasts
-until the channel's work is done). Frames that have ended are decided, recorded and delivered in batches.
+(`core`) advanced lazily to `env.now` whenever the medium is used (a send, a node joining or leaving,
+positions, records, metrics); SimPy sees at most one wake-up pending: the next time a callback is due, or
+while frames are queued the latest event known. Ended frames are decided, recorded and delivered in batches.
 
 Delivery. When a frame has ended at every in-range receiver (at `max(rx_end_ns)` over them), the
 medium calls (at that instant when these callbacks are set; `take_deliveries()` instead hands the same
@@ -15,8 +14,8 @@ those receivers that set one (time_ns is that receiver's own end of reception). 
 a frame before its exact end of reception; a receiver may learn of it up to the spread of propagation
 delays (at most a few microseconds within a few kilometres) after it.
 
-Nodes. Each radio is a station: a dense index (reused once its node has left and no signal row can hold
-it) into the per-node arrays of the PHY and the MAC. A node that joins hears, and senses, only the frames
+Nodes. Each radio is a station: a dense index (reused once its node has left and every frame that may hold
+it is decided) into the core's per-node arrays. A node that joins hears, and senses, only the frames
 that go on air after it joined; a frame's received powers and delays are fixed by the positions when it
 goes on air. Records (`medium.records`) hold every transmission, every (frame, in-range receiver) outcome
 and every dropped frame; `channel_busy_ratio()` gives each node's sensed busy time.
