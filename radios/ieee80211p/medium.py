@@ -193,8 +193,6 @@ class Medium:
         assert radio is not None
         return radio
 
-    # --- metrics -----------------------------------------------------------------------------------
-
     def channel_busy_ratio(self) -> dict[str, np.ndarray]:
         """Per node (present and past): time observed, time the medium was sensed busy, their ratio."""
         self.advance()
@@ -314,8 +312,6 @@ class Medium:
         self.core.row_of[:] = -1
         self.core.row_of[stations] = np.arange(stations.size)
         self._grid_dirty = False
-
-    # --- stations -----------------------------------------------------------------------------------
 
     def _take_station(self) -> int:
         oldest = int(self.core.meta[0]["oldest_tx"])  # every transmission before it is decided and taken
