@@ -322,15 +322,17 @@ class FleetApplication:
         if not keep.all():
             lost = ~keep
             self.comm_metrics.dropped(path[message[lost]], receivers[lost] < 0, senders[lost] < 0)
-        if not keep.any():
+            receivers, senders, message, arrival_ns = receivers[keep], senders[keep], message[keep], arrival_ns[keep]
+        if not receivers.size:
             return
-        receivers, senders, message, arrival_ns = receivers[keep], senders[keep], message[keep], arrival_ns[keep]
-        # Columns are read once per message and then spread to the pairs (a frame has many receivers).
         timestamp_ns = messages["timestamp_ns"][message]
         path = path[message]
         self.comm_metrics.delivered(arrival_ns - timestamp_ns, path)
-        values = np.stack([messages[name] for name in FIELDS])[:, message]
-        self.knowledge.store(receivers, senders, timestamp_ns, arrival_ns, messages["road"][message], path, values)
+        # Only what the table keeps is read further: the newest message per (receiver, sender).
+        new = self.knowledge.newest(receivers, senders, timestamp_ns)
+        row = message[new]
+        self.knowledge.write(receivers[new], senders[new], timestamp_ns[new], arrival_ns[new], messages["road"][row],
+                             path[new], np.stack([messages[name][row] for name in FIELDS]))
         self.federation.received(receivers, message, q)
 
     def message_age_ns(self, receiver: str, sender: str, now_ns: int) -> int | None:

@@ -37,6 +37,9 @@ class Knowledge:
         self.road = np.zeros((capacity, capacity), dtype=np.int8)
         self.path = np.zeros((capacity, capacity), dtype=np.int8)
         self.values = np.zeros((len(FIELDS), capacity, capacity))
+        # Scratch of `newest`, flat over cells, back at NEVER / -1 between calls.
+        self._newest_ns = np.full(capacity * capacity, NEVER, dtype=np.int64)
+        self._newest_at = np.full(capacity * capacity, -1, dtype=np.intp)
 
     @property
     def capacity(self) -> int:
@@ -53,6 +56,8 @@ class Knowledge:
         self.road = np.pad(self.road, pad)
         self.path = np.pad(self.path, pad)
         self.values = np.pad(self.values, ((0, 0), *pad))
+        self._newest_ns = np.full(capacity * capacity, NEVER, dtype=np.int64)
+        self._newest_at = np.full(capacity * capacity, -1, dtype=np.intp)
 
     def forget(self, slots: np.ndarray) -> None:
         """A slot changes hands: nothing known by it, nothing known about it."""
@@ -66,29 +71,38 @@ class Knowledge:
 
         `values` is (len(FIELDS), m). Per cell the newest timestamp wins, whatever the order given.
         """
+        receivers, senders = np.asarray(receivers, dtype=np.intp), np.asarray(senders, dtype=np.intp)
+        kept = self.newest(receivers, senders, timestamp_ns)
+        self.write(receivers[kept], senders[kept], np.asarray(timestamp_ns)[kept], np.asarray(arrival_ns)[kept],
+                   np.asarray(road)[kept], np.asarray(path)[kept], np.asarray(values)[:, kept])
+
+    def newest(self, receivers: np.ndarray, senders: np.ndarray, timestamp_ns: np.ndarray) -> np.ndarray:
+        """Positions (ascending) of the deliveries that `store` writes: per (receiver, sender) cell the newest
+        of the batch (of equal timestamps, the last given), if newer than what the cell holds. Running maxima
+        over the cells (`np.maximum.at` into two scratch tables, reset after), no sort."""
+        cell = np.asarray(receivers, dtype=np.intp) * self.capacity + np.asarray(senders, dtype=np.intp)
+        timestamp_ns = np.asarray(timestamp_ns, dtype=np.int64)
+        order = np.flatnonzero(timestamp_ns > self.timestamp_ns.take(cell))
+        np.maximum.at(self._newest_ns, cell[order], timestamp_ns[order])
+        order = order[timestamp_ns[order] == self._newest_ns[cell[order]]]
+        np.maximum.at(self._newest_at, cell[order], order)
+        touched = cell[order]  # every cell the first pass raised holds one of these
+        order = order[self._newest_at[touched] == order]
+        self._newest_ns[touched] = NEVER
+        self._newest_at[touched] = -1
+        return order
+
+    def write(self, receivers: np.ndarray, senders: np.ndarray, timestamp_ns: np.ndarray, arrival_ns: np.ndarray,
+              road: np.ndarray, path: np.ndarray, values: np.ndarray) -> None:
+        """Overwrite distinct cells (e.g. those `newest` chose) with these messages; `values` is (len(FIELDS), m)."""
         cap = self.capacity
         cell = np.asarray(receivers, dtype=np.intp) * cap + np.asarray(senders, dtype=np.intp)
-        timestamp_ns = np.asarray(timestamp_ns, dtype=np.int64)
-        newer = timestamp_ns > self.timestamp_ns.take(cell)
-        if not newer.all():
-            keep = np.flatnonzero(newer)
-            cell, timestamp_ns = cell[keep], timestamp_ns[keep]
-            arrival_ns, road, path, values = (np.asarray(arrival_ns)[keep], np.asarray(road)[keep],
-                                              np.asarray(path)[keep], np.asarray(values)[:, keep])
-        if cell.size == 0:
-            return
-        # Per cell, the newest of this batch (of equal timestamps, the last given): one stable sort by
-        # cell, then timestamp, and the last row of every cell.
-        order = np.lexsort((timestamp_ns, cell))
-        cell = cell[order]
-        last = np.append(cell[1:] != cell[:-1], True)
-        order, cell = order[last], cell[last]
         # (flat cell indices into the C-ordered tables: put/take beat 2-D fancy indexing)
-        self.timestamp_ns.put(cell, timestamp_ns[order])
-        self.arrival_ns.put(cell, np.asarray(arrival_ns)[order])
-        self.road.put(cell, np.asarray(road)[order])
-        self.path.put(cell, np.asarray(path)[order])
-        self.values.reshape(len(FIELDS), cap * cap)[:, cell] = np.asarray(values)[:, order]
+        self.timestamp_ns.put(cell, timestamp_ns)
+        self.arrival_ns.put(cell, arrival_ns)
+        self.road.put(cell, road)
+        self.path.put(cell, path)
+        self.values.reshape(len(FIELDS), cap * cap)[:, cell] = values
 
     def fresh(self, rows: np.ndarray, now_ns: int, freshness_ns: int) -> np.ndarray:
         """(len(rows), capacity) mask: known, and generated at most `freshness_ns` ago."""

@@ -232,20 +232,30 @@ class RadioChannel:
         return out
 
     def _pairs(self, arrivals: list[Arrival]) -> tuple[Frames, np.ndarray, np.ndarray, np.ndarray]:
-        """The parsed rows of `arrivals`, which of them came through a relay (piggybacked, or a payload a
-        relay pushed for its sender), and their (receiver, row) pairs: every receiver of an arrival with
-        every row of its payloads."""
-        parsed = decode([p for a in arrivals for p in a.payloads], self._decoded)
-        relayed = parsed.relayed
-        if any(a.relayed is not None for a in arrivals):
-            by_payload = np.concatenate([np.zeros(len(a.payloads), bool) if a.relayed is None else a.relayed
-                                         for a in arrivals])
-            relayed = relayed | np.repeat(by_payload, parsed.sizes)
+        """The parsed rows of the distinct payloads of `arrivals` (the same bytes pulled by many receivers
+        are parsed and kept once; as many frames as distinct (payload, relayed) pairs), which of them came
+        through a relay (piggybacked, or a payload a relay pushed for its sender), and the (receiver, row)
+        pairs: every receiver of an arrival (an index into their concatenation) with every row of its
+        payloads, in that order."""
+        payloads = [p for a in arrivals for p in a.payloads]
+        pushed = None if all(a.relayed is None for a in arrivals) else np.concatenate(
+            [np.zeros(len(a.payloads), bool) if a.relayed is None else a.relayed for a in arrivals])
+        distinct: dict = {}
+        keys = payloads if pushed is None else zip(payloads, pushed.tolist(), strict=True)
+        frame = np.fromiter((distinct.setdefault(key, len(distinct)) for key in keys), np.int64, len(payloads))
+        parsed = decode(list(distinct) if pushed is None else [p for p, _ in distinct], self._decoded)
+        sizes = parsed.sizes
+        relayed = parsed.relayed if pushed is None else parsed.relayed | np.repeat(
+            np.fromiter((whole for _, whole in distinct), bool, len(distinct)), sizes)
         per_arrival = np.fromiter((len(a.payloads) for a in arrivals), dtype=np.int64, count=len(arrivals))
-        rows = np.bincount(np.repeat(np.arange(len(arrivals)), per_arrival), weights=parsed.sizes,
+        carried = sizes[frame]  # rows of each payload as received
+        rows = np.bincount(np.repeat(np.arange(len(arrivals)), per_arrival), weights=carried,
                            minlength=len(arrivals)).astype(np.int64)
         fanout = np.fromiter((a.receivers.size for a in arrivals), dtype=np.int64, count=len(arrivals))
-        receiver, record = frame_pairs(fanout, rows)
+        receiver, received = frame_pairs(fanout, rows)
+        # received row -> parsed row: the k-th row of a payload is the k-th of its distinct frame's
+        first = np.cumsum(carried) - carried
+        record = np.repeat(parsed.heads[frame] - first, carried)[received] + received
         return parsed, relayed, receiver, record
 
     def _hand_over(self, name: str, route: Route, arrivals: list[Arrival]) -> Deliveries:
@@ -256,30 +266,30 @@ class RadioChannel:
         direct = int(np.count_nonzero(~relayed[record]))
         self.handed_over[route] += direct
         self.handed_over[Route.RELAYED] += receiver.size - direct
-        receiver_ids = np.concatenate([a.receivers for a in arrivals])[receiver]
-        arrival_ns = np.concatenate([a.arrival_ns for a in arrivals])[receiver]
+        receivers = np.concatenate([a.receivers for a in arrivals])
         if self.config.relay:
             for target in self.technologies:
                 if target != name:
-                    self._queue_for_relay(receiver_ids, parsed, relayed, record, name, target)
-        return Deliveries(receiver_ids, parsed, record, arrival_ns, paths)
+                    self._queue_for_relay(receivers, receiver, parsed, relayed, record, name, target)
+        arrival_ns = np.concatenate([a.arrival_ns for a in arrivals])
+        return Deliveries(receivers[receiver], parsed, record, arrival_ns[receiver], paths)
 
-    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, relayed: np.ndarray, record: np.ndarray,
-                         source: str, target: str) -> None:
+    def _queue_for_relay(self, receivers: np.ndarray, receiver: np.ndarray, parsed: Frames, relayed: np.ndarray,
+                         record: np.ndarray, source: str, target: str) -> None:
         """Note who each relay among the receivers heard on `source`; queue for `target` the messages whose
-        sender it does not hear there itself (never a relayed one). Pair k: `receiver_ids[k]` got `record[k]`."""
-        rec = parsed.rows
-        relay = self._slots.slots_of(receiver_ids)
-        dual = (relay >= 0) & ~relayed[record]
-        obu = self.obu[relay[dual]]
-        dual[dual] = self._relays[obu] & self._carries[target][obu]
+        sender it does not hear there itself (never a relayed one). Pair k: node `receivers[receiver[k]]`
+        got row `record[k]`."""
+        relay_of = self._slots.slots_of(receivers)  # per receiver, before the pairs
+        obu = self.obu[relay_of]
+        dual = (relay_of >= 0) & self._relays[obu] & self._carries[target][obu]
         if not dual.any():
             return
-        relay, record = relay[dual], record[dual]
-        senders = self._slots.slots_of(rec["sender_id"])
-        known = senders[record] >= 0
-        relay, record = relay[known], record[known]
-        sender, ts = senders[record], rec["timestamp_ns"][record]
+        rec = parsed.rows
+        sender_of = self._slots.slots_of(rec["sender_id"])
+        pair = np.flatnonzero(dual[receiver] & ~relayed[record])
+        pair = pair[sender_of[record[pair]] >= 0]
+        relay, record = relay_of[receiver[pair]], record[pair]
+        sender, ts = sender_of[record], rec["timestamp_ns"][record]
         np.maximum.at(self._heard[source], (relay, sender), ts)
         last_other = self._heard[target][relay, sender]
         unheard = (last_other == NEVER) | (self.env.now - last_other > self._freshness_ns)
