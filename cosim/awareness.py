@@ -24,6 +24,19 @@ MESSAGE = np.dtype([("sender_id", "<u4"), ("timestamp_ns", "<i8")] + [(name, "<f
                    + [("road", "u1")])
 #: A frame carries at most this many piggybacked messages (their count travels as one byte).
 MAX_PIGGYBACK = 255
+#: A message as one opaque item of its size: what `take_rows` and `put_rows` copy.
+_ITEM = np.dtype((np.void, MESSAGE.itemsize))
+
+
+def take_rows(rows: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """`rows[index]` of MESSAGE rows, each copied whole (under fancy indexing numpy copies a structured item
+    field by field, some 50x slower than the 49 bytes at once)."""
+    return rows.view(_ITEM)[index].view(MESSAGE)
+
+
+def put_rows(table: np.ndarray, index: np.ndarray | tuple[np.ndarray, ...], rows: np.ndarray) -> None:
+    """`table[index] = rows` of MESSAGE rows, each copied whole (as `take_rows`)."""
+    table.view(_ITEM)[index] = rows.view(_ITEM)
 
 
 class RoadCode(IntEnum):
@@ -101,8 +114,8 @@ class Frames:
         rows = np.empty(int(sizes.sum()), MESSAGE)
         relayed = np.ones(rows.size, dtype=bool)
         relayed[starts] = False
-        rows[starts] = self.rows[heads]
-        rows[relayed] = relayed_rows
+        put_rows(rows, starts, take_rows(self.rows, heads))
+        put_rows(rows, relayed, relayed_rows)
         if self.q is None:
             return Frames(rows, relayed)
         q = self.q.of_rows(heads)

@@ -27,7 +27,7 @@ import numpy as np
 import simpy
 
 from cosim.appconfig import CommConfig
-from cosim.awareness import Frames
+from cosim.awareness import Frames, take_rows
 from cosim.channels import Deliveries, frame_pairs
 from cosim.codec import decode, encode, q_entry_room
 from cosim.fleet import NodeSlots
@@ -297,7 +297,8 @@ class RadioChannel:
         if forward.size == 0:
             return
         # copies of the rows: the relay keeps them, not the received frame
-        self.relays[f"relayed_to_{target}"].put(relay[forward], sender[forward], ts[forward], rec[record[forward]])
+        self.relays[f"relayed_to_{target}"].put(relay[forward], sender[forward], ts[forward],
+                                                take_rows(rec, record[forward]))
 
     # --- metrics ----------------------------------------------------------------------------------
 

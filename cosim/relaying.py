@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.awareness import MESSAGE, Frames
+from cosim.awareness import MESSAGE, Frames, put_rows, take_rows
 from cosim.codec import encode, piggyback_room
 
 EMPTY = np.iinfo(np.int64).min  # no message of that sender queued at that relay
@@ -61,6 +61,7 @@ class RelayQueues:
         self.timestamp_ns = np.full((0, 0), EMPTY, dtype=np.int64)
         self.entered = np.zeros((0, 0), dtype=np.int64)  # queueing order (a running count of messages queued)
         self.rows = np.zeros((0, 0), dtype=MESSAGE)
+        self._latest = np.full((0, 0), -1, dtype=np.int64)  # scratch of `put`, back at -1 between calls
         self.counts = RelayQueueCounts()
         self.forwarded = 0  # messages piggybacked
 
@@ -70,6 +71,7 @@ class RelayQueues:
         self.timestamp_ns = np.pad(self.timestamp_ns, pad, constant_values=EMPTY)
         self.entered = np.pad(self.entered, pad)
         self.rows = np.pad(self.rows, pad)
+        self._latest = np.pad(self._latest, pad, constant_values=-1)
 
     def open(self, slot: int) -> None:
         """A new relay: an empty queue."""
@@ -84,17 +86,20 @@ class RelayQueues:
         """Queue message `rows[i]` of `sender[i]` at `relay[i]`, in order (a later one of the same sender
         supersedes an earlier one, keeping its place in the queue)."""
         n = rows.size
-        key = relay * self.timestamp_ns.shape[1] + sender
-        _, first = np.unique(key, return_index=True)
-        _, last_reversed = np.unique(key[::-1], return_index=True)
-        last = n - 1 - last_reversed
-        r, s = relay[first], sender[first]
-        new = self.timestamp_ns[r, s] == EMPTY
-        self.entered[r[new], s[new]] = self.counts.queued + first[new]
+        at = np.arange(n)
+        empty = self.timestamp_ns[relay, sender] == EMPTY  # before this batch
+        entering = np.flatnonzero(empty)
+        r, s = relay[entering], sender[entering]
+        self.entered[r, s] = _LAST
+        np.minimum.at(self.entered, (r, s), self.counts.queued + entering)  # each sender's first entry
+        np.maximum.at(self._latest, (relay, sender), at)
+        last = np.flatnonzero(self._latest[relay, sender] == at)  # each (relay, sender)'s last entry
+        r, s = relay[last], sender[last]
+        self._latest[r, s] = -1
         self.timestamp_ns[r, s] = timestamp_ns[last]
-        self.rows[r, s] = rows[last]
+        put_rows(self.rows, (r, s), take_rows(rows, last))
         self.counts.queued += n
-        self.counts.superseded += n - int(np.count_nonzero(new))
+        self.counts.superseded += n - int(np.count_nonzero(empty[last]))
 
     def piggybacks(self, messages: Frames, slots: np.ndarray, send_ns: np.ndarray, own_bytes: np.ndarray,
                    relays: np.ndarray) -> dict[int, Piggyback]:
@@ -118,15 +123,16 @@ class RelayQueues:
         carrying = carried > 0
         payloads: list[bytes | None] = [None] * relays.size
         if carrying.any():
-            relayed = self.rows[relay_slots[which], senders]
+            relayed = take_rows(self.rows, (relay_slots[which], senders))
             frames = encode(messages.relaying(relays[carrying], relayed, carried[carrying]))
             for i, frame in zip(np.flatnonzero(carrying).tolist(), frames, strict=True):
                 payloads[i] = frame
-        bounds = np.cumsum(carried)[:-1]
-        return {k: Piggyback(payloads[i], s, t, stale, over_cap)
-                for i, (k, s, t, stale, over_cap) in enumerate(zip(
-                    relays.tolist(), np.split(senders, bounds), np.split(timestamp[which, senders], bounds),
-                    (queued - n_fresh).tolist(), (n_fresh - carried).tolist(), strict=True))
+        ends = np.cumsum(carried)
+        timestamps = timestamp[which, senders]
+        return {k: Piggyback(payloads[i], senders[end - n:end], timestamps[end - n:end], stale, over_cap)
+                for i, (k, n, end, stale, over_cap) in enumerate(zip(
+                    relays.tolist(), carried.tolist(), ends.tolist(), (queued - n_fresh).tolist(),
+                    (n_fresh - carried).tolist(), strict=True))
                 if queued[i]}
 
     def forward(self, slot: int, frame: bytes, piggyback: Piggyback | None, forwarded_ns: np.ndarray) -> bytes:
