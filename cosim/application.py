@@ -321,12 +321,12 @@ class FleetApplication:
         keep = (receivers >= 0) & (senders >= 0) & (receivers != senders)
         if not keep.all():
             lost = ~keep
-            self.comm_metrics.dropped(path[message[lost]], receivers[lost] < 0, senders[lost] < 0)
-            receivers, senders, message, arrival_ns = receivers[keep], senders[keep], message[keep], arrival_ns[keep]
+            self.comm_metrics.dropped(path[lost], receivers[lost] < 0, senders[lost] < 0)
+            receivers, senders, message, arrival_ns, path = (receivers[keep], senders[keep], message[keep],
+                                                             arrival_ns[keep], path[keep])
         if not receivers.size:
             return
         timestamp_ns = messages["timestamp_ns"][message]
-        path = path[message]
         self.comm_metrics.delivered(arrival_ns - timestamp_ns, path)
         # Only what the table keeps is read further: the newest message per (receiver, sender).
         new = self.knowledge.newest(receivers, senders, timestamp_ns)

@@ -22,7 +22,7 @@ from cosim.metrics import CommMetrics
 @dataclass(frozen=True, eq=False)
 class Deliveries:
     """(receiver, message) pairs: `receiver[k]` (a node id) got row `row[k]` of `messages` at
-    `arrival_ns[k]`; `path[j]` is how row j travelled."""
+    `arrival_ns[k]` by `path[k]` (a `Route`)."""
 
     receiver: np.ndarray
     messages: Frames
@@ -109,7 +109,8 @@ class OracleChannel(NoChannel):
         nodes = messages.rows["sender_id"]
         n = nodes.size
         self._sent.append(Deliveries(np.repeat(nodes, n), Frames.own(messages.rows), np.tile(np.arange(n), n),
-                                     np.full(n * n, now_ns, dtype=np.int64), np.full(n, Route.ORACLE, dtype=np.int8)))
+                                     np.full(n * n, now_ns, dtype=np.int64),
+                                     np.full(n * n, Route.ORACLE, dtype=np.int8)))
 
     def drain(self) -> list[Deliveries]:
         """Everything sent, delivered at its send instant."""

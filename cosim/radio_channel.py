@@ -233,22 +233,15 @@ class RadioChannel:
 
     def _pairs(self, arrivals: list[Arrival]) -> tuple[Frames, np.ndarray, np.ndarray, np.ndarray]:
         """The parsed rows of the distinct payloads of `arrivals` (the same bytes pulled by many receivers
-        are parsed and kept once; as many frames as distinct (payload, relayed) pairs), which of them came
-        through a relay (piggybacked, or a payload a relay pushed for its sender), and the (receiver, row)
-        pairs: every receiver of an arrival (an index into their concatenation) with every row of its
-        payloads, in that order."""
+        are parsed and kept once) and their (receiver, row) pairs: every receiver of an arrival (an index
+        into their concatenation) with every row of its payloads, in that order, and which pairs came through
+        a relay (a piggybacked row, or a payload a relay pushed for its sender)."""
         payloads = [p for a in arrivals for p in a.payloads]
-        pushed = None if all(a.relayed is None for a in arrivals) else np.concatenate(
-            [np.zeros(len(a.payloads), bool) if a.relayed is None else a.relayed for a in arrivals])
-        distinct: dict = {}
-        keys = payloads if pushed is None else zip(payloads, pushed.tolist(), strict=True)
-        frame = np.fromiter((distinct.setdefault(key, len(distinct)) for key in keys), np.int64, len(payloads))
-        parsed = decode(list(distinct) if pushed is None else [p for p, _ in distinct], self._decoded)
-        sizes = parsed.sizes
-        relayed = parsed.relayed if pushed is None else parsed.relayed | np.repeat(
-            np.fromiter((whole for _, whole in distinct), bool, len(distinct)), sizes)
+        distinct = {payload: i for i, payload in enumerate(dict.fromkeys(payloads))}
+        frame = np.fromiter(map(distinct.__getitem__, payloads), np.int64, len(payloads))
+        parsed = decode(list(distinct), self._decoded)
+        carried = parsed.sizes[frame]  # rows of each payload as received
         per_arrival = np.fromiter((len(a.payloads) for a in arrivals), dtype=np.int64, count=len(arrivals))
-        carried = sizes[frame]  # rows of each payload as received
         rows = np.bincount(np.repeat(np.arange(len(arrivals)), per_arrival), weights=carried,
                            minlength=len(arrivals)).astype(np.int64)
         fanout = np.fromiter((a.receivers.size for a in arrivals), dtype=np.int64, count=len(arrivals))
@@ -256,29 +249,34 @@ class RadioChannel:
         # received row -> parsed row: the k-th row of a payload is the k-th of its distinct frame's
         first = np.cumsum(carried) - carried
         record = np.repeat(parsed.heads[frame] - first, carried)[received] + received
-        return parsed, relayed, receiver, record
+        relayed = parsed.relayed[record]
+        if any(a.relayed is not None for a in arrivals):
+            pushed = np.concatenate([np.zeros(len(a.payloads), bool) if a.relayed is None else a.relayed
+                                     for a in arrivals])
+            relayed |= np.repeat(pushed, carried)[received]
+        return parsed, receiver, record, relayed
 
     def _hand_over(self, name: str, route: Route, arrivals: list[Arrival]) -> Deliveries:
         """The pairs of what arrived on technology `name`: a payload's head is its sender's own message, the
         rest piggybacked, unless the whole payload came through a relay (counted by path)."""
-        parsed, relayed, receiver, record = self._pairs(arrivals)
-        paths = np.where(relayed, Route.RELAYED, route).astype(np.int8)
-        direct = int(np.count_nonzero(~relayed[record]))
+        parsed, receiver, record, relayed = self._pairs(arrivals)
+        direct = int(np.count_nonzero(~relayed))
         self.handed_over[route] += direct
         self.handed_over[Route.RELAYED] += receiver.size - direct
         receivers = np.concatenate([a.receivers for a in arrivals])
         if self.config.relay:
             for target in self.technologies:
                 if target != name:
-                    self._queue_for_relay(receivers, receiver, parsed, relayed, record, name, target)
+                    self._queue_for_relay(receivers, receiver, parsed, record, relayed, name, target)
         arrival_ns = np.concatenate([a.arrival_ns for a in arrivals])
+        paths = np.where(relayed, Route.RELAYED, route).astype(np.int8)
         return Deliveries(receivers[receiver], parsed, record, arrival_ns[receiver], paths)
 
-    def _queue_for_relay(self, receivers: np.ndarray, receiver: np.ndarray, parsed: Frames, relayed: np.ndarray,
-                         record: np.ndarray, source: str, target: str) -> None:
+    def _queue_for_relay(self, receivers: np.ndarray, receiver: np.ndarray, parsed: Frames, record: np.ndarray,
+                         relayed: np.ndarray, source: str, target: str) -> None:
         """Note who each relay among the receivers heard on `source`; queue for `target` the messages whose
         sender it does not hear there itself (never a relayed one). Pair k: node `receivers[receiver[k]]`
-        got row `record[k]`."""
+        got row `record[k]`, relayed if `relayed[k]`."""
         relay_of = self._slots.slots_of(receivers)  # per receiver, before the pairs
         obu = self.obu[relay_of]
         dual = (relay_of >= 0) & self._relays[obu] & self._carries[target][obu]
@@ -286,7 +284,7 @@ class RadioChannel:
             return
         rec = parsed.rows
         sender_of = self._slots.slots_of(rec["sender_id"])
-        pair = np.flatnonzero(dual[receiver] & ~relayed[record])
+        pair = np.flatnonzero(dual[receiver] & ~relayed)
         pair = pair[sender_of[record[pair]] >= 0]
         relay, record = relay_of[receiver[pair]], record[pair]
         sender, ts = sender_of[record], rec["timestamp_ns"][record]
@@ -316,8 +314,8 @@ class RadioChannel:
         for technology in self.technologies.values():
             arrivals = technology.waiting()
             if any(a.payloads for a in arrivals):
-                _, relayed, _, record = self._pairs(arrivals)
-                paths = np.where(relayed, Route.RELAYED, technology.route)[record]
+                relayed = self._pairs(arrivals)[3]
+                paths = np.where(relayed, Route.RELAYED, technology.route)
                 waiting += np.bincount(paths, minlength=len(Route))
         return waiting
 

@@ -100,7 +100,7 @@ def test_no_information_reaches_a_vehicle_before_its_delivery(scenario_cache, se
             sent = d.messages.rows["timestamp_ns"][d.row]
             assert np.all(d.arrival_ns <= kernel.now_ns)  # handed over only once arrived
             latency = d.arrival_ns - sent
-            direct = d.path[d.row] == Route.DIRECT_80211P
+            direct = d.path == Route.DIRECT_80211P
             assert np.all(latency[direct] >= 40_000)  # at least preamble + SIGNAL on air
             assert np.all(latency[~direct] >= 5_000_000)  # at least n+4 TTIs after the SR/grant
             checked.append(latency.size)
