@@ -91,6 +91,11 @@ class RadioChannel:
         self.relays = {f"relayed_to_{name}": RelayQueues(freshness_ns, config.relay_max_messages,
                                                          technology.max_payload_bytes)
                        for name, technology in self.technologies.items()}
+        #: Per OBU type number, its radios in send order, each with the name and the queues of what relays
+        #: forward to it.
+        self._radios = [tuple((technology, f"relayed_to_{name}", self.relays[f"relayed_to_{name}"])
+                              for name, technology in self.technologies.items() if self._carries[name][obu])
+                        for obu in range(max(OBU_TECHNOLOGIES) + 1)]
         # Accounting (cosim.accounting): messages handed to the channel, those whose sender left before its
         # send time, the send times of the last batch (those after the end are pending), the relay queues'
         # fates, and the (receiver, message) pairs handed to the application, by path.
@@ -203,16 +208,15 @@ class RadioChannel:
 
     def _send(self, slot: int, frame: bytes, k: int, piggybacks: dict[str, dict[int, Piggyback]]) -> None:
         """Row `k`'s frame on each technology of its OBU, with what the relay (if it is one) forwards there."""
-        if self.node[slot] < 0:  # left the road before its send time
+        node = int(self.node[slot])
+        if node < 0:  # left the road before its send time
             self.sender_left += 1
             return
         self.to_radios += 1
-        node, obu = int(self.node[slot]), int(self.obu[slot])
-        for name, technology in self.technologies.items():
-            if self._carries[name][obu]:
-                queue = f"relayed_to_{name}"
-                payload = self.relays[queue].forward(slot, frame, piggybacks[queue].get(k), self._forwarded[slot])
-                technology.send(node, payload)
+        for technology, queue, queues in self._radios[self.obu[slot]]:
+            piggyback = piggybacks[queue].get(k)  # None: not a relay, or nothing queued
+            technology.send(node, frame if piggyback is None else
+                            queues.forward(slot, frame, piggyback, self._forwarded[slot]))
 
     # --- receiving --------------------------------------------------------------------------------
 

@@ -135,11 +135,10 @@ class RelayQueues:
                     (n_fresh - carried).tolist(), strict=True))
                 if queued[i]}
 
-    def forward(self, slot: int, frame: bytes, piggyback: Piggyback | None, forwarded_ns: np.ndarray) -> bytes:
-        """The relay's frame (`frame` if it had nothing queued); its queue empties, and the newest
-        timestamp it forwarded per sender (`forwarded_ns`, its row) is noted: a message is forwarded once."""
-        if piggyback is None:
-            return frame
+    def forward(self, slot: int, frame: bytes, piggyback: Piggyback, forwarded_ns: np.ndarray) -> bytes:
+        """The frame of relay `slot`, whose own frame is `frame`, with what it had queued (`piggyback`); its
+        queue empties, and the newest timestamp it forwarded per sender (`forwarded_ns`, its row) is noted:
+        a message is forwarded once."""
         self.timestamp_ns[slot] = EMPTY
         self.counts.stale += piggyback.stale
         self.counts.over_cap += piggyback.over_cap
