@@ -6,7 +6,8 @@ the oracle), (4) updates its Q-table with the federated model (Algorithm 2) of w
 received since its last update and is still fresh, and (5) chooses its next action, which
 the kernel applies every SUMO step with SUMO's safety checks off. A vehicle uses only what
 it sensed itself (its leader by on-board ranging) and what it received, when it arrived.
-Who is who lives in `cosim.fleet`, step (4) in `cosim.fedavg`, the speed cap in `cosim.safety`.
+Who is who lives in `cosim.fleet`, what was received in `cosim.inbox`, step (4) in `cosim.fedavg`, the speed
+cap in `cosim.safety`.
 """
 
 from __future__ import annotations
@@ -18,12 +19,13 @@ import numpy as np
 
 from cosim.appconfig import AppConfig
 from cosim.awareness import MESSAGE, Frames
-from cosim.channels import Channel, Deliveries
+from cosim.channels import Channel
 from cosim.fedavg import FleetFederation
 from cosim.fleet import FleetRegistry
+from cosim.inbox import Inbox
 from cosim.kernel import Kernel
 from cosim.kinematics import Kinematics
-from cosim.knowledge import FIELDS, NEVER, Knowledge
+from cosim.knowledge import NEVER, Knowledge
 from cosim.learners import learner_kind
 from cosim.merge_gap import MergeGeometry, before_merge, merge_conflict_gap
 from cosim.metrics import CommMetrics
@@ -97,6 +99,7 @@ class FleetApplication:
         self.fleet = FleetRegistry()
         self.federation = FleetFederation(config.fedavg, frozen=self.learner.frozen, pooled=channel.ideal,
                                           freshness_ns=self.freshness_ns)
+        self.inbox = Inbox(self.fleet, self.knowledge, self.federation, self.comm_metrics)
         self._grow_slot_arrays(self.learner.capacity)
         self._step = 0
         self.last_update: Update | None = None
@@ -246,12 +249,12 @@ class FleetApplication:
 
     def _update(self, kin: Kinematics, rows: np.ndarray, slots: np.ndarray) -> None:
         now_ns = kin.time_ns
-        self._deliver(self.channel.drain())
+        self.inbox.deliver(self.channel.drain())
         obs = self.observe(kin, rows, slots)
         reward = obs["reward"]
         self.own_reward[slots] = reward
         self.channel.exchange(now_ns, slots, self._messages(now_ns, slots, obs))
-        self._deliver(self.channel.drain())  # what a channel delivers at the send instant (the oracle)
+        self.inbox.deliver(self.channel.drain())  # what a channel delivers at the send instant (the oracle)
         if self._updates % self.updates_per_decision == 0:  # in between, each learner holds its action
             self._decide(now_ns, slots, obs)
         self._updates += 1
@@ -300,40 +303,6 @@ class FleetApplication:
         the acceleration applied until the next update, and the action the Q-update will credit."""
         self.accel[slots] = accel_m_s2
         self.prev_action[slots] = action
-
-    # --- deliveries -------------------------------------------------------------------------------
-
-    def _deliver(self, deliveries: list[Deliveries]) -> None:
-        """Store what the channel delivered, in its order."""
-        for d in deliveries:
-            self._store(d)
-
-    def _store(self, d: Deliveries) -> None:
-        """Keep what these pairs brought in the receivers' knowledge (and their Q-tables for QAvg).
-
-        Messages from or to vehicles no longer learning are not kept, nor a
-        vehicle's own message coming back to it (through a relay); each such pair is counted with its
-        reason (`CommMetrics.dropped`), the kept ones with their latency.
-        """
-        messages, q, message, arrival_ns, path = d.messages.rows, d.messages.q, d.row, d.arrival_ns, d.path
-        receivers = self.fleet.slots_of(d.receiver)
-        senders = self.fleet.slots_of(messages["sender_id"])[message]
-        keep = (receivers >= 0) & (senders >= 0) & (receivers != senders)
-        if not keep.all():
-            lost = ~keep
-            self.comm_metrics.dropped(path[lost], receivers[lost] < 0, senders[lost] < 0)
-            receivers, senders, message, arrival_ns, path = (receivers[keep], senders[keep], message[keep],
-                                                             arrival_ns[keep], path[keep])
-        if not receivers.size:
-            return
-        timestamp_ns = messages["timestamp_ns"][message]
-        self.comm_metrics.delivered(arrival_ns - timestamp_ns, path)
-        # Only what the table keeps is read further: the newest message per (receiver, sender).
-        new = self.knowledge.newest(receivers, senders, timestamp_ns)
-        row = message[new]
-        self.knowledge.write(receivers[new], senders[new], timestamp_ns[new], arrival_ns[new], messages["road"][row],
-                             path[new], np.stack([messages[name][row] for name in FIELDS]))
-        self.federation.received(receivers, message, q)
 
     def message_age_ns(self, receiver: str, sender: str, now_ns: int) -> int | None:
         """Age of the latest message `receiver` holds from `sender` (None: never heard, or not learners)."""
