@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cosim.knowledge import FIELDS, NEVER, REWARD, Knowledge, Route
 
@@ -51,3 +53,18 @@ def test_forget_and_grow():
     assert k.capacity == 5 and k.timestamp_ns[0, 1] == 5 and k.timestamp_ns[4, 4] == NEVER
     k.forget(np.array([1]))
     assert k.timestamp_ns[0, 1] == NEVER and k.timestamp_ns[1, 0] == NEVER
+
+
+@given(st.lists(st.tuples(st.integers(0, 2), st.integers(0, 2), st.integers(0, 4)), max_size=40),
+       st.lists(st.integers(-1, 3), min_size=9, max_size=9))
+@settings(max_examples=200, deadline=None)
+def test_newest_is_per_cell_the_last_of_the_newest_copies_newer_than_the_table(pairs, held):
+    k = Knowledge(3)
+    k.timestamp_ns[:] = np.reshape(held, (3, 3))
+    receivers, senders, timestamps = (np.array([p[i] for p in pairs], dtype=np.int64) for i in range(3))
+    expected = {}
+    for j, (r, s, t) in enumerate(pairs):  # a plain loop: later copies of the newest win
+        if t > k.timestamp_ns[r, s] and ((r, s) not in expected or t >= pairs[expected[r, s]][2]):
+            expected[r, s] = j
+    assert k.newest(receivers, senders, timestamps).tolist() == sorted(expected.values())
+    assert (k._newest_ns == NEVER).all() and (k._newest_at == -1).all()  # the scratch is left clean

@@ -93,3 +93,36 @@ def test_a_cellular_push_carries_every_q_entry_asked_for(env) -> None:
     (delivered,) = channel.drain()
     assert delivered.messages.rows["sender_id"].tolist() == [0] and delivered.receiver.tolist() == [1]
     assert delivered.messages.q.visits.size == 300
+
+
+@given(st.lists(st.tuples(st.lists(st.tuples(st.integers(0, 3), st.booleans()), min_size=1, max_size=4),
+                          st.integers(1, 3)), min_size=1, max_size=6))
+@settings(max_examples=60, deadline=None)
+def test_a_drain_parses_each_distinct_payload_once_and_pairs_every_receiver_with_every_row(arrivals):
+    """Arrivals of payloads (some repeated, some pushed whole by a relay) against a plain expansion: the
+    (receiver, row, relayed) of every pair, in order."""
+    import simpy
+
+    from cosim.awareness import MESSAGE, Frames
+    from cosim.codec import encode
+    from cosim.technologies.base import Arrival
+
+    rows = np.zeros(6, MESSAGE)
+    rows["sender_id"] = np.arange(6)
+    rows["timestamp_ns"] = 1000 + np.arange(6)
+    relayed = np.array([False, False, True, False, True, True])  # frames [0], [1, 2], [3, 4, 5]
+    payloads = encode(Frames(rows, relayed)) + encode(Frames.own(rows[:1]))  # 3: the same bytes as 0
+    channel, _ = _two_vehicles_10_m_apart(simpy.Environment(), "scenario3")
+    given_arrivals, expected = [], []
+    for which, fanout in arrivals:
+        receivers = np.arange(len(expected) + 10, len(expected) + 10 + fanout)
+        given_arrivals.append(Arrival([payloads[p] for p, _ in which], receivers, receivers * 7,
+                                      np.array([whole for _, whole in which])))
+        carried = [(r, whole or bool(relayed[r])) for p, whole in which for r in ((0,), (1, 2), (3, 4, 5), (0,))[p]]
+        expected += [(int(node), row, path) for node in receivers for row, path in carried]
+    parsed, receiver, record, pair_relayed = channel._pairs(given_arrivals)
+    nodes = np.concatenate([a.receivers for a in given_arrivals])[receiver]
+    got = list(zip(nodes.tolist(), parsed.rows["sender_id"][record].tolist(), pair_relayed.tolist(), strict=True))
+    assert got == expected
+    assert parsed.rows.size == sum(len(((0,), (1, 2), (3, 4, 5), (0,))[p]) for p in
+                                   {p if p != 3 else 0 for which, _ in arrivals for p, _ in which})

@@ -1,6 +1,8 @@
 """The relays' queues: one newest message per sender, in the order senders entered, fresh and capped."""
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cosim.awareness import MESSAGE, Frames, QTables
 from cosim.codec import decode, encode
@@ -84,3 +86,28 @@ def test_a_relay_piggybacks_only_what_fits_beside_its_own_q_table_in_one_80211p_
     assert decode([carried.payload]).q.row.size == n  # its own Q-table travels whole
     plain = Frames.own(_rows([0], [150]))
     assert queues.piggybacks(plain, np.array([0]), np.array([150]), _sizes(plain), np.array([0]))[0].over_cap == 0
+
+
+@given(st.lists(st.tuples(st.integers(0, 1), st.integers(2, 4), st.integers(0, 9)), min_size=1, max_size=12),
+       st.lists(st.tuples(st.integers(0, 1), st.integers(2, 4), st.integers(0, 9)), min_size=1, max_size=12))
+@settings(max_examples=100, deadline=None)
+def test_put_keeps_each_senders_last_message_at_its_first_place_against_a_plain_loop(first, second):
+    queues = _queues()
+    queued: dict[tuple[int, int], list[int]] = {}  # (relay, sender) -> [entered, timestamp, speed]
+    count = superseded = 0
+    for batch in (first, second):
+        relay, sender, ts = (np.array([e[i] for e in batch]) for i in range(3))
+        rows = _rows(sender.tolist(), ts.tolist())
+        queues.put(relay, sender, ts, rows)
+        for j, (r, s, t) in enumerate(batch):
+            if (r, s) in queued:
+                superseded += 1
+                queued[r, s][1:] = [t, j]
+            else:
+                queued[r, s] = [count + j, t, j]
+        count += len(batch)
+    for (r, s), (entered, t, j) in queued.items():
+        assert (queues.entered[r, s], queues.timestamp_ns[r, s], queues.rows[r, s]["speed_m_s"]) == (entered, t, j)
+    assert queues.pending() == len(queued)
+    assert (queues.counts.queued, queues.counts.superseded) == (count, superseded)
+    assert (queues._latest == -1).all()
