@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+from numpy.lib.recfunctions import structured_to_unstructured
 
 from cosim.awareness import FLOAT_FIELDS, MAX_PIGGYBACK, MESSAGE, Frames, QTables, RoadCode
 
@@ -227,8 +228,9 @@ def _check(rows: np.ndarray) -> None:
     """Message fields a frame may not hold: an unknown road code, NaN or infinite floats (but +inf headway)."""
     if (rows["road"] > max(RoadCode)).any():
         raise _fail("unknown road code")
-    for name in FLOAT_FIELDS:
-        values = rows[name]
-        ok = np.isfinite(values) | ((values == np.inf) if name == "headway_s" else False)
-        if not ok.all():
-            raise _fail(f"{name} must be finite" + (" or +inf" if name == "headway_s" else ""))
+    values = structured_to_unstructured(rows[list(FLOAT_FIELDS)])  # (rows, fields), a view: one pass for all
+    ok = np.isfinite(values)
+    ok[:, FLOAT_FIELDS.index("headway_s")] |= rows["headway_s"] == np.inf
+    if not ok.all():
+        name = FLOAT_FIELDS[int(np.flatnonzero(~ok.all(axis=0))[0])]
+        raise _fail(f"{name} must be finite" + (" or +inf" if name == "headway_s" else ""))
