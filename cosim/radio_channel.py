@@ -27,7 +27,7 @@ import numpy as np
 import simpy
 
 from cosim.appconfig import CommConfig
-from cosim.awareness import Frames
+from cosim.awareness import Frames, take_rows
 from cosim.channels import Deliveries, frame_pairs
 from cosim.codec import decode, encode, q_entry_room
 from cosim.fleet import NodeSlots
@@ -91,6 +91,11 @@ class RadioChannel:
         self.relays = {f"relayed_to_{name}": RelayQueues(freshness_ns, config.relay_max_messages,
                                                          technology.max_payload_bytes)
                        for name, technology in self.technologies.items()}
+        #: Per OBU type number, its radios in send order, each with the name and the queues of what relays
+        #: forward to it.
+        self._radios = [tuple((technology, f"relayed_to_{name}", self.relays[f"relayed_to_{name}"])
+                              for name, technology in self.technologies.items() if self._carries[name][obu])
+                        for obu in range(max(OBU_TECHNOLOGIES) + 1)]
         # Accounting (cosim.accounting): messages handed to the channel, those whose sender left before its
         # send time, the send times of the last batch (those after the end are pending), the relay queues'
         # fates, and the (receiver, message) pairs handed to the application, by path.
@@ -203,16 +208,15 @@ class RadioChannel:
 
     def _send(self, slot: int, frame: bytes, k: int, piggybacks: dict[str, dict[int, Piggyback]]) -> None:
         """Row `k`'s frame on each technology of its OBU, with what the relay (if it is one) forwards there."""
-        if self.node[slot] < 0:  # left the road before its send time
+        node = int(self.node[slot])
+        if node < 0:  # left the road before its send time
             self.sender_left += 1
             return
         self.to_radios += 1
-        node, obu = int(self.node[slot]), int(self.obu[slot])
-        for name, technology in self.technologies.items():
-            if self._carries[name][obu]:
-                queue = f"relayed_to_{name}"
-                payload = self.relays[queue].forward(slot, frame, piggybacks[queue].get(k), self._forwarded[slot])
-                technology.send(node, payload)
+        for technology, queue, queues in self._radios[self.obu[slot]]:
+            piggyback = piggybacks[queue].get(k)  # None: not a relay, or nothing queued
+            technology.send(node, frame if piggyback is None else
+                            queues.forward(slot, frame, piggyback, self._forwarded[slot]))
 
     # --- receiving --------------------------------------------------------------------------------
 
@@ -232,54 +236,62 @@ class RadioChannel:
         return out
 
     def _pairs(self, arrivals: list[Arrival]) -> tuple[Frames, np.ndarray, np.ndarray, np.ndarray]:
-        """The parsed rows of `arrivals`, which of them came through a relay (piggybacked, or a payload a
-        relay pushed for its sender), and their (receiver, row) pairs: every receiver of an arrival with
-        every row of its payloads."""
-        parsed = decode([p for a in arrivals for p in a.payloads], self._decoded)
-        relayed = parsed.relayed
-        if any(a.relayed is not None for a in arrivals):
-            by_payload = np.concatenate([np.zeros(len(a.payloads), bool) if a.relayed is None else a.relayed
-                                         for a in arrivals])
-            relayed = relayed | np.repeat(by_payload, parsed.sizes)
+        """The parsed rows of the distinct payloads of `arrivals` (the same bytes pulled by many receivers
+        are parsed and kept once) and their (receiver, row) pairs: every receiver of an arrival (an index
+        into their concatenation) with every row of its payloads, in that order, and which pairs came through
+        a relay (a piggybacked row, or a payload a relay pushed for its sender)."""
+        payloads = [p for a in arrivals for p in a.payloads]
+        distinct = {payload: i for i, payload in enumerate(dict.fromkeys(payloads))}
+        frame = np.fromiter(map(distinct.__getitem__, payloads), np.int64, len(payloads))
+        parsed = decode(list(distinct), self._decoded)
+        carried = parsed.sizes[frame]  # rows of each payload as received
         per_arrival = np.fromiter((len(a.payloads) for a in arrivals), dtype=np.int64, count=len(arrivals))
-        rows = np.bincount(np.repeat(np.arange(len(arrivals)), per_arrival), weights=parsed.sizes,
+        rows = np.bincount(np.repeat(np.arange(len(arrivals)), per_arrival), weights=carried,
                            minlength=len(arrivals)).astype(np.int64)
         fanout = np.fromiter((a.receivers.size for a in arrivals), dtype=np.int64, count=len(arrivals))
-        receiver, record = frame_pairs(fanout, rows)
-        return parsed, relayed, receiver, record
+        receiver, received = frame_pairs(fanout, rows)
+        # received row -> parsed row: the k-th row of a payload is the k-th of its distinct frame's
+        first = np.cumsum(carried) - carried
+        record = np.repeat(parsed.heads[frame] - first, carried)[received] + received
+        relayed = parsed.relayed[record]
+        if any(a.relayed is not None for a in arrivals):
+            pushed = np.concatenate([np.zeros(len(a.payloads), bool) if a.relayed is None else a.relayed
+                                     for a in arrivals])
+            relayed |= np.repeat(pushed, carried)[received]
+        return parsed, receiver, record, relayed
 
     def _hand_over(self, name: str, route: Route, arrivals: list[Arrival]) -> Deliveries:
         """The pairs of what arrived on technology `name`: a payload's head is its sender's own message, the
         rest piggybacked, unless the whole payload came through a relay (counted by path)."""
-        parsed, relayed, receiver, record = self._pairs(arrivals)
-        paths = np.where(relayed, Route.RELAYED, route).astype(np.int8)
-        direct = int(np.count_nonzero(~relayed[record]))
+        parsed, receiver, record, relayed = self._pairs(arrivals)
+        direct = int(np.count_nonzero(~relayed))
         self.handed_over[route] += direct
         self.handed_over[Route.RELAYED] += receiver.size - direct
-        receiver_ids = np.concatenate([a.receivers for a in arrivals])[receiver]
-        arrival_ns = np.concatenate([a.arrival_ns for a in arrivals])[receiver]
+        receivers = np.concatenate([a.receivers for a in arrivals])
         if self.config.relay:
             for target in self.technologies:
                 if target != name:
-                    self._queue_for_relay(receiver_ids, parsed, relayed, record, name, target)
-        return Deliveries(receiver_ids, parsed, record, arrival_ns, paths)
+                    self._queue_for_relay(receivers, receiver, parsed, record, relayed, name, target)
+        arrival_ns = np.concatenate([a.arrival_ns for a in arrivals])
+        paths = np.where(relayed, Route.RELAYED, route).astype(np.int8)
+        return Deliveries(receivers[receiver], parsed, record, arrival_ns[receiver], paths)
 
-    def _queue_for_relay(self, receiver_ids: np.ndarray, parsed: Frames, relayed: np.ndarray, record: np.ndarray,
-                         source: str, target: str) -> None:
+    def _queue_for_relay(self, receivers: np.ndarray, receiver: np.ndarray, parsed: Frames, record: np.ndarray,
+                         relayed: np.ndarray, source: str, target: str) -> None:
         """Note who each relay among the receivers heard on `source`; queue for `target` the messages whose
-        sender it does not hear there itself (never a relayed one). Pair k: `receiver_ids[k]` got `record[k]`."""
-        rec = parsed.rows
-        relay = self._slots.slots_of(receiver_ids)
-        dual = (relay >= 0) & ~relayed[record]
-        obu = self.obu[relay[dual]]
-        dual[dual] = self._relays[obu] & self._carries[target][obu]
+        sender it does not hear there itself (never a relayed one). Pair k: node `receivers[receiver[k]]`
+        got row `record[k]`, relayed if `relayed[k]`."""
+        relay_of = self._slots.slots_of(receivers)  # per receiver, before the pairs
+        obu = self.obu[relay_of]
+        dual = (relay_of >= 0) & self._relays[obu] & self._carries[target][obu]
         if not dual.any():
             return
-        relay, record = relay[dual], record[dual]
-        senders = self._slots.slots_of(rec["sender_id"])
-        known = senders[record] >= 0
-        relay, record = relay[known], record[known]
-        sender, ts = senders[record], rec["timestamp_ns"][record]
+        rec = parsed.rows
+        sender_of = self._slots.slots_of(rec["sender_id"])
+        pair = np.flatnonzero(dual[receiver] & ~relayed)
+        pair = pair[sender_of[record[pair]] >= 0]
+        relay, record = relay_of[receiver[pair]], record[pair]
+        sender, ts = sender_of[record], rec["timestamp_ns"][record]
         np.maximum.at(self._heard[source], (relay, sender), ts)
         last_other = self._heard[target][relay, sender]
         unheard = (last_other == NEVER) | (self.env.now - last_other > self._freshness_ns)
@@ -287,7 +299,8 @@ class RadioChannel:
         if forward.size == 0:
             return
         # copies of the rows: the relay keeps them, not the received frame
-        self.relays[f"relayed_to_{target}"].put(relay[forward], sender[forward], ts[forward], rec[record[forward]])
+        self.relays[f"relayed_to_{target}"].put(relay[forward], sender[forward], ts[forward],
+                                                take_rows(rec, record[forward]))
 
     # --- metrics ----------------------------------------------------------------------------------
 
@@ -305,8 +318,8 @@ class RadioChannel:
         for technology in self.technologies.values():
             arrivals = technology.waiting()
             if any(a.payloads for a in arrivals):
-                _, relayed, _, record = self._pairs(arrivals)
-                paths = np.where(relayed, Route.RELAYED, technology.route)[record]
+                relayed = self._pairs(arrivals)[3]
+                paths = np.where(relayed, Route.RELAYED, technology.route)
                 waiting += np.bincount(paths, minlength=len(Route))
         return waiting
 
