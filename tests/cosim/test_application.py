@@ -125,7 +125,9 @@ def test_every_mode_and_scenario_runs_60_s(scenario_cache, mode, scenario, fedav
     if fedavg:
         app = replace(app, fedavg=fedavg)
     result = run(RunConfig(kernel=KernelConfig(sim_time_s=60), seed=11, comm=comm, app=app), cache_dir=scenario_cache)
-    assert result.sim_time_s == 60 and result.departed > 30
+    # An untrained fleet behind the layer departs 17-34 vehicles in these 60 s depending on the random stream
+    # (v2x mixed qtable, seeds 11-13, measured at c5b6c66): a fleet that moves departs well over a dozen.
+    assert result.sim_time_s == 60 and result.departed > 15
     m = result.metrics
     assert m["learners"] == result.departed and m["q_updates"] > 0
     if comm.kind == "none":

@@ -31,7 +31,7 @@ def _sizes(simulation) -> dict[str, int]:
         "channel node -> slot map": channel._slots.size,
         "knowledge rows": app.knowledge.timestamp_ns.shape[0],
         "relay tables": channel._forwarded.shape[0],
-        "802.11p stations": medium.phy.n_stations,
+        "802.11p stations": medium.n_stations,
         "LTE UEs": len(lte.lte._ues),
         "relay server senders": len(lte.v2n.server._slots),
     }
