@@ -37,7 +37,9 @@ def test_line_layout_with_fading_loses_frames_far_away(capsys: pytest.CaptureFix
     assert status == 0
     pdr = [float(line.split(",")[3]) for line in lines[1:]]
     assert len(pdr) == 4
-    assert pdr[0] > 0.95 > pdr[-1]
+    # Rayleigh fading (m = 1): 0.91-0.95 of the frames within 500 m and 0.12 beyond 1,500 m are decoded over
+    # seeds 0-2 at c5b6c66 (the same on the channel core's per-group draws, a new stream)
+    assert pdr[0] > 0.9 and pdr[-1] < 0.2
 
 
 def test_an_empty_bin_has_no_ratio(capsys: pytest.CaptureFixture[str]) -> None:
