@@ -58,9 +58,9 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     add_decision_options(p)
     p.add_argument("--reward", default=STUDY.reward, help=f"reward form: {', '.join(REWARD_FORMS)} (default "
                    f"{STUDY.reward}, the study's)")
-    p.add_argument("--prior", default="none",
-                   help="none (an empty table: the fleet barely moves behind `informed`) or trained (the "
-                        "committed model of the mode, safety and reward, as the sweeps run)")
+    p.add_argument("--prior", default="trained",
+                   help="trained (the default: the committed model of the mode, safety and reward, as the sweeps "
+                        "run) or none (an empty table: the fleet barely moves behind `informed`)")
     add_relay_option(p)
 
 

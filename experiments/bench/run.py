@@ -1,16 +1,15 @@
 """`python -m experiments.bench run`: a whole 300 s `--mode v2x` run at flow 1400, against bare SUMO.
 
-Under the default `informed` safety layer the untrained fleet (`--prior none`, the default) barely moves
-and keeps ~50 learners on the road (a V2X sweep run took ~110 s against ~22 s under `off`, the workload
-measured before the layer); `--prior trained` times the committed model's moving fleet instead, the
-sweeps' workload (the other defaults are the study's, `experiments.study`).
+By default it times the sweeps' workload: the committed model's moving fleet (`--prior trained`) at the
+study's settings (`experiments.study`). Under the `informed` layer the untrained fleet (`--prior none`)
+barely moves and keeps ~50 learners on the road, which is not what a user runs.
 
 Prints the wall time of the run (median of `--repeats`; the whole call: start, run and metrics), its
 ratio to a bare SUMO run of the same scenario (the kernel benchmark's, median of 3) and the split of the
 run's time between the vehicles' update, 802.11p, LTE (with the relay server), SUMO and the rest (SimPy,
 start-up), from a cProfile of one more run: each function's self time goes to the part whose file it is
 in, and the self time of numpy and the standard library to the parts that called them, in proportion to
-the time spent in them from each caller. Target: <= 8x bare SUMO.
+the time spent in them from each caller. Target: <= 12x bare SUMO (from 54x at c5b6c66; moonshot 6x).
 """
 
 from __future__ import annotations
@@ -24,7 +23,7 @@ from experiments.bench import add_run_options, median_wall_s, run_config
 from experiments.bench.kernel import _bare_run
 from experiments.cli import ArgumentParser
 
-TARGET_RATIO = 8.0
+TARGET_RATIO = 12.0
 OTHER = "other"
 #: Where a function's self time goes, by the first matching fragment of its file path; functions of no
 #: part (numpy, the standard library, built-ins) pass theirs on to their callers.

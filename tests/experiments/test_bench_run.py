@@ -14,7 +14,7 @@ def test_short_run_bench_reports_wall_ratio_split_and_verdict(capsys: pytest.Cap
     assert run_cli("experiments.bench", main, ["run", "--sim-time", "5", "--repeats", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
     report = (r"v2x run of 5 s, safety informed-stopline-lanes-radar, decisions 1s-shielded, reward flow_merge, "
-              r"prior none, relay to server messages: "
+              r"prior trained, relay to server messages: "
               r"median wall ([\d.]+) s "
               r"\([\d.]+\); "
               r"bare SUMO ([\d.]+) s; ratio ([\d.]+)x")
@@ -25,7 +25,7 @@ def test_short_run_bench_reports_wall_ratio_split_and_verdict(capsys: pytest.Cap
     assert list(split) == ["vehicles' update", "802.11p", "LTE", "SUMO", "other"]
     assert 97 <= sum(int(share.removesuffix("%")) for share in split.values()) <= 103  # rounded shares of one total
     assert int(split["vehicles' update"].removesuffix("%")) > 0 and int(split["SUMO"].removesuffix("%")) > 0
-    assert re.fullmatch(r"target: <= 8x bare SUMO: (met|missed)", lines[2])
+    assert re.fullmatch(r"target: <= 12x bare SUMO: (met|missed)", lines[2])
 
 
 def test_library_time_goes_to_the_part_that_called_it() -> None:
