@@ -369,12 +369,6 @@ OTHER = plan(SWEEPS["flow_rate"], seeds=2, modes=("none",), fedavgs=("scalars",)
 
 
 @pytest.fixture(scope="module")
-def client():
-    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
-        yield c
-
-
-@pytest.fixture(scope="module")
 def genuine(client, tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("genuine")
     assert run_sweep([SPEC, OTHER], out, client, progress=False) == (2, [])
